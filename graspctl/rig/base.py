@@ -1,0 +1,137 @@
+"""What a rig is: the small interfaces a trial and a calibration talk to.
+
+Hardware contract (every backend honours it):
+
+- Constructors do no I/O. ``connect()`` / ``__enter__`` opens transports; ``close()`` /
+  ``__exit__`` releases them and is safe to call twice.
+- Native errors (serial, ROS, RTDE, MuJoCo) are translated to :mod:`graspctl.errors` types.
+- A sensor that is missing, or reports its "absent" code, raises
+  :class:`~graspctl.errors.SensorAbsentError`. It never reads as zeros.
+- Reads return everything that arrived since the previous read, in time order, at the sensor's
+  own rate (nothing resampled); an empty list means nothing new yet.
+- Time is the rig's: ``clock.now_ns()`` is the trial clock, monotonic, in nanoseconds.
+  ``clock.wait_until(t)`` returns once the rig's time has reached ``t``. On a real rig it sleeps;
+  on the simulator it advances the physics, so the same trial loop drives both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Protocol, runtime_checkable
+
+from graspctl.frames import (
+    ArmCommand,
+    ArmState,
+    BioTacFrame,
+    ForceSample,
+    FsrFrame,
+    HandCommand,
+    JointState,
+    SimTruth,
+)
+
+
+@dataclass(frozen=True)
+class JointLimit:
+    lower_rad: float
+    upper_rad: float
+
+
+@runtime_checkable
+class RigClock(Protocol):
+    def now_ns(self) -> int: ...
+
+    def wait_until(self, t_ns: int) -> None: ...
+
+
+@runtime_checkable
+class Hand(Protocol):
+    """A multi-fingered hand under joint position control."""
+
+    @property
+    def joint_limits(self) -> Mapping[str, JointLimit]: ...
+
+    def read_joints(self) -> JointState: ...
+
+    def command(self, cmd: HandCommand) -> None:
+        """Send position targets. Targets outside ``joint_limits`` raise SafetyError."""
+        ...
+
+    def make_safe(self) -> None:
+        """Leave the hand in a safe state (hold position with low effort)."""
+        ...
+
+
+@runtime_checkable
+class Arm(Protocol):
+    """The arm, as far as a grasp trial needs it: a vertical lift and a stop."""
+
+    def read_arm(self) -> ArmState: ...
+
+    def command_arm(self, cmd: ArmCommand) -> None: ...
+
+    def stop(self) -> None:
+        """Stop the arm where it is. Safe to call at any time, more than once."""
+        ...
+
+
+@runtime_checkable
+class TactileSensors(Protocol):
+    """Fingertip tactile sensors (BioTac SP on the reference rig)."""
+
+    @property
+    def fingers(self) -> Sequence[str]: ...
+
+    def read_biotac(self) -> list[BioTacFrame]: ...
+
+
+@runtime_checkable
+class FsrPads(Protocol):
+    """FSR pads at the finger bases, raw ADC counts."""
+
+    @property
+    def pads(self) -> Sequence[str]: ...
+
+    def read_fsr(self) -> list[FsrFrame]: ...
+
+
+@runtime_checkable
+class ReferenceForce(Protocol):
+    """Reference force sensor for calibration (HX711 load cell, or a serial force gauge)."""
+
+    def read_force(self) -> list[ForceSample]: ...
+
+
+@runtime_checkable
+class TruthSource(Protocol):
+    """Ground truth: only the simulator has it."""
+
+    def read_truth(self) -> list[SimTruth]: ...
+
+
+class Rig(Protocol):
+    """Everything a grasp trial needs, bundled. A backend may leave parts ``None``."""
+
+    name: str
+    clock: RigClock
+    hand: Hand
+    arm: Arm
+    tactile: TactileSensors
+    fsr: FsrPads
+    reference: ReferenceForce | None
+    truth: TruthSource | None
+
+    def connect(self) -> None: ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> Rig: ...
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None: ...

@@ -1,0 +1,59 @@
+# Simulated reference rig (MuJoCo): Shadow-kinematics hand, BioTac SP, FSR pads, lifting arm.
+# Every controller constant of DESIGN.md section 2 lives here; code holds no literals for them.
+schema_version: 1
+name: sim
+backend: sim
+description: Simulated Shadow hand + BioTac SP + FSR pads on a lifting arm (MuJoCo)
+control:
+  tick_hz: 100.0
+  pregrasp_thumb_base_deg: 70.0
+  settle_s: 0.5
+  tare: {samples: 50, window_counts: 200.0, normalisation: signed, max_spread_counts: 25.0,
+         max_offset_counts: 60.0, idle_pdc_counts: 2540.0}
+  contact: {fsr_contact_force_n: 0.3, step_deg: 0.5, timeout_s: 8.0}
+  wrap: {bezier_k1: 3.0, bezier_k2: 2.0, theta_min_deg: 0.05, theta_max_deg: 1.0,
+         tau_termination: 0.1, channel: pdc, timeout_s: 10.0}
+  slip: {window_s: 0.1, channel: pdc, threshold: 0.5, min_samples: 3}
+  lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
+         compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0}
+  hold: {duration_s: 10.0, min_fingers_in_contact: 2}
+  safety: {force_ceiling_n: 15.0, pdc_ceiling_counts: 1200.0}
+hand:
+  fingers:
+    ff: {contact_joint: rh_FFJ3, wrap_joints: [rh_FFJ2, rh_FFJ1]}
+    mf: {contact_joint: rh_MFJ3, wrap_joints: [rh_MFJ2, rh_MFJ1]}
+    rf: {contact_joint: rh_RFJ3, wrap_joints: [rh_RFJ2, rh_RFJ1]}
+    lf: {contact_joint: rh_LFJ3, wrap_joints: [rh_LFJ2, rh_LFJ1]}
+    th: {contact_joint: rh_THJ2, wrap_joints: [rh_THJ1], pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
+  # Shadow Dexterous Hand joint ranges (Shadow documentation; DESIGN.md section 3).
+  joint_limits:
+    rh_FFJ1: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_FFJ2: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_FFJ3: {lower_deg: -15.0, upper_deg: 90.0}
+    rh_FFJ4: {lower_deg: -20.0, upper_deg: 20.0}
+    rh_MFJ1: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_MFJ2: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_MFJ3: {lower_deg: -15.0, upper_deg: 90.0}
+    rh_MFJ4: {lower_deg: -20.0, upper_deg: 20.0}
+    rh_RFJ1: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_RFJ2: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_RFJ3: {lower_deg: -15.0, upper_deg: 90.0}
+    rh_RFJ4: {lower_deg: -20.0, upper_deg: 20.0}
+    rh_LFJ1: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_LFJ2: {lower_deg: 0.0, upper_deg: 90.0}
+    rh_LFJ3: {lower_deg: -15.0, upper_deg: 90.0}
+    rh_LFJ4: {lower_deg: -20.0, upper_deg: 20.0}
+    rh_THJ1: {lower_deg: -15.0, upper_deg: 90.0}
+    rh_THJ2: {lower_deg: -30.0, upper_deg: 30.0}
+    rh_THJ3: {lower_deg: -12.0, upper_deg: 12.0}
+    rh_THJ4: {lower_deg: 0.0, upper_deg: 70.0}
+    rh_THJ5: {lower_deg: -60.0, upper_deg: 60.0}
+sim:
+  timestep_s: 0.002
+  impratio: 100.0
+  biotac_rate_hz: 100.0
+  pac_rate_hz: 2000.0
+  fsr_rate_hz: 500.0
+  loadcell_rate_hz: 80.0
+  servo_torque_nm: 1.5
+  noise: true
