@@ -81,7 +81,9 @@ def _convert(tp: Any, value: Any, source: str, path: str, meta: Mapping[str, Any
         allowed = get_args(tp)
         if value not in allowed:
             raise ProfileError(
-                source, path, f"{value!r} is not allowed; use one of: {', '.join(map(str, allowed))}"
+                source,
+                path,
+                f"{value!r} is not allowed; use one of: {', '.join(map(str, allowed))}",
             )
         return value
     if dataclasses.is_dataclass(tp):
@@ -95,7 +97,9 @@ def _convert(tp: Any, value: Any, source: str, path: str, meta: Mapping[str, Any
                 _convert(args[0], v, source, f"{path}[{i}]", meta) for i, v in enumerate(value)
             )
         if len(value) != len(args):
-            raise ProfileError(source, path, f"expected a list of {len(args)} values, got {value!r}")
+            raise ProfileError(
+                source, path, f"expected a list of {len(args)} values, got {value!r}"
+            )
         out = tuple(
             _convert(a, v, source, f"{path}[{i}]", meta)
             for i, (a, v) in enumerate(zip(args, value, strict=True))
@@ -106,7 +110,9 @@ def _convert(tp: Any, value: Any, source: str, path: str, meta: Mapping[str, Any
         if not isinstance(value, dict):
             raise ProfileError(source, path, f"expected a mapping, got {value!r}")
         return {
-            _convert(ktp, k, source, f"{path}.{k}", {}): _convert(vtp, v, source, f"{path}.{k}", meta)
+            _convert(ktp, k, source, f"{path}.{k}", {}): _convert(
+                vtp, v, source, f"{path}.{k}", meta
+            )
             for k, v in value.items()
         }
     if tp is bool:

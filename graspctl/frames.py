@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 import numpy.typing as npt
@@ -118,7 +118,7 @@ class HandCommand:
     targets_rad: Mapping[str, float]
 
 
-class ArmMode(str, Enum):
+class ArmMode(StrEnum):
     HOLD = "hold"
     MOVE = "move"
     STOP = "stop"  # emergency / end: stop where it is

@@ -41,6 +41,10 @@ class TareParams:
     max_offset_counts: float = field(default=60.0, metadata=rng(0, 4000))
     """Refuse a tare whose PDC mean is this far from the rig's idle PDC (finger pressed)."""
     idle_pdc_counts: float = field(default=2540.0, metadata=rng(0, 4095))
+    electrode_top_k: int = field(default=4, metadata=rng(1, 24))
+    """Electrodes: the finger's value is the mean of the k largest per-electrode values."""
+    timeout_s: float = field(default=5.0, metadata=rng(0.1, 600))
+    """Fault if a finger has not delivered ``samples`` BioTac frames within this time."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,9 @@ class WrapParams:
     tau_termination: float = field(default=0.1, metadata=rng(0, 1))
     channel: Literal["pdc", "electrodes"] = "pdc"
     timeout_s: float = field(default=10.0, metadata=rng(0.1, 600))
+    squeeze_deg: float = field(default=0.0, metadata=rng(0, 45))
+    """On tip contact, lead the measured J0 by this much (bounded by safety.max_lead_deg):
+    with position servos the lead sets the grip force. 0 keeps the paper's stop-on-contact."""
 
     def validate(self) -> tuple[str, str] | None:
         if self.theta_min_deg > self.theta_max_deg:
@@ -88,6 +95,10 @@ class LiftParams:
     """Tightening step (deg of J0) per unit of |slope change| / threshold."""
     compensation_max_step_deg: float = field(default=4.0, metadata=rng(0, 45))
     pause_on_slip_s: float = field(default=0.0, metadata=rng(0, 10))
+    height_tolerance_m: float = field(default=0.001, metadata=rng(0, 0.1))
+    """The lift is done when the arm is within this of its target height."""
+    timeout_s: float = field(default=30.0, metadata=rng(0.1, 600))
+    """Fault if the arm has not reached the lift height within this time."""
 
 
 @dataclass(frozen=True)
@@ -102,6 +113,9 @@ class SafetyParams:
     """Per-finger ceiling on the FSR force; a finger at the ceiling stops tightening."""
     pdc_ceiling_counts: float = field(default=1200.0, metadata=rng(1, 4095))
     """Per-finger ceiling on PDC above its baseline."""
+    max_lead_deg: float = field(default=15.0, metadata=rng(0.1, 90))
+    """A closing target never leads the measured joint (J3, or J0 of the wrap) by more than this,
+    so a blocked finger cannot wind up an unbounded servo force."""
 
 
 @dataclass(frozen=True)
@@ -215,7 +229,13 @@ class ObjectShape:
             "sphere": ("radius_m",),
             "box": ("size_m",),
             "ellipsoid": ("size_m",),
-            "stemmed_glass": ("radius_m", "height_m", "stem_radius_m", "stem_height_m", "base_radius_m"),
+            "stemmed_glass": (
+                "radius_m",
+                "height_m",
+                "stem_radius_m",
+                "stem_height_m",
+                "base_radius_m",
+            ),
         }[self.kind]
         for name in need:
             if getattr(self, name) is None:
@@ -297,7 +317,9 @@ def _resolve(kind: str, name_or_path: str, base: Path | None) -> Path:
     candidate = root / f"{name_or_path}.yaml"
     if not candidate.exists():
         known = ", ".join(list_profiles(kind, base)) or "none"
-        raise ProfileError(str(candidate), None, f"no {kind[:-1]} profile {name_or_path!r}; known: {known}")
+        raise ProfileError(
+            str(candidate), None, f"no {kind[:-1]} profile {name_or_path!r}; known: {known}"
+        )
     return candidate
 
 

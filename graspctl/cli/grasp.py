@@ -1,0 +1,118 @@
+"""`graspctl grasp`: one grasp-lift-hold trial with a live dashboard, a verdict and an MCAP log."""
+
+from __future__ import annotations
+
+import json
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
+from datetime import datetime
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+
+from graspctl.cli.common import guarded
+from graspctl.trial import EXIT_CODES
+
+_EXIT_HELP = ", ".join(f"{code} {outcome.value}" for outcome, code in EXIT_CODES.items())
+
+
+def register(app: typer.Typer) -> None:
+    app.command(
+        "grasp",
+        help=(
+            "Run one grasp-lift-hold trial: pre-grasp, tare, FSR contact, coupled-joint wrap with "
+            "Bezier easing, lift with slip compensation, hold, verdict. Every sample goes to an "
+            "MCAP log. With the default rig 'sim' it runs on the simulated hand (MuJoCo); the "
+            f"verdict then comes from the physics. Exit codes: {_EXIT_HELP}; 2 bad input."
+        ),
+    )(grasp_cmd)
+
+
+@contextmanager
+def _stop_on_signals() -> Iterator[threading.Event]:
+    """SIGINT/SIGTERM set an event the loop checks every tick, so it can stop cleanly."""
+    stop = threading.Event()
+
+    def handler(signum: int, frame: Any) -> None:
+        stop.set()
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+@guarded
+def grasp_cmd(
+    object_name: Annotated[
+        str,
+        typer.Option(
+            "--object",
+            "-o",
+            help="Object profile (name under profiles/objects or a YAML path). On the simulator it "
+            "builds the scene; on a real rig it only labels the log. The controller never reads it.",
+        ),
+    ] = "bottle",
+    rig_name: Annotated[
+        str, typer.Option("--rig", help="Rig profile: sim (default) or a real rig (shadow).")
+    ] = "sim",
+    seed: Annotated[
+        int, typer.Option(help="Simulator seed: placement, yaw, mass, friction, sensor noise.")
+    ] = 0,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Log file; default runs/<time>_<object>.mcap."),
+    ] = None,
+    calibration: Annotated[
+        Path,
+        typer.Option(help="Calibration folder holding fsr.yaml (from graspctl calibrate-fsr)."),
+    ] = Path("calibration"),
+    realtime: Annotated[
+        bool, typer.Option("--realtime", help="Pace the simulator at wall-clock speed.")
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No live dashboard.")] = False,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print a machine-readable summary on stdout.")
+    ] = False,
+    no_log: Annotated[bool, typer.Option("--no-log", help="Do not write an MCAP log.")] = False,
+) -> None:
+    from graspctl.session import TrialSetup, open_trial
+
+    if out is None and not no_log:
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        out = Path("runs") / f"{stamp}_{Path(object_name).stem}_s{seed}.mcap"
+    setup = TrialSetup(
+        rig_name=rig_name,
+        object_name=object_name,
+        seed=seed,
+        log_path=None if no_log else out,
+        calibration_dir=calibration,
+        realtime=realtime,
+    )
+    console = Console(stderr=True)
+    show = not quiet and not as_json
+    with _stop_on_signals() as stop, open_trial(setup, console=console if show else None) as trial:
+        dash = trial.dashboard(console) if show else None
+        with dash if dash is not None else nullcontext():
+            result = trial.run(stop=stop, display=dash)
+            if dash is not None:
+                dash.verdict = f"verdict: {result.outcome.value.upper()}  ({result.reason})"
+    summary = result.summary() | {"log": str(out) if out else None, "seed": seed}
+    if as_json:
+        typer.echo(json.dumps(summary))
+    elif not quiet:
+        where = f"; log {out}" if out else ""
+        console.print(
+            f"[bold]{result.outcome.value}[/bold] after {result.sim_duration_s:.1f} s "
+            f"(verdict from {result.verdict_source}: {result.reason}){where}"
+        )
+    if result.outcome.value == "fault" and result.reason:
+        typer.echo(f"error: {result.reason}", err=True)
+    if result.exit_code:
+        raise typer.Exit(code=result.exit_code)

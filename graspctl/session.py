@@ -1,0 +1,161 @@
+"""Composition root for a trial: profiles -> rig, calibration, controller, recorder -> run.
+
+The CLI (and batch runs, benchmarks, tests) describe a trial with a :class:`TrialSetup`;
+:func:`open_trial` builds and connects everything, and closes the rig and the log on the way out
+whatever happens.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+
+import graspctl
+from graspctl.calibration.store import FsrCalibration, ensure_sim_calibration, load_fsr_calibration
+from graspctl.control.grasp import GraspController
+from graspctl.errors import RigError
+from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
+from graspctl.rig.base import Rig
+from graspctl.trial import Display, Recorder, TrialResult, VerdictRule, run_trial
+
+
+@dataclass(frozen=True)
+class TrialSetup:
+    rig_name: str = "sim"
+    object_name: str = "bottle"
+    seed: int = 0
+    log_path: Path | None = None
+    calibration_dir: Path = Path("calibration")
+    realtime: bool = False
+    absent: tuple[str, ...] = ()
+    """Fingers whose BioTac the simulator reports as disconnected (fault-injection)."""
+    max_duration_s: float | None = None
+
+
+def build_rig(rig: RigProfile, obj: ObjectProfile, seed: int, absent: tuple[str, ...]) -> Rig:
+    if rig.backend == "sim":
+        from graspctl.rig.sim import SimRig
+
+        return SimRig(rig, obj, seed=seed, absent=absent)
+    raise RigError(
+        f"rig {rig.name!r}: backend {rig.backend!r} needs the ROS bridge to the Shadow hand and "
+        "the UR RTDE link (extras 'ros', 'ur'), which this build does not include yet"
+    )
+
+
+class _NullRecorder:
+    def __getattr__(self, name: str) -> Any:
+        return lambda *a, **k: None
+
+
+class OpenTrial:
+    """A connected rig with its controller, calibration and recorder, ready to run once."""
+
+    def __init__(
+        self,
+        setup: TrialSetup,
+        rig_profile: RigProfile,
+        obj: ObjectProfile,
+        rig: Rig,
+        calibration: FsrCalibration,
+        recorder: Recorder,
+    ) -> None:
+        self.setup = setup
+        self.rig_profile = rig_profile
+        self.obj = obj
+        self.rig = rig
+        self.calibration = calibration
+        self.recorder = recorder
+        self.result: TrialResult | None = None
+
+    def dashboard(self, console: Console) -> Display:
+        from graspctl.cli.dashboard import TrialDashboard
+
+        title = f"{self.rig_profile.name} | {self.obj.name} | seed {self.setup.seed}"
+        return TrialDashboard(self.rig_profile.hand, title, console=console)
+
+    def max_duration_s(self) -> float:
+        if self.setup.max_duration_s is not None:
+            return self.setup.max_duration_s
+        c = self.rig_profile.control
+        lift_s = c.lift.height_m / c.lift.speed_mps
+        # Every phase's own timeout, plus margin: the loop's last line of defence.
+        return (
+            c.settle_s
+            + 5.0
+            + c.contact.timeout_s
+            + c.wrap.timeout_s
+            + 2 * lift_s
+            + c.hold.duration_s
+            + 10.0
+        )
+
+    def run(
+        self, stop: threading.Event | None = None, display: Display | None = None
+    ) -> TrialResult:
+        c = self.rig_profile.control
+        controller = GraspController(c, self.rig_profile.hand)
+        verdict = VerdictRule(min_lift_m=0.5 * c.lift.height_m) if self.rig.truth else None
+        self.result = run_trial(
+            self.rig,
+            controller,
+            self.recorder,
+            self.calibration,
+            tick_hz=c.tick_hz,
+            max_duration_s=self.max_duration_s(),
+            verdict=verdict,
+            realtime=self.setup.realtime,
+            stop=stop,
+            display=display,
+        )
+        return self.result
+
+
+@contextmanager
+def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[OpenTrial]:
+    rig_profile = load_rig(setup.rig_name)
+    obj = load_object(setup.object_name)
+    if rig_profile.backend == "sim":
+        calib_path = ensure_sim_calibration(setup.calibration_dir, rig_profile, setup.seed, console)
+    else:
+        calib_path = setup.calibration_dir / "fsr.yaml"
+    calibration = load_fsr_calibration(calib_path)
+    rig = build_rig(rig_profile, obj, setup.seed, setup.absent)
+    with ExitStack() as stack:
+        recorder: Recorder
+        if setup.log_path is not None:
+            from graspctl.recording import TrialRecorder
+
+            metadata = {
+                "software_version": graspctl.__version__,
+                "rig_profile": profile_to_data(rig_profile),
+                "object_profile": profile_to_data(obj),
+                "object": obj.name,
+                "seed": setup.seed,
+                "calibration_file": str(calib_path),
+                "realtime": setup.realtime,
+            }
+            rec = TrialRecorder(setup.log_path, metadata, attachments=[calib_path])
+            rec.open()
+            recorder = rec
+        else:
+            rec = None
+            recorder = _NullRecorder()
+        rig.connect()
+        stack.callback(rig.close)
+        trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder)
+        try:
+            yield trial
+        finally:
+            if rec is not None:
+                res = trial.result
+                rec.close(
+                    res.outcome.value if res else "aborted",
+                    res.summary() if res else {"reason": "trial did not complete"},
+                )

@@ -1,0 +1,283 @@
+"""The one real-time loop: read the rig, step the controller, command the rig, record, display.
+
+The loop is the same for the simulator and a real rig; only the rig's clock differs (the
+simulator's ``wait_until`` advances physics, a real rig's sleeps). ``realtime=True`` additionally
+paces a simulated rig at wall-clock speed, as a real rig runs.
+
+Interruption: ``stop`` (set from a SIGINT/SIGTERM handler by the CLI) is checked every tick; the
+controller's ``abort`` then stops the arm and holds the hand, and the log is closed with outcome
+"aborted". A rig fault (any :class:`~graspctl.errors.RigError`) does the same with "fault".
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from graspctl.control.grasp import ControlOutput, GraspController, Observation, Outcome, Phase
+from graspctl.errors import GraspctlError, RigError, SensorAbsentError
+from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth
+from graspctl.rig.base import Rig
+
+# Exit codes of `graspctl grasp`, one per outcome (documented in its --help).
+EXIT_CODES: Mapping[Outcome, int] = {
+    Outcome.SUCCESS: 0,
+    Outcome.DROPPED: 3,
+    Outcome.FAILED_TO_CLOSE: 4,
+    Outcome.FAULT: 5,
+    Outcome.ABORTED: 130,
+}
+
+
+class Recorder(Protocol):
+    """What the loop needs of a recorder (graspctl.recording.TrialRecorder, or a null one)."""
+
+    def biotac(self, frames: Any) -> None: ...
+    def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None: ...
+    def joints(self, state: Any) -> None: ...
+    def hand_command(self, cmd: Any) -> None: ...
+    def arm_command(self, cmd: Any) -> None: ...
+    def arm(self, state: Any) -> None: ...
+    def controller_state(self, stamp_ns: int, state: Mapping[str, Any]) -> None: ...
+    def event(
+        self, stamp_ns: int, kind: str, finger: str | None, detail: Mapping[str, Any]
+    ) -> None: ...
+    def truth(self, t: SimTruth) -> None: ...
+
+
+class ForceConverter(Protocol):
+    """Counts -> newtons for FSR frames (graspctl.calibration's FsrCalibration)."""
+
+    def forces(self, frame: FsrFrame) -> FsrForces: ...
+
+
+class Display(Protocol):
+    def update(self, output: ControlOutput, extra: Mapping[str, Any]) -> None: ...
+
+
+@dataclass(frozen=True)
+class VerdictRule:
+    """Physics verdict on the simulator: lifted at least ``min_lift_m`` and held at the end."""
+
+    min_lift_m: float
+
+
+@dataclass
+class TrialResult:
+    outcome: Outcome
+    controller_outcome: Outcome | None
+    verdict_source: str  # "physics" | "sensors" | "operator"
+    reason: str
+    sim_duration_s: float
+    wall_s: float
+    ticks: int
+    phases: list[tuple[str, float]] = field(default_factory=list)  # (phase, start s)
+    final_object_height_m: float | None = None
+    tick_lateness_ms: np.ndarray | None = None  # realtime pacing: wall lateness per tick
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_CODES[self.outcome]
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "outcome": self.outcome.value,
+            "controller_outcome": self.controller_outcome.value
+            if self.controller_outcome
+            else None,
+            "verdict_source": self.verdict_source,
+            "reason": self.reason,
+            "sim_duration_s": round(self.sim_duration_s, 4),
+            "wall_s": round(self.wall_s, 4),
+            "ticks": self.ticks,
+            "phases": [{"phase": p, "start_s": round(t, 4)} for p, t in self.phases],
+            "final_object_height_m": self.final_object_height_m,
+        }
+        if self.tick_lateness_ms is not None and self.tick_lateness_ms.size:
+            lat = self.tick_lateness_ms
+            out["tick_lateness_ms"] = {
+                "p50": float(np.percentile(lat, 50)),
+                "p99": float(np.percentile(lat, 99)),
+                "max": float(lat.max()),
+            }
+        return out
+
+
+def run_trial(
+    rig: Rig,
+    controller: GraspController,
+    recorder: Recorder,
+    converter: ForceConverter,
+    *,
+    tick_hz: float,
+    max_duration_s: float,
+    verdict: VerdictRule | None = None,
+    realtime: bool = False,
+    stop: threading.Event | None = None,
+    display: Display | None = None,
+    wall_clock: Callable[[], float] = time.perf_counter,
+) -> TrialResult:
+    """Run one grasp trial on a connected rig until the controller is done (or stopped)."""
+    stop = stop or threading.Event()
+    clock = rig.clock
+    tick_ns = round(1e9 / tick_hz)
+    t0 = clock.now_ns()
+    wall0 = wall_clock()
+    deadline = t0 + round(max_duration_s * 1e9)
+    next_t = t0
+    ticks = 0
+    lateness: list[float] = []
+    phases: list[tuple[str, float]] = []
+    last_phase: Phase | None = None
+    last_truth: SimTruth | None = None
+    last_forces: FsrForces | None = None
+    out: ControlOutput | None = None
+    reason = ""
+    last_pdc: dict[str, int] = {}
+
+    def apply(o: ControlOutput) -> None:
+        if o.hand is not None:
+            rig.hand.command(o.hand)
+            recorder.hand_command(o.hand)
+        if o.arm is not None:
+            rig.arm.command_arm(o.arm)
+            recorder.arm_command(o.arm)
+        recorder.controller_state(o.state.stamp_ns, o.state.to_dict())
+        for ev in o.events:
+            recorder.event(ev.stamp_ns, ev.kind, ev.finger, ev.detail)
+
+    try:
+        while True:
+            now = clock.now_ns()
+            if stop.is_set():
+                out = controller.abort(now, "interrupted by the operator (SIGINT/SIGTERM)")
+                reason = "interrupted"
+                apply(out)
+                break
+            if now > deadline:
+                out = controller.abort(now, f"trial exceeded {max_duration_s:g} s")
+                reason = "timeout"
+                apply(out)
+                break
+            frames = rig.tactile.read_biotac()
+            fsr_frames = rig.fsr.read_fsr()
+            joints = rig.hand.read_joints()
+            arm = rig.arm.read_arm()
+            recorder.biotac(frames)
+            for f in fsr_frames:
+                last_forces = converter.forces(f)
+                recorder.fsr(f, last_forces)
+            recorder.joints(joints)
+            recorder.arm(arm)
+            if rig.truth is not None:
+                for t in rig.truth.read_truth():
+                    recorder.truth(t)
+                    last_truth = t
+            out = controller.step(
+                Observation(stamp_ns=now, biotac=frames, fsr=last_forces, joints=joints, arm=arm)
+            )
+            apply(out)
+            if out.state.phase != last_phase:
+                last_phase = out.state.phase
+                phases.append((last_phase.value, (now - t0) / 1e9))
+            if display is not None:
+                for fr in frames:
+                    last_pdc[fr.finger] = fr.pdc
+                display.update(
+                    out,
+                    {
+                        "t_s": (now - t0) / 1e9,
+                        "joints": joints,
+                        "arm": arm,
+                        "pdc": dict(last_pdc),
+                        "truth": last_truth,
+                    },
+                )
+            ticks += 1
+            if out.state.phase == Phase.DONE:
+                break
+            next_t += tick_ns
+            clock.wait_until(next_t)
+            if realtime:
+                target = wall0 + (next_t - t0) / 1e9
+                delay = target - wall_clock()
+                if delay > 0:
+                    time.sleep(delay)
+                lateness.append((wall_clock() - target) * 1e3)
+    except SensorAbsentError as e:
+        out = _fault(rig, controller, recorder, str(e))
+        reason = str(e)
+    except RigError as e:
+        out = _fault(rig, controller, recorder, str(e))
+        reason = str(e)
+    except KeyboardInterrupt:
+        out = controller.abort(clock.now_ns(), "interrupted")
+        reason = "interrupted"
+        _safe_stop(rig)
+        apply(out)
+    finally:
+        _safe_stop(rig)
+
+    assert out is not None
+    if rig.truth is not None:
+        for t in rig.truth.read_truth():
+            recorder.truth(t)
+            last_truth = t
+    ctrl_outcome = out.state.outcome
+    outcome, source, why = _verdict(ctrl_outcome, last_truth, verdict)
+    if out.state.phase != last_phase and out.state.phase is not None:
+        phases.append((out.state.phase.value, (clock.now_ns() - t0) / 1e9))
+    return TrialResult(
+        outcome=outcome,
+        controller_outcome=ctrl_outcome,
+        verdict_source=source,
+        reason=reason or why,
+        sim_duration_s=(clock.now_ns() - t0) / 1e9,
+        wall_s=wall_clock() - wall0,
+        ticks=ticks,
+        phases=phases,
+        final_object_height_m=last_truth.object_height_m if last_truth else None,
+        tick_lateness_ms=np.asarray(lateness) if realtime else None,
+    )
+
+
+def _safe_stop(rig: Rig) -> None:
+    """Stop the arm and make the hand safe; never raise from here (we may be unwinding)."""
+    for action in (rig.arm.stop, rig.hand.make_safe):
+        with contextlib.suppress(GraspctlError):
+            action()
+
+
+def _fault(rig: Rig, controller: GraspController, recorder: Recorder, why: str) -> ControlOutput:
+    _safe_stop(rig)
+    now = rig.clock.now_ns()
+    out = controller.fault(now, why)
+    recorder.controller_state(out.state.stamp_ns, out.state.to_dict())
+    for ev in out.events:
+        recorder.event(ev.stamp_ns, ev.kind, ev.finger, ev.detail)
+    recorder.arm_command(ArmCommand(stamp_ns=now, mode=ArmMode.STOP))
+    return out
+
+
+def _verdict(
+    ctrl: Outcome | None, truth: SimTruth | None, rule: VerdictRule | None
+) -> tuple[Outcome, str, str]:
+    """Final outcome. On the simulator, success and drop come from the physics, not the sensors."""
+    if ctrl in (Outcome.ABORTED, Outcome.FAULT, Outcome.FAILED_TO_CLOSE) or ctrl is None:
+        return ctrl or Outcome.ABORTED, "controller", ""
+    if truth is None or rule is None:
+        return ctrl, "sensors", "contact kept on enough fingers" if ctrl == Outcome.SUCCESS else ""
+    lifted = truth.object_height_m >= rule.min_lift_m
+    if lifted and truth.object_held:
+        return Outcome.SUCCESS, "physics", f"object held {truth.object_height_m * 100:.1f} cm up"
+    if not lifted:
+        why = f"object only {truth.object_height_m * 100:.1f} cm up at the end"
+    else:
+        why = "object no longer held by the hand"
+    return Outcome.DROPPED, "physics", why

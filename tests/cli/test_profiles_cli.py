@@ -1,0 +1,47 @@
+"""`graspctl profiles` through typer's CliRunner."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from graspctl.cli import app
+
+runner = CliRunner()
+
+
+def test_help_lists_commands() -> None:
+    r = runner.invoke(app, ["--help"])
+    assert r.exit_code == 0
+    assert "profiles" in r.output
+
+
+def test_validate_all_shipped_profiles() -> None:
+    r = runner.invoke(app, ["profiles", "validate"])
+    assert r.exit_code == 0, r.output
+    assert r.output.count("ok:") >= 12
+
+
+def test_validate_broken_file_is_one_line(tmp_path: Path) -> None:
+    p = tmp_path / "obj.yaml"
+    p.write_text("schema_version: 1\nname: x\nlabel: y\nshape: {kind: cone}\n")
+    r = runner.invoke(app, ["profiles", "validate", str(p)])
+    assert r.exit_code == 2
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert lines == [f"error: {p}: shape.kind: 'cone' is not allowed; use one of: "
+                     "cylinder, sphere, box, ellipsoid, stemmed_glass"]  # fmt: skip
+    assert "Traceback" not in r.output
+
+
+def test_show_unknown_profile_is_one_line() -> None:
+    r = runner.invoke(app, ["profiles", "show", "teapot"])
+    assert r.exit_code == 2
+    assert "no object profile 'teapot'" in r.output
+    assert "Traceback" not in r.output
+
+
+def test_show_rig() -> None:
+    r = runner.invoke(app, ["profiles", "show", "sim"])
+    assert r.exit_code == 0
+    assert "tau_termination: 0.1" in r.output
