@@ -15,9 +15,8 @@ import typer
 from rich.console import Console
 
 from graspctl.cli.common import guarded
-from graspctl.trial import EXIT_CODES
-
-_EXIT_HELP = ", ".join(f"{code} {outcome.value}" for outcome, code in EXIT_CODES.items())
+# Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
+_EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
 
 
 def register(app: typer.Typer) -> None:

@@ -9,15 +9,17 @@ control:
   pregrasp_thumb_base_deg: 70.0
   settle_s: 0.5
   tare: {samples: 50, window_counts: 200.0, normalisation: signed, max_spread_counts: 25.0,
-         max_offset_counts: 60.0, idle_pdc_counts: 2540.0}
+         max_offset_counts: 60.0, idle_pdc_counts: 2540.0, electrode_top_k: 4,
+         timeout_s: 5.0}
   contact: {fsr_contact_force_n: 0.3, step_deg: 0.5, timeout_s: 8.0}
   wrap: {bezier_k1: 3.0, bezier_k2: 2.0, theta_min_deg: 0.05, theta_max_deg: 1.0,
-         tau_termination: 0.1, channel: pdc, timeout_s: 10.0}
+         tau_termination: 0.1, channel: pdc, timeout_s: 10.0, squeeze_deg: 0.0}
   slip: {window_s: 0.1, channel: pdc, threshold: 0.5, min_samples: 3}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
-         compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0}
+         compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
+         timeout_s: 30.0}
   hold: {duration_s: 10.0, min_fingers_in_contact: 2}
-  safety: {force_ceiling_n: 15.0, pdc_ceiling_counts: 1200.0}
+  safety: {force_ceiling_n: 15.0, pdc_ceiling_counts: 1200.0, max_lead_deg: 15.0}
 hand:
   fingers:
     ff: {contact_joint: rh_FFJ3, wrap_joints: [rh_FFJ2, rh_FFJ1]}
