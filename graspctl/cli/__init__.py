@@ -26,6 +26,7 @@ app = typer.Typer(
 _COMMAND_MODULES = (
     "graspctl.cli.profiles_cmd",
     "graspctl.cli.grasp",
+    "graspctl.cli.batch",
     "graspctl.cli.calibrate",
     "graspctl.cli.analyze",
     "graspctl.cli.sim",
