@@ -1,0 +1,701 @@
+"""The grasp state machine: pre-grasp, tare, FSR contact, wrap, lift with slip compensation, hold.
+
+Paper Algorithms 1-2 and DESIGN.md section 2, as a pure, deterministic controller: it is built
+from the rig profile's ``control`` and ``hand`` sections (no I/O), steps on one
+:class:`Observation` per control tick, and returns the commands, its state and the events of that
+tick. It never receives anything about the object (zero-shot) and never reads a clock: time is the
+observation's ``stamp_ns``. Every constant comes from the profile.
+
+Phases::
+
+    PREGRASP -> TARE -> CONTACT -> WRAP -> LIFT -> HOLD -> DONE
+                  \\ fault        \\ too few contacts: DONE (FAILED_TO_CLOSE)
+    abort()/fault() or an absent sensor, at any time: DONE (ABORTED / FAULT), arm STOP
+
+Position servos and force. Every closing target (a finger's contact joint, and the J0 of its
+wrap joints) is kept within ``safety.max_lead_deg`` of the *measured* angle. A finger blocked by
+the object therefore cannot wind up an unbounded target (and force): with position servos the
+lead is what sets the grip force, so the lead is also the squeeze. ``wrap.squeeze_deg`` sets a
+deliberate lead on tip contact, and each slip compensation step (Algorithm 2) adds to it, up to
+``max_lead_deg``. The pre-grasp pose is exempt (it opens the hand).
+
+Slip detection (Algorithm 2) runs in LIFT and HOLD for the fingers in contact when the lift
+starts, one :class:`~graspctl.control.slip.SlipDetector` each, on ``control.slip.channel``, with
+its windows counted from ``ControllerState.lift_started_ns``. To replay it from a log: take that
+finger's BioTac frames with ``stamp_ns >= lift_started_ns``, turn them into samples with
+:func:`~graspctl.control.tare.channel_value` and the logged ``baseline``, and run
+:func:`~graspctl.control.slip.window_slopes` + :func:`~graspctl.control.slip.slip_events` with
+``origin_ns = lift_started_ns``: the events are the controller's (the online detector reports a
+window once a later sample arrives, so the last window of a run may be missing online).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from enum import Enum, StrEnum
+from typing import Any
+
+from graspctl.control.coupling import WrapJoint
+from graspctl.control.easing import wrap_step_rad
+from graspctl.control.slip import SlipDetector, SlipEvent
+from graspctl.control.tare import (
+    HandBaseline,
+    TareBaseline,
+    channel_value,
+    check_baseline,
+    compute_baseline,
+    contact_signal,
+)
+from graspctl.errors import SafetyError, SensorAbsentError
+from graspctl.frames import (
+    FINGERS,
+    ArmCommand,
+    ArmMode,
+    ArmState,
+    BioTacFrame,
+    FsrForces,
+    HandCommand,
+    JointState,
+)
+from graspctl.profiles import ControlParams, HandParams
+
+_EPS = 1e-9  # rad: "at the limit" tolerance for float targets
+
+
+class Phase(StrEnum):
+    PREGRASP = "pregrasp"
+    TARE = "tare"
+    CONTACT = "contact"
+    WRAP = "wrap"
+    LIFT = "lift"
+    HOLD = "hold"
+    DONE = "done"
+
+
+class Outcome(StrEnum):
+    SUCCESS = "success"
+    DROPPED = "dropped"
+    FAILED_TO_CLOSE = "failed_to_close"
+    ABORTED = "aborted"
+    FAULT = "fault"
+
+
+class FingerStatus(StrEnum):
+    IDLE = "idle"
+    MOVING = "moving"  # contact phase: flexing the contact joint
+    FSR_CONTACT = "fsr_contact"  # contact joint stopped on FSR contact
+    CONTACT_LIMIT = "contact_limit"  # contact joint reached its limit (or the phase timed out)
+    WRAPPING = "wrapping"
+    TIP_CONTACT = "tip_contact"  # wrap stopped at S >= tau_termination
+    WRAP_LIMIT = "wrap_limit"  # wrap reached J0's limit (or the phase timed out)
+    ABSENT = "absent"
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the controller sees at one tick."""
+
+    stamp_ns: int
+    biotac: Sequence[BioTacFrame]
+    """ALL BioTac frames since the previous tick, all fingers, in time order."""
+    fsr: FsrForces | None
+    """Latest calibrated FSR forces (None until the first reading)."""
+    joints: JointState
+    arm: ArmState
+
+
+@dataclass(frozen=True)
+class FingerState:
+    status: FingerStatus
+    s: float
+    """Contact signal S in [0, 1] (wrap.channel; 0 before tare)."""
+    fsr_force_n: float
+    slope: float | None
+    """Slope of the last closed slip window (lift/hold only)."""
+    slip: bool
+    """A slip event for this finger at this tick."""
+    contact_time_ns: int | None
+    """When the FSR reported contact (contact phase)."""
+    tip_contact_time_ns: int | None
+    contact_target_rad: float
+    j0_target_rad: float
+    j0_measured_rad: float
+    pdc_above_baseline: float | None
+    at_force_ceiling: bool
+    n_slips: int
+    n_tightens: int
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    stamp_ns: int
+    phase: Phase
+    outcome: Outcome | None
+    fingers: Mapping[str, FingerState]
+    arm_target_m: float
+    phase_started_ns: int
+    baseline: HandBaseline | None
+    targets_rad: Mapping[str, float]
+    reason: str | None = None
+    """Why the trial ended as it did (fault / abort / verdict), for the log."""
+    lift_started_ns: int | None = None
+
+    def to_dict(self, include_baseline: bool = True) -> dict[str, Any]:
+        """Plain, JSON-able form for logging (NaN -> None, enums -> their values)."""
+        return {
+            "stamp_ns": self.stamp_ns,
+            "phase": self.phase.value,
+            "outcome": self.outcome.value if self.outcome else None,
+            "fingers": {
+                f: _jsonable({fl.name: getattr(fs, fl.name) for fl in fields(fs)})
+                for f, fs in self.fingers.items()
+            },
+            "arm_target_m": self.arm_target_m,
+            "phase_started_ns": self.phase_started_ns,
+            "baseline": self.baseline.to_dict() if self.baseline and include_baseline else None,
+            "targets_rad": dict(self.targets_rad),
+            "reason": self.reason,
+            "lift_started_ns": self.lift_started_ns,
+        }
+
+
+def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, Enum):
+            v = v.value
+        elif isinstance(v, float) and not math.isfinite(v):
+            v = None
+        out[k] = v
+    return out
+
+
+@dataclass(frozen=True)
+class ControlEvent:
+    stamp_ns: int
+    kind: str
+    """'phase', 'fsr_contact', 'contact_limit', 'tip_contact', 'wrap_limit', 'slip', 'tighten',
+    'force_ceiling', 'fault', 'outcome'."""
+    finger: str | None
+    detail: Mapping[str, float | str | int]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "stamp_ns": self.stamp_ns,
+            "kind": self.kind,
+            "finger": self.finger,
+            "detail": dict(self.detail),
+        }
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    hand: HandCommand | None
+    """None: no new targets (the hand holds its last ones)."""
+    arm: ArmCommand | None
+    state: ControllerState
+    events: tuple[ControlEvent, ...]
+
+
+@dataclass
+class _Finger:
+    """Mutable per-finger bookkeeping (private; published as FingerState)."""
+
+    name: str
+    contact_joint: str
+    wrap: WrapJoint
+    status: FingerStatus = FingerStatus.IDLE
+    s: float = 0.0
+    fsr_force_n: float = 0.0
+    last_frame: BioTacFrame | None = None
+    pdc_above: float | None = None
+    contact_time_ns: int | None = None
+    tip_time_ns: int | None = None
+    j0_target: float = 0.0
+    j0_measured: float = 0.0
+    detector: SlipDetector | None = None
+    slip_now: bool = False
+    n_slips: int = 0
+    n_tightens: int = 0
+    tare_frames: list[BioTacFrame] = field(default_factory=list)
+
+
+class _Fault(Exception):
+    def __init__(self, reason: str, finger: str | None = None) -> None:
+        super().__init__(reason)
+        self.finger = finger
+
+
+class GraspController:
+    """Pure grasp controller (paper Algorithms 1-2). One instance per trial."""
+
+    def __init__(self, control: ControlParams, hand: HandParams) -> None:
+        self.control = control
+        self.hand = hand
+        self._limits = {
+            j: (math.radians(lim.lower_deg), math.radians(lim.upper_deg))
+            for j, lim in hand.joint_limits.items()
+        }
+        order = [f for f in FINGERS if f in hand.fingers]
+        self._fingers = {
+            f: _Finger(
+                f, hand.fingers[f].contact_joint, WrapJoint.from_profile(hand.fingers[f], hand)
+            )
+            for f in order
+        }
+        self._lead = math.radians(control.safety.max_lead_deg)
+        self._targets: dict[str, float] = {}
+        self._phase = Phase.PREGRASP
+        self._phase_started: int | None = None
+        self._outcome: Outcome | None = None
+        self._reason: str | None = None
+        self._baseline: HandBaseline | None = None
+        self._arm_target = 0.0
+        self._arm_start: float | None = None
+        self._lift_start_ns: int | None = None
+        self._pause_until: int | None = None
+        self._stamp = 0
+        self._obs: Observation | None = None
+
+    # ------------------------------------------------------------------------ public API ---
+
+    @property
+    def phase(self) -> Phase:
+        return self._phase
+
+    @property
+    def outcome(self) -> Outcome | None:
+        return self._outcome
+
+    def step(self, obs: Observation) -> ControlOutput:
+        """Advance one control tick on ``obs``; returns commands, state and this tick's events."""
+        self._stamp = int(obs.stamp_ns)
+        self._obs = obs
+        if self._phase is Phase.DONE:  # finished: nothing new to command
+            return ControlOutput(None, None, self._state(), ())
+        events: list[ControlEvent] = []
+        for fi in self._fingers.values():
+            fi.slip_now = False
+        if self._phase_started is None:
+            self._phase_started = self._stamp
+            self._arm_start = obs.arm.height_m
+            self._arm_target = obs.arm.height_m
+            self._enter(Phase.PREGRASP, events, announce=False)
+        try:
+            self._ingest(obs)
+            self._advance(obs, events)
+        except SensorAbsentError as e:  # raised by the tare/normalisation layer
+            return self._terminate(Outcome.FAULT, str(e), events, None)
+        except _Fault as e:
+            return self._terminate(Outcome.FAULT, str(e), events, e.finger)
+        return self._output(obs, events)
+
+    def abort(self, stamp_ns: int, reason: str) -> ControlOutput:
+        """Operator abort (Ctrl-C): arm STOP, hand holds, outcome ABORTED."""
+        self._stamp = int(stamp_ns)
+        return self._terminate(Outcome.ABORTED, reason, [], None)
+
+    def fault(self, stamp_ns: int, reason: str) -> ControlOutput:
+        """A fault reported from outside (rig error): arm STOP, hand holds, outcome FAULT."""
+        self._stamp = int(stamp_ns)
+        return self._terminate(Outcome.FAULT, reason, [], None)
+
+    # ------------------------------------------------------------------------- internals ---
+
+    def _ev(self, events: list[ControlEvent], kind: str, finger: str | None, **d: Any) -> None:
+        events.append(ControlEvent(self._stamp, kind, finger, d))
+
+    def _elapsed_s(self) -> float:
+        assert self._phase_started is not None
+        return (self._stamp - self._phase_started) * 1e-9
+
+    def _enter(self, phase: Phase, events: list[ControlEvent], announce: bool = True) -> None:
+        if announce:
+            self._ev(events, "phase", None, previous=self._phase.value, phase=phase.value)
+        self._phase = phase
+        self._phase_started = self._stamp
+        if phase is Phase.PREGRASP:
+            pose: dict[str, float] = {}
+            for fj in self.hand.fingers.values():
+                pose.update({j: math.radians(v) for j, v in fj.pregrasp_deg.items()})
+            # Fully extended fingers (0 rad, clamped into range); the thumb's pose from the profile.
+            self._targets = {j: self._clamp(j, pose.get(j, 0.0)) for j in self._limits}
+            for fi in self._fingers.values():
+                fi.j0_target = fi.wrap.measured(self._targets)
+        elif phase is Phase.CONTACT:
+            for fi in self._fingers.values():
+                fi.status = FingerStatus.MOVING
+        elif phase is Phase.WRAP:
+            for fi in self._fingers.values():
+                fi.status = FingerStatus.WRAPPING
+                fi.j0_target = fi.wrap.clamp(fi.wrap.measured(self._targets))
+        elif phase is Phase.LIFT:
+            self._lift_start_ns = self._stamp
+            start = self._arm_target
+            self._arm_target = start + self.control.lift.height_m
+            sp = self.control.slip
+            for fi in self._fingers.values():
+                if self._in_contact(fi):
+                    fi.detector = SlipDetector(
+                        fi.name, sp.channel, sp.window_s, sp.threshold, sp.min_samples, self._stamp
+                    )
+            if self._obs is not None:  # this tick's frames stamped at the lift start count too
+                self._slip(self._obs, events)
+
+    def _clamp(self, joint: str, value: float) -> float:
+        lo, hi = self._limits[joint]
+        return min(max(value, lo), hi)
+
+    def _ingest(self, obs: Observation) -> None:
+        """Absent checks, latest frame/S/FSR per finger, measured J0."""
+        tare = self.control.tare
+        latest: dict[str, BioTacFrame] = {}
+        for fr in obs.biotac:
+            fi = self._fingers.get(fr.finger)
+            if fi is None:
+                continue
+            if fr.absent:
+                fi.status = FingerStatus.ABSENT
+                raise _Fault(
+                    f"BioTac {fr.finger}: sensor absent (pdc = {fr.pdc}) at {fr.stamp_ns} ns",
+                    fr.finger,
+                )
+            latest[fr.finger] = fr
+        if obs.fsr is not None:
+            for f, fi in self._fingers.items():
+                if f not in obs.fsr.force_n:
+                    fi.status = FingerStatus.ABSENT
+                    raise _Fault(f"FSR {f}: no reading in the FSR forces (sensor absent)", f)
+                fi.fsr_force_n = float(obs.fsr.force_n[f])
+        pos = obs.joints.position_rad
+        for f, fi in self._fingers.items():
+            for j in (fi.contact_joint, *fi.wrap.names):
+                if j not in pos:
+                    raise _Fault(f"joint {j} missing from the joint state", f)
+            fi.j0_measured = fi.wrap.measured(pos)
+            new = latest.get(f)
+            if new is None:
+                continue
+            fi.last_frame = new
+            if self._baseline is not None:
+                b = self._baseline[f]
+                fi.s = contact_signal(new, b, tare, self.control.wrap.channel)
+                fi.pdc_above = float(new.pdc) - b.pdc_mean
+
+    def _advance(self, obs: Observation, events: list[ControlEvent]) -> None:
+        if self._phase is Phase.PREGRASP:
+            if self._elapsed_s() >= self.control.settle_s:
+                self._enter(Phase.TARE, events)
+        elif self._phase is Phase.TARE:
+            self._tare(obs, events)
+        elif self._phase is Phase.CONTACT:
+            self._contact(obs, events)
+        elif self._phase is Phase.WRAP:
+            self._wrap(obs, events)
+        elif self._phase in (Phase.LIFT, Phase.HOLD):
+            self._slip(obs, events)
+            if self._phase is Phase.LIFT:
+                self._lift(obs, events)
+            else:
+                self._hold(events)
+        if self._phase not in (Phase.PREGRASP, Phase.TARE):
+            self._enforce_lead(obs.joints.position_rad)
+
+    # --- phases ---
+
+    def _tare(self, obs: Observation, events: list[ControlEvent]) -> None:
+        tp = self.control.tare
+        assert self._phase_started is not None
+        for fr in obs.biotac:
+            fi = self._fingers.get(fr.finger)
+            if fi is not None and fr.stamp_ns >= self._phase_started:
+                fi.tare_frames.append(fr)
+        short = [f for f, fi in self._fingers.items() if len(fi.tare_frames) < tp.samples]
+        if short:
+            if self._elapsed_s() >= tp.timeout_s:
+                got = ", ".join(f"{f}: {len(self._fingers[f].tare_frames)}" for f in short)
+                raise _Fault(
+                    f"tare: fewer than {tp.samples} BioTac frames within {tp.timeout_s:g} s "
+                    f"({got})",
+                    short[0],
+                )
+            return
+        baselines: dict[str, TareBaseline] = {}
+        for f, fi in self._fingers.items():
+            b = compute_baseline(fi.tare_frames[: tp.samples])
+            problem = check_baseline(b, tp)
+            if problem is not None:
+                raise _Fault(f"tare refused: {problem}", f)
+            baselines[f] = b
+            fi.tare_frames = []
+        self._baseline = HandBaseline(baselines)
+        self._enter(Phase.CONTACT, events)
+
+    def _contact(self, obs: Observation, events: list[ControlEvent]) -> None:
+        """Algorithm 1, "until FSR contact": J3 += step per tick, never past its limit."""
+        cp = self.control.contact
+        step = math.radians(cp.step_deg)
+        pos = obs.joints.position_rad
+        for f, fi in self._fingers.items():
+            if fi.status is not FingerStatus.MOVING:
+                continue
+            j = fi.contact_joint
+            if fi.fsr_force_n >= cp.fsr_contact_force_n:
+                fi.status = FingerStatus.FSR_CONTACT
+                fi.contact_time_ns = self._stamp
+                self._ev(
+                    events, "fsr_contact", f, force_n=fi.fsr_force_n, joint_deg=math.degrees(pos[j])
+                )
+                continue
+            hi = self._limits[j][1]
+            self._targets[j] = self._clamp(j, min(self._targets[j] + step, pos[j] + self._lead))
+            if self._targets[j] >= hi - _EPS:
+                fi.status = FingerStatus.CONTACT_LIMIT
+                self._ev(events, "contact_limit", f, joint_deg=math.degrees(hi), reason="limit")
+        moving = [fi for fi in self._fingers.values() if fi.status is FingerStatus.MOVING]
+        if moving and self._elapsed_s() >= cp.timeout_s:
+            for fi in moving:
+                fi.status = FingerStatus.CONTACT_LIMIT
+                self._ev(
+                    events,
+                    "contact_limit",
+                    fi.name,
+                    joint_deg=math.degrees(self._targets[fi.contact_joint]),
+                    reason="timeout",
+                )
+            moving = []
+        if not moving:
+            self._enter(Phase.WRAP, events)
+
+    def _wrap(self, obs: Observation, events: list[ControlEvent]) -> None:
+        """Algorithm 1, coupled joints: J0 += dtheta(S) (eqs. 1-3) until S >= tau."""
+        wp = self.control.wrap
+        for f, fi in self._fingers.items():
+            if fi.status is not FingerStatus.WRAPPING:
+                continue
+            if fi.s >= wp.tau_termination:
+                fi.status = FingerStatus.TIP_CONTACT
+                fi.tip_time_ns = self._stamp
+                if wp.squeeze_deg > 0:
+                    squeeze = min(math.radians(wp.squeeze_deg), self._lead)
+                    fi.j0_target = fi.wrap.clamp(max(fi.j0_target, fi.j0_measured + squeeze))
+                self._ev(events, "tip_contact", f, s=fi.s, j0_deg=math.degrees(fi.j0_measured))
+                continue
+            d = wrap_step_rad(fi.s, wp)
+            fi.j0_target = fi.wrap.clamp(min(fi.j0_target + d, fi.j0_measured + self._lead))
+            if fi.j0_target >= fi.wrap.j0_max_rad - _EPS:
+                fi.status = FingerStatus.WRAP_LIMIT
+                self._ev(
+                    events,
+                    "wrap_limit",
+                    f,
+                    j0_deg=math.degrees(fi.wrap.j0_max_rad),
+                    reason="limit",
+                )
+        wrapping = [fi for fi in self._fingers.values() if fi.status is FingerStatus.WRAPPING]
+        if wrapping and self._elapsed_s() >= wp.timeout_s:
+            for fi in wrapping:
+                fi.status = FingerStatus.WRAP_LIMIT
+                self._ev(
+                    events,
+                    "wrap_limit",
+                    fi.name,
+                    j0_deg=math.degrees(fi.j0_target),
+                    reason="timeout",
+                )
+            wrapping = []
+        if wrapping:
+            return
+        n = self._n_in_contact()
+        need = self.control.hold.min_fingers_in_contact
+        if n < need:
+            self._finish(
+                Outcome.FAILED_TO_CLOSE,
+                f"{n} finger(s) in contact after the wrap, {need} needed",
+                events,
+            )
+        else:
+            self._enter(Phase.LIFT, events)
+
+    def _lift(self, obs: Observation, events: list[ControlEvent]) -> None:
+        lp = self.control.lift
+        if obs.arm.height_m >= self._arm_target - lp.height_tolerance_m:
+            self._enter(Phase.HOLD, events)
+        elif self._elapsed_s() >= lp.timeout_s:
+            raise _Fault(
+                f"lift: arm at {obs.arm.height_m:.3f} m, target {self._arm_target:.3f} m not "
+                f"reached within {lp.timeout_s:g} s"
+            )
+
+    def _hold(self, events: list[ControlEvent]) -> None:
+        if self._elapsed_s() < self.control.hold.duration_s:
+            return
+        n = self._n_in_contact()
+        need = self.control.hold.min_fingers_in_contact
+        if n >= need:
+            self._finish(Outcome.SUCCESS, f"{n} finger(s) still in contact after the hold", events)
+        else:
+            self._finish(
+                Outcome.DROPPED, f"{n} finger(s) in contact after the hold, {need} needed", events
+            )
+
+    def _slip(self, obs: Observation, events: list[ControlEvent]) -> None:
+        """Algorithm 2: feed each contacting finger's detector; tighten on slip."""
+        assert self._baseline is not None and self._lift_start_ns is not None
+        by_finger: dict[str, list[BioTacFrame]] = {}
+        for fr in obs.biotac:
+            fi = self._fingers.get(fr.finger)
+            if fi is not None and fi.detector is not None and fr.stamp_ns >= self._lift_start_ns:
+                by_finger.setdefault(fr.finger, []).append(fr)
+        sp = self.control.slip
+        for f, frames in by_finger.items():
+            fi = self._fingers[f]
+            assert fi.detector is not None
+            t, x = channel_value(frames, self._baseline[f], sp.channel, self.control.tare)
+            for ev in fi.detector.push(t, x):
+                self._on_slip(fi, ev, events)
+
+    def _at_ceiling(self, fi: _Finger) -> bool:
+        sp = self.control.safety
+        pdc_high = fi.pdc_above is not None and fi.pdc_above >= sp.pdc_ceiling_counts
+        return fi.fsr_force_n >= sp.force_ceiling_n or pdc_high
+
+    def _on_slip(self, fi: _Finger, ev: SlipEvent, events: list[ControlEvent]) -> None:
+        fi.slip_now = True
+        fi.n_slips += 1
+        self._ev(
+            events,
+            "slip",
+            fi.name,
+            channel=ev.channel,
+            window_start_ns=ev.window_start_ns,
+            window_end_ns=ev.stamp_ns,
+            slope_prev=ev.slope_prev,
+            slope=ev.slope,
+            delta=ev.delta,
+        )
+        lp = self.control.lift
+        if lp.pause_on_slip_s > 0 and self._phase is Phase.LIFT:
+            self._pause_until = self._stamp + int(round(lp.pause_on_slip_s * 1e9))
+        if self._at_ceiling(fi):
+            self._ev(
+                events,
+                "force_ceiling",
+                fi.name,
+                fsr_force_n=fi.fsr_force_n,
+                pdc_above_baseline=fi.pdc_above if fi.pdc_above is not None else 0.0,
+            )
+            return
+        thr = self.control.slip.threshold
+        ratio = abs(ev.delta) / thr if thr > 0 else math.inf
+        step = math.radians(min(lp.compensation_gain_deg * ratio, lp.compensation_max_step_deg))
+        before = fi.j0_target
+        fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))
+        fi.n_tightens += 1
+        self._ev(
+            events,
+            "tighten",
+            fi.name,
+            requested_deg=math.degrees(step),
+            applied_deg=math.degrees(fi.j0_target - before),
+            j0_target_deg=math.degrees(fi.j0_target),
+        )
+
+    # --- helpers ---
+
+    def _in_contact(self, fi: _Finger) -> bool:
+        return (
+            fi.s >= self.control.wrap.tau_termination
+            or fi.fsr_force_n >= self.control.contact.fsr_contact_force_n
+        )
+
+    def _n_in_contact(self) -> int:
+        return sum(1 for fi in self._fingers.values() if self._in_contact(fi))
+
+    def _enforce_lead(self, pos: Mapping[str, float]) -> None:
+        """No closing target leads its measured joint by more than max_lead (module docstring)."""
+        for fi in self._fingers.values():
+            j = fi.contact_joint
+            self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + self._lead))
+            fi.j0_target = fi.wrap.clamp(min(fi.j0_target, fi.j0_measured + self._lead))
+            self._targets.update(fi.wrap.targets(fi.j0_target))
+
+    def _finish(self, outcome: Outcome, reason: str, events: list[ControlEvent]) -> None:
+        self._outcome = outcome
+        self._reason = reason
+        self._enter(Phase.DONE, events)
+        self._ev(events, "outcome", None, outcome=outcome.value, reason=reason)
+
+    def _terminate(
+        self, outcome: Outcome, reason: str, events: list[ControlEvent], finger: str | None
+    ) -> ControlOutput:
+        """Abort/fault: arm STOP, no new hand targets (the hand holds its last ones)."""
+        if outcome is Outcome.FAULT:
+            self._ev(events, "fault", finger, reason=reason)
+        if self._outcome is None:
+            if self._phase_started is None:
+                self._phase_started = self._stamp
+            self._finish(outcome, reason, events)
+        arm = ArmCommand(self._stamp, ArmMode.STOP)
+        return ControlOutput(None, arm, self._state(), tuple(events))
+
+    def _output(self, obs: Observation, events: list[ControlEvent]) -> ControlOutput:
+        self._check_targets()
+        hand = HandCommand(self._stamp, dict(self._targets))
+        lp = self.control.lift
+        if self._phase is Phase.LIFT and not (
+            self._pause_until is not None and self._stamp < self._pause_until
+        ):
+            arm = ArmCommand(self._stamp, ArmMode.MOVE, self._arm_target, lp.speed_mps)
+        else:
+            arm = ArmCommand(self._stamp, ArmMode.HOLD, self._arm_target, 0.0)
+        return ControlOutput(hand, arm, self._state(), tuple(events))
+
+    def _check_targets(self) -> None:
+        """Last line of defence: a bug here must not reach the servos."""
+        for j, v in self._targets.items():
+            lo, hi = self._limits[j]
+            if not (lo - _EPS <= v <= hi + _EPS) or not math.isfinite(v):
+                raise SafetyError(f"controller bug: target {j} = {v} rad outside [{lo}, {hi}]")
+        for fi in self._fingers.values():
+            if fi.wrap.coupled:
+                j2, j1 = fi.wrap.names
+                if self._targets[j1] > self._targets[j2] + _EPS:
+                    raise SafetyError(f"controller bug: {j1} > {j2} (J1 <= J2 violated)")
+
+    def _state(self) -> ControllerState:
+        fingers = {
+            f: FingerState(
+                status=fi.status,
+                s=fi.s,
+                fsr_force_n=fi.fsr_force_n,
+                slope=fi.detector.last_slope if fi.detector is not None else None,
+                slip=fi.slip_now,
+                contact_time_ns=fi.contact_time_ns,
+                tip_contact_time_ns=fi.tip_time_ns,
+                contact_target_rad=self._targets.get(fi.contact_joint, 0.0),
+                j0_target_rad=fi.j0_target,
+                j0_measured_rad=fi.j0_measured,
+                pdc_above_baseline=fi.pdc_above,
+                at_force_ceiling=self._at_ceiling(fi),
+                n_slips=fi.n_slips,
+                n_tightens=fi.n_tightens,
+            )
+            for f, fi in self._fingers.items()
+        }
+        return ControllerState(
+            stamp_ns=self._stamp,
+            phase=self._phase,
+            outcome=self._outcome,
+            fingers=fingers,
+            arm_target_m=self._arm_target,
+            phase_started_ns=self._phase_started
+            if self._phase_started is not None
+            else self._stamp,
+            baseline=self._baseline,
+            targets_rad=dict(self._targets),
+            reason=self._reason,
+            lift_started_ns=self._lift_start_ns,
+        )

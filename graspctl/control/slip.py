@@ -1,0 +1,274 @@
+"""Slip detection: least-squares slope over non-overlapping windows, compared window to window.
+
+The paper (section "Slippage Detection", Fig. "slope comparison") fits a linear regression to the
+BioTac signal over non-overlapping windows of 100 ms and calls it slip when the slope changes
+between consecutive windows. DESIGN.md section 2.6 adds: windows are defined BY TIMESTAMP, never
+by sample count, because a 100 ms window holds 7-10 PDC samples but ~200 PAC samples.
+
+Window ``k`` covers ``[origin + k*w, origin + (k+1)*w)`` with ``w = window_ns(window_s)``.
+
+Numerics (DESIGN.md section 5): a cumulative-sum regression lost 5-8 % accuracy half an hour into
+a series through float cancellation. Here every window is centred on its own means, with time in
+seconds relative to the window start, so the error does not grow with the length of the series.
+
+The same maths serves two callers and must give the same numbers:
+
+- :func:`window_slopes` + :func:`slip_events`, vectorised, for analysis of a whole log;
+- :class:`SlipDetector`, online, one per finger and channel, inside the grasp controller.
+  It closes a window when the first sample at or after the window's end arrives, and fits it
+  with :func:`window_slopes` on exactly that window's samples (in arrival order), so the online
+  and offline results are identical.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+_MIN_SXX_S2 = 0.25e-18
+"""(0.5 ns)^2: below this a window's time spread is only rounding (all stamps equal)."""
+
+Int64Array = npt.NDArray[np.int64]
+Float64Array = npt.NDArray[np.float64]
+
+
+def window_ns(window_s: float) -> int:
+    """Window length in integer nanoseconds (the one rounding rule every caller shares)."""
+    w = int(round(window_s * 1e9))
+    if w <= 0:
+        raise ValueError(f"window_s must be positive, got {window_s}")
+    return w
+
+
+@dataclass(frozen=True, eq=False)
+class SlopeWindows:
+    """Per-window least-squares slopes; one entry per window holding at least one sample.
+
+    ``slope`` is in signal units per second, NaN where ``n < min_samples`` or where every sample
+    of the window has the same timestamp (reported, not fitted).
+    """
+
+    start_ns: Int64Array
+    """Window k covers [origin + k*w, origin + (k+1)*w); entries are in increasing order."""
+    n: Int64Array
+    slope: Float64Array
+    window_ns: int = 0
+    """Window length the slopes were computed with (0 when unknown)."""
+
+    @property
+    def end_ns(self) -> Int64Array:
+        return self.start_ns + self.window_ns
+
+    def __len__(self) -> int:
+        return int(self.start_ns.shape[0])
+
+
+def window_slopes(
+    t_ns: npt.ArrayLike,
+    x: npt.ArrayLike,
+    window_s: float,
+    min_samples: int,
+    origin_ns: int = 0,
+) -> SlopeWindows:
+    """Least-squares slope of ``x`` against time in each non-overlapping window, vectorised.
+
+    Samples need not be sorted; a window's sums run over its samples in the order given.
+    """
+    t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
+    xv = np.asarray(x, dtype=np.float64).reshape(-1)
+    if t.shape != xv.shape:
+        raise ValueError(f"t_ns and x differ in length: {t.shape[0]} vs {xv.shape[0]}")
+    if min_samples < 2:
+        raise ValueError("min_samples must be at least 2 (a slope needs two points)")
+    w = window_ns(window_s)
+    if t.shape[0] == 0:
+        empty_i = np.zeros(0, dtype=np.int64)
+        return SlopeWindows(empty_i, empty_i.copy(), np.zeros(0, dtype=np.float64), w)
+
+    k = np.floor_divide(t - np.int64(origin_ns), np.int64(w))
+    uk, inv = np.unique(k, return_inverse=True)
+    inv = inv.reshape(-1)
+    m = uk.shape[0]
+    start = np.int64(origin_ns) + uk * np.int64(w)
+    n = np.bincount(inv, minlength=m).astype(np.int64)
+
+    # Time in seconds from the window start: an exact int64 difference, then a small float.
+    ts = (t - start[inv]).astype(np.float64) * 1e-9
+    t_mean = np.bincount(inv, weights=ts, minlength=m) / n
+    x_mean = np.bincount(inv, weights=xv, minlength=m) / n
+    tc = ts - t_mean[inv]
+    xc = xv - x_mean[inv]
+    sxx = np.bincount(inv, weights=tc * tc, minlength=m)
+    sxy = np.bincount(inv, weights=tc * xc, minlength=m)
+
+    slope = np.full(m, np.nan, dtype=np.float64)
+    # Stamps are integer ns: unless all stamps of a window are equal, sxx >= 0.5 ns^2, far
+    # above the rounding residue of equal stamps (~1e-34 s^2); such windows cannot be fitted.
+    ok = (n >= min_samples) & (sxx > _MIN_SXX_S2)
+    slope[ok] = sxy[ok] / sxx[ok]
+    return SlopeWindows(start.astype(np.int64), n, slope, w)
+
+
+@dataclass(frozen=True)
+class SlipEvent:
+    """A change of slope beyond the threshold between two consecutive windows."""
+
+    finger: str
+    channel: str
+    stamp_ns: int
+    """End of the later window (the earliest instant the slip could be known)."""
+    window_start_ns: int
+    """Start of the later window."""
+    slope_prev: float
+    slope: float
+    delta: float
+    """slope - slope_prev."""
+
+
+def slip_events(
+    windows: SlopeWindows,
+    threshold: float,
+    finger: str,
+    channel: str,
+    window_s: float,
+) -> list[SlipEvent]:
+    """Slip wherever consecutive windows k-1, k (both present, finite slopes) differ by more
+    than ``threshold`` in slope. A gap (an empty window) breaks the chain: no comparison."""
+    w = window_ns(window_s)
+    if len(windows) < 2:
+        return []
+    s0, s1 = windows.slope[:-1], windows.slope[1:]
+    consecutive = (windows.start_ns[1:] - windows.start_ns[:-1]) == w
+    delta = s1 - s0
+    with np.errstate(invalid="ignore"):
+        hit = consecutive & np.isfinite(delta) & (np.abs(delta) > threshold)
+    out: list[SlipEvent] = []
+    for i in np.flatnonzero(hit):
+        j = int(i) + 1
+        start = int(windows.start_ns[j])
+        out.append(
+            SlipEvent(
+                finger=finger,
+                channel=channel,
+                stamp_ns=start + w,
+                window_start_ns=start,
+                slope_prev=float(s0[i]),
+                slope=float(s1[i]),
+                delta=float(delta[i]),
+            )
+        )
+    return out
+
+
+@dataclass
+class _Window:
+    k: int
+    t: list[Int64Array] = field(default_factory=list)
+    x: list[Float64Array] = field(default_factory=list)
+
+
+class SlipDetector:
+    """Online slip detector for one finger and one channel (same results as the offline pair).
+
+    Samples must arrive in time order across windows: a sample that falls in a window already
+    closed raises ValueError (within the open window any order is accepted).
+    """
+
+    def __init__(
+        self,
+        finger: str,
+        channel: str,
+        window_s: float,
+        threshold: float,
+        min_samples: int,
+        origin_ns: int,
+    ) -> None:
+        if min_samples < 2:
+            raise ValueError("min_samples must be at least 2 (a slope needs two points)")
+        self.finger = finger
+        self.channel = channel
+        self.window_s = window_s
+        self.threshold = threshold
+        self.min_samples = min_samples
+        self.origin_ns = int(origin_ns)
+        self._w = window_ns(window_s)
+        self._open: _Window | None = None
+        self._prev_k: int | None = None
+        self._prev_slope = math.nan
+        self._last_slope: float | None = None
+        self._last_delta: float | None = None
+
+    @property
+    def last_slope(self) -> float | None:
+        """Slope of the most recently closed window (NaN if it had too few samples)."""
+        return self._last_slope
+
+    @property
+    def last_delta(self) -> float | None:
+        """Slope change at the most recent comparison of consecutive windows."""
+        return self._last_delta
+
+    def push(self, t_ns: npt.ArrayLike, x: npt.ArrayLike) -> list[SlipEvent]:
+        """Add samples; returns the slip events of every window these samples closed."""
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        xv = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        if t.shape != xv.shape:
+            raise ValueError(f"t_ns and x differ in length: {t.shape[0]} vs {xv.shape[0]}")
+        if t.shape[0] == 0:
+            return []
+        k = np.floor_divide(t - np.int64(self.origin_ns), np.int64(self._w))
+        events: list[SlipEvent] = []
+        # Split into runs of equal window index (samples are time-ordered, so runs are windows).
+        cuts = np.flatnonzero(np.diff(k)) + 1
+        for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, k.shape[0]], strict=True):
+            kk = int(k[lo])
+            if self._open is not None and kk < self._open.k:
+                raise ValueError(
+                    f"{self.finger}/{self.channel}: sample at {int(t[lo])} ns falls in a window "
+                    "that is already closed (samples must be time-ordered)"
+                )
+            if self._open is not None and kk > self._open.k:
+                events.extend(self._close())
+            if self._open is None:
+                self._open = _Window(kk)
+            self._open.t.append(t[lo:hi])
+            self._open.x.append(xv[lo:hi])
+        return events
+
+    def flush(self) -> list[SlipEvent]:
+        """Close the open window now (end of a series); returns its slip events."""
+        return self._close() if self._open is not None else []
+
+    def _close(self) -> list[SlipEvent]:
+        win = self._open
+        assert win is not None
+        self._open = None
+        t = np.concatenate(win.t)
+        xv = np.concatenate(win.x)
+        sw = window_slopes(t, xv, self.window_s, self.min_samples, self.origin_ns)
+        slope = float(sw.slope[0])
+        events: list[SlipEvent] = []
+        if self._prev_k is not None and win.k == self._prev_k + 1:
+            delta = slope - self._prev_slope
+            if math.isfinite(delta):
+                self._last_delta = delta
+                if abs(delta) > self.threshold:
+                    start = int(sw.start_ns[0])
+                    events.append(
+                        SlipEvent(
+                            finger=self.finger,
+                            channel=self.channel,
+                            stamp_ns=start + self._w,
+                            window_start_ns=start,
+                            slope_prev=self._prev_slope,
+                            slope=slope,
+                            delta=delta,
+                        )
+                    )
+        self._prev_k = win.k
+        self._prev_slope = slope
+        self._last_slope = slope
+        return events
