@@ -54,7 +54,7 @@ class Recorder(Protocol):
 class ForceConverter(Protocol):
     """Counts -> newtons for FSR frames (graspctl.calibration's FsrCalibration)."""
 
-    def forces(self, frame: FsrFrame) -> FsrForces: ...
+    def convert(self, frame: FsrFrame) -> FsrForces: ...
 
 
 class Display(Protocol):
@@ -171,7 +171,7 @@ def run_trial(
             arm = rig.arm.read_arm()
             recorder.biotac(frames)
             for f in fsr_frames:
-                last_forces = converter.forces(f)
+                last_forces = converter.convert(f)
                 recorder.fsr(f, last_forces)
             recorder.joints(joints)
             recorder.arm(arm)

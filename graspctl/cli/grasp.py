@@ -15,6 +15,7 @@ import typer
 from rich.console import Console
 
 from graspctl.cli.common import guarded
+
 # Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
 _EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
 

@@ -1,0 +1,389 @@
+"""`graspctl calibrate-fsr` and `graspctl tare`: thin commands over graspctl.calibration."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from graspctl.calibration.fit import PadFit
+from graspctl.calibration.procedure import (
+    FsrCalibrationRun,
+    PadGuide,
+    PadProgress,
+    PadSeries,
+    PressPlan,
+    calibrate_fsr,
+    tare,
+)
+from graspctl.calibration.sim_press import MAX_PRESS_FORCE_N, PressProfile, SimPress
+from graspctl.calibration.store import (
+    build_fsr_file,
+    build_tare_file,
+    read_previous_tare,
+    sim_rig_identity,
+    write_fsr_calibration,
+    write_tare,
+)
+from graspctl.cli.common import guarded
+from graspctl.errors import CalibrationError, GraspctlError, RigError
+from graspctl.frames import FINGERS
+from graspctl.rig.base import FsrPads, ReferenceForce, RigClock, TactileSensors
+
+
+def register(app: typer.Typer) -> None:
+    app.command(
+        "calibrate-fsr",
+        help=(
+            "Calibrate the FSR pads against a reference force, pad by pad: fit a straight line "
+            "in counts (the paper), a line in conductance and a power law, choose by held-out "
+            "error, write <out>/fsr.yaml (the old one is kept as fsr.previous.yaml). Default: "
+            "the simulated press, with the simulated hand's pads for --seed. --port: the "
+            "fsr_stream Arduino (and its HX711, or --gauge)."
+        ),
+    )(calibrate_fsr_cmd)
+    app.command(
+        "tare",
+        help=(
+            "Tare the BioTac fingertips: mean of the profile's tare.samples readings per channel, "
+            "refused if a finger is touching or a sensor is absent; writes <out>/biotac_tare.yaml "
+            "and warns on drift against the previous tare. Default: the simulated rig."
+        ),
+    )(tare_cmd)
+
+
+# ----------------------------------------------------------------------------- helpers ---
+
+
+def parse_pads(text: str | None) -> tuple[str, ...]:
+    if not text:
+        return FINGERS
+    pads = tuple(p.strip().lower() for p in text.split(",") if p.strip())
+    for p in pads:
+        if p not in FINGERS:
+            raise CalibrationError(f"--pads: unknown pad {p!r}; use: {', '.join(FINGERS)}")
+    if len(set(pads)) != len(pads):
+        raise CalibrationError(f"--pads: a pad is named twice in {text!r}")
+    return pads
+
+
+def check_writable(out: Path) -> None:
+    """Fail before a run, not after it, if the output folder cannot be written."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise CalibrationError(f"--out {out}: cannot write there: {e.strerror or e}") from None
+
+
+def save_series(path: Path, series: dict[str, PadSeries]) -> Path | None:
+    if not series:
+        return None
+    arrays: dict[str, Any] = {}
+    for pad, s in series.items():
+        arrays[f"{pad}_stamps_ns"] = s.stamps_ns
+        arrays[f"{pad}_counts"] = s.counts
+        arrays[f"{pad}_force_n"] = s.force_n
+        arrays[f"{pad}_reference_stamps_ns"] = s.reference_stamps_ns
+        arrays[f"{pad}_reference_force_n"] = s.reference_force_n
+    try:
+        np.savez_compressed(path, **arrays)
+    except OSError:
+        return None
+    return path
+
+
+class OperatorGuide:
+    """Prompts the operator pad by pad; with ``yes`` it only prints the instruction."""
+
+    def __init__(self, console: Console, yes: bool) -> None:
+        self.console = console
+        self.yes = yes
+
+    def begin(self, pad: str, instruction: str) -> None:
+        self.console.print(f"[bold]{instruction}[/bold]")
+        if not self.yes:
+            typer.prompt("Enter when ready", default="", show_default=False)
+
+    def rejected(self, pad: str, reason: str) -> bool:
+        self.console.print(f"[red]{reason}[/red]")
+        if self.yes:
+            return False
+        return typer.confirm(f"Press pad {pad.upper()} again?", default=True)
+
+
+class LiveLine:
+    """At most 10 refreshes a second (DESIGN.md: a rich frame costs ~8 ms)."""
+
+    def __init__(self, console: Console, quiet: bool) -> None:
+        self.console = console
+        self.quiet = quiet
+        self._last = 0.0
+        self._status: Any = None
+
+    @contextlib.contextmanager
+    def running(self) -> Iterator[LiveLine]:
+        if self.quiet or not self.console.is_terminal:
+            yield self
+            return
+        with self.console.status("starting") as status:
+            self._status = status
+            yield self
+        self._status = None
+
+    def __call__(self, p: PadProgress) -> None:
+        if p.phase in ("done", "rejected"):
+            if not self.quiet:
+                mark = "ok" if p.phase == "done" else "rejected"
+                self.console.print(f"  {p.pad}: {mark}: {p.message} ({p.n_fsr} samples)")
+            return
+        if self._status is None:
+            return
+        now = time.monotonic()
+        if now - self._last < 0.1:
+            return
+        self._last = now
+        text = (
+            f"{p.pad.upper()} {p.phase}: force {p.force_n:6.2f} N  counts {p.counts:4d}  "
+            f"peak {p.peak_n:5.1f} N  {p.n_fsr} samples {p.message}"
+        )
+        self._status.update(text)
+
+
+def fit_table(fits: dict[str, PadFit]) -> Table:
+    t = Table(title="FSR calibration (error in newtons against the reference)")
+    for col in ("pad", "model", "R2", "RMSE N", "max err N", "held-out RMSE N"):
+        t.add_column(col, justify="right" if col not in ("pad", "model") else "left")
+    for pad, fit in fits.items():
+        for kind, mf in fit.fits.items():
+            q = mf.quality
+            chosen = kind == fit.chosen
+            t.add_row(
+                pad if chosen else "",
+                f"{kind} *" if chosen else kind,
+                f"{q.r2:.4f}",
+                f"{q.rmse_n:.3f}",
+                f"{q.max_error_n:.2f}",
+                f"{q.heldout_rmse_n:.3f}",
+            )
+    return t
+
+
+# ------------------------------------------------------------------------ calibrate-fsr ---
+
+
+@guarded
+def calibrate_fsr_cmd(
+    port: Annotated[
+        str | None,
+        typer.Option(help="fsr_stream Arduino: a pyserial URL (/dev/ttyUSB0, socket://...)."),
+    ] = None,
+    gauge: Annotated[
+        str | None,
+        typer.Option(help="Reference from a Mark-10 style force gauge at this URL, not the HX711."),
+    ] = None,
+    baud: Annotated[int, typer.Option(help="Arduino baud rate.")] = 1_000_000,
+    gauge_baud: Annotated[int, typer.Option(help="Force gauge baud rate.")] = 115_200,
+    loadcell_counts_per_n: Annotated[
+        float, typer.Option(help="HX711 counts per newton of your load cell (its calibration).")
+    ] = 43_781.5,
+    max_force: Annotated[
+        float,
+        typer.Option(help=f"Press up to this force, N (the paper: 50; max {MAX_PRESS_FORCE_N:g})."),
+    ] = 20.0,
+    pads: Annotated[
+        str | None, typer.Option(help="Pads to calibrate, e.g. ff,mf (default all).")
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Calibration folder.")] = Path("calibration"),
+    seed: Annotated[
+        int, typer.Option(help="Simulated press: the seed of the simulated hand's pads.")
+    ] = 0,
+    rig_name: Annotated[str, typer.Option("--rig", help="Rig name recorded in the file.")] = "sim",
+    ramp_s: Annotated[
+        float, typer.Option(help="Simulated press: seconds for each ramp (up, and down).")
+    ] = 4.0,
+    yes: Annotated[bool, typer.Option("--yes", "-y", help="No prompts.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No live display.")] = False,
+) -> None:
+    console = Console()
+    pad_names = parse_pads(pads)
+    if not 0 < max_force <= MAX_PRESS_FORCE_N:
+        raise CalibrationError(
+            f"--max-force {max_force:g}: use a force in (0, {MAX_PRESS_FORCE_N:g}] N"
+        )
+    if not 0.2 <= ramp_s <= 120:
+        raise CalibrationError(f"--ramp-s {ramp_s:g}: use 0.2 to 120 s")
+    if gauge is not None and port is None:
+        raise CalibrationError("--gauge needs --port: the simulated press has its own load cell")
+    check_writable(out)
+    plan = PressPlan(max_force_n=max_force)
+    partial: dict[str, PadSeries] = {}
+    live = LiveLine(console, quiet)
+
+    fsr: FsrPads
+    reference: ReferenceForce
+    clock: RigClock
+    guide: PadGuide
+    with contextlib.ExitStack() as stack:
+        if port is None:
+            press = SimPress(
+                pad_names,
+                seed=seed,
+                max_force_n=max_force,
+                profile=PressProfile(ramp_up_s=ramp_s, ramp_down_s=ramp_s),
+            )
+            stack.enter_context(press)
+            fsr, reference, clock, guide = press, press, press, press
+            rig_id = sim_rig_identity(rig_name, seed)
+            ref_id = "sim press, HX711 load cell 80 Hz"
+        else:
+            from graspctl.rig.serial import ArduinoFsrRig, HostClock, SerialForceGauge
+
+            host = HostClock()
+            arduino = ArduinoFsrRig(
+                port, baud=baud, clock=host, loadcell_counts_per_n=loadcell_counts_per_n
+            )
+            stack.enter_context(arduino)
+            fsr, clock = arduino, host
+            guide = OperatorGuide(console, yes)
+            rig_id = f"{rig_name} (arduino {port})"
+            if gauge is None:
+                reference = arduino
+                ref_id = f"HX711 on {port}, {loadcell_counts_per_n:g} counts/N"
+            else:
+                g = SerialForceGauge(gauge, baud=gauge_baud, clock=host)
+                stack.enter_context(g)
+                reference = g
+                ref_id = f"force gauge at {gauge}"
+        try:
+            with live.running():
+                run = calibrate_fsr(
+                    fsr,
+                    reference,
+                    clock,
+                    pad_names=pad_names,
+                    guide=guide,
+                    plan=plan,
+                    on_progress=live,
+                    partial=partial,
+                )
+        except GraspctlError as e:
+            kept = save_series(out / "fsr_series.partial.npz", partial)
+            where = f"; samples so far kept in {kept}" if kept else ""
+            raise type(e)(f"{e}{where}") from None
+
+    _report_run(console, run, out, rig_id, ref_id)
+
+
+def _report_run(
+    console: Console, run: FsrCalibrationRun, out: Path, rig_id: str, ref_id: str
+) -> None:
+    console.print(fit_table(run.fits))
+    for pad, fit in run.fits.items():
+        lo, hi = fit.valid_force_n
+        clo, chi = fit.valid_counts
+        console.print(
+            f"{pad}: {fit.chosen}, valid {lo:.2f}-{hi:.1f} N ({clo}-{chi} counts), "
+            f"{fit.n_samples} samples"
+        )
+    for w in run.warnings:
+        console.print(f"[yellow]warning: {w}[/yellow]")
+    data = build_fsr_file(run, rig=rig_id, reference=ref_id)
+    result = write_fsr_calibration(data, out)
+    save_series(out / "fsr_series.npz", run.series)
+    console.print(f"wrote {result.path}")
+    if result.previous is not None:
+        console.print(f"previous file kept as {result.previous}")
+    for line in result.changes:
+        console.print(f"  change: {line}")
+
+
+# -------------------------------------------------------------------------------- tare ---
+
+
+@contextlib.contextmanager
+def open_tactile(
+    rig_name: str, seed: int, absent: tuple[str, ...] = ()
+) -> Iterator[tuple[TactileSensors, RigClock, str]]:
+    """The fingertip sensors and clock of rig ``rig_name``, connected, for a tare.
+
+    ``sim``: the simulated rig (hand in its pre-grasp pose, nothing touching). Other backends are
+    not part of this build yet.
+    """
+    from graspctl.profiles import load_object, load_rig
+
+    profile = load_rig(rig_name)
+    if profile.backend != "sim":
+        raise RigError(
+            f"rig {profile.name!r}: tare on backend {profile.backend!r} needs the Shadow ROS "
+            "bridge, which this build does not include yet"
+        )
+    try:
+        from graspctl.rig.sim import SimRig  # type: ignore[attr-defined]
+    except ImportError as e:
+        raise RigError(f"the simulated rig is not available: {e}") from None
+    rig = SimRig(profile, load_object("bottle"), seed=seed, absent=absent)
+    rig.connect()
+    try:
+        yield rig.tactile, rig.clock, f"{profile.name} (sim seed {seed})"
+    finally:
+        rig.close()
+
+
+@guarded
+def tare_cmd(
+    rig_name: Annotated[str, typer.Option("--rig", help="Rig profile (default: sim).")] = "sim",
+    seed: Annotated[int, typer.Option(help="Simulator seed.")] = 0,
+    out: Annotated[Path, typer.Option(help="Calibration folder.")] = Path("calibration"),
+    samples: Annotated[
+        int | None, typer.Option(help="Readings per channel (default: the profile's tare.samples).")
+    ] = None,
+    absent: Annotated[
+        str | None,
+        typer.Option(help="Simulator fault injection: fingers whose BioTac reads as absent."),
+    ] = None,
+) -> None:
+    import dataclasses
+
+    from graspctl.profiles import load_rig
+
+    console = Console()
+    params = load_rig(rig_name).control.tare
+    if samples is not None:
+        if not 5 <= samples <= 10_000:
+            raise CalibrationError(f"--samples {samples}: use 5 to 10000")
+        params = dataclasses.replace(params, samples=samples)
+    check_writable(out)
+    previous = read_previous_tare(out)
+    gone = tuple(f.strip() for f in absent.split(",") if f.strip()) if absent else ()
+    with open_tactile(rig_name, seed, gone) as (tactile, clock, rig_id):
+        result = tare(tactile, clock, params, previous=previous)
+    t = Table(title=f"BioTac tare ({params.samples} readings per channel)")
+    for col in ("finger", "PDC mean", "PDC std", "electrodes mean (min-max)", "TDC mean"):
+        t.add_column(col)
+    for f, b in result.baseline.items():
+        t.add_row(
+            f,
+            f"{b.pdc_mean:.1f}",
+            f"{b.pdc_std:.2f}",
+            f"{np.min(b.electrodes_mean):.0f}-{np.max(b.electrodes_mean):.0f}",
+            f"{b.tdc_mean:.0f}",
+        )
+    console.print(t)
+    for w in result.warnings:
+        console.print(f"[yellow]warning: {w}[/yellow]")
+    written = write_tare(build_tare_file(result.baseline, rig=rig_id, samples=params.samples), out)
+    console.print(f"wrote {written.path}")
+    if written.previous is not None:
+        console.print(f"previous tare kept as {written.previous}")

@@ -1,0 +1,205 @@
+"""Calibration files (round trip, keep previous, errors) and the tare procedure (fake sensors)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from graspctl.calibration.procedure import PressPlan, calibrate_fsr, tare
+from graspctl.calibration.sim_press import PressProfile, SimPress
+from graspctl.calibration.store import (
+    FSR_FILE,
+    build_fsr_file,
+    build_tare_file,
+    ensure_sim_calibration,
+    load_fsr_calibration,
+    load_tare,
+    read_previous_tare,
+    write_fsr_calibration,
+    write_tare,
+)
+from graspctl.errors import CalibrationError, ProfileError, RigError, SensorAbsentError
+from graspctl.frames import FINGERS, SHADOW_ABSENT_PDC, BioTacFrame, FsrFrame
+from graspctl.profiles import TareParams, load_rig
+
+FAST = PressProfile(rest_s=0.5, ramp_up_s=1.5, hold_s=0.2, ramp_down_s=1.5)
+
+
+def _run(pads: tuple[str, ...], seed: int = 0):  # type: ignore[no-untyped-def]
+    press = SimPress(pads, seed=seed, profile=FAST)
+    with press:
+        return calibrate_fsr(press, press, press, guide=press, plan=PressPlan())
+
+
+@pytest.fixture(scope="module")
+def run_ff_mf():  # type: ignore[no-untyped-def]
+    return _run(("ff", "mf"))
+
+
+def test_round_trip_and_to_newtons(tmp_path: Path, run_ff_mf) -> None:  # type: ignore[no-untyped-def]
+    data = build_fsr_file(run_ff_mf, rig="sim (sim seed 0)", reference="press")
+    res = write_fsr_calibration(data, tmp_path)
+    assert res.path == tmp_path / FSR_FILE and res.previous is None
+    cal = load_fsr_calibration(tmp_path)
+    assert cal.pads == ("ff", "mf") and len(cal.digest) == 64
+    pc = cal.data.pads["ff"]
+    assert pc.model == run_ff_mf.fits["ff"].chosen
+    assert pc.n_samples == run_ff_mf.fits["ff"].n_samples
+    assert set(pc.quality) == {"linear_counts", "linear_conductance", "power_law"}
+    # Mapping in, mapping out; array in, array out; both equal the fitted model.
+    m = run_ff_mf.fits["ff"].best.model
+    forces = cal.to_newtons({"ff": 700, "mf": 0})
+    assert forces["ff"] == pytest.approx(float(m.predict(700)))
+    assert forces["mf"] == 0.0
+    arr = cal.to_newtons(np.array([[700, 700], [900, 900]]))
+    assert arr.shape == (2, 2) and arr[0, 0] == pytest.approx(forces["ff"])
+    f = cal.convert(FsrFrame(stamp_ns=5, counts={"ff": 800, "mf": 800}))
+    assert f.stamp_ns == 5 and f.force_n["ff"] > 1.0
+    with pytest.raises(CalibrationError, match="no calibration for pad 'th'"):
+        cal.to_newtons({"th": 500})
+
+
+def test_keeps_previous_and_merges_same_rig(tmp_path: Path, run_ff_mf) -> None:  # type: ignore[no-untyped-def]
+    write_fsr_calibration(build_fsr_file(run_ff_mf, rig="r1", reference="x"), tmp_path)
+    again = _run(("ff",), seed=0)
+    res = write_fsr_calibration(build_fsr_file(again, rig="r1", reference="x"), tmp_path)
+    assert res.previous == tmp_path / "fsr.previous.yaml" and res.previous.exists()
+    assert any(line.startswith("ff:") for line in res.changes)
+    assert any("carried over" in line and "mf" in line for line in res.changes)
+    assert load_fsr_calibration(tmp_path).pads == ("ff", "mf")
+    # Another rig's file is not merged into.
+    res = write_fsr_calibration(build_fsr_file(again, rig="r2", reference="x"), tmp_path)
+    assert load_fsr_calibration(tmp_path).pads == ("ff",)
+    assert any("rig changed" in line for line in res.changes)
+
+
+def test_load_errors_name_file_and_field(tmp_path: Path, run_ff_mf) -> None:  # type: ignore[no-untyped-def]
+    write_fsr_calibration(build_fsr_file(run_ff_mf, rig="r", reference="x"), tmp_path)
+    p = tmp_path / FSR_FILE
+    d = yaml.safe_load(p.read_text())
+    d["pads"]["ff"]["model"] = "cubic"
+    p.write_text(yaml.safe_dump(d))
+    with pytest.raises(ProfileError, match=r"fsr.yaml: pads.ff.model: 'cubic' is not allowed"):
+        load_fsr_calibration(p)
+    d["pads"]["ff"]["model"] = "power_law"
+    d["pads"]["ff"]["coefficients"] = [1.0]
+    p.write_text(yaml.safe_dump(d))
+    with pytest.raises(ProfileError, match="pads.ff.coefficients: model power_law needs 2"):
+        load_fsr_calibration(p)
+    with pytest.raises(ProfileError, match="file not found"):
+        load_fsr_calibration(tmp_path / "nope.yaml")
+
+
+def test_unwritable_folder_is_one_line(tmp_path: Path, run_ff_mf) -> None:  # type: ignore[no-untyped-def]
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(CalibrationError, match="cannot write"):
+        write_fsr_calibration(build_fsr_file(run_ff_mf, rig="r", reference="x"), blocker / "sub")
+
+
+def test_ensure_sim_calibration_makes_then_reuses(tmp_path: Path) -> None:
+    rig = load_rig("sim")
+    p = ensure_sim_calibration(tmp_path, rig, 5)
+    assert p == tmp_path / "sim" / "seed-5" / FSR_FILE
+    assert load_fsr_calibration(p).pads == FINGERS
+    mtime = p.stat().st_mtime_ns
+    assert ensure_sim_calibration(tmp_path, rig, 5) == p and p.stat().st_mtime_ns == mtime
+
+
+# ------------------------------------------------------------------------------- tare ---
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 0
+
+    def now_ns(self) -> int:
+        return self.t
+
+    def wait_until(self, t_ns: int) -> None:
+        self.t = max(self.t, t_ns)
+
+
+class FakeTactile:
+    """100 Hz BioTac frames; ``pressed`` fingers read high PDC, ``shaky`` ones jitter, ``absent``
+    ones report Shadow's -9784."""
+
+    def __init__(
+        self, clock: FakeClock, *, pressed=(), shaky=(), absent=(), pdc=2540.0, silent=False
+    ):  # type: ignore[no-untyped-def]
+        self.clock, self.pressed, self.shaky, self.absent = clock, pressed, shaky, absent
+        self.pdc, self.silent = pdc, silent
+        self.last = 0
+        self.rng = np.random.default_rng(0)
+
+    @property
+    def fingers(self) -> tuple[str, ...]:
+        return FINGERS
+
+    def read_biotac(self) -> list[BioTacFrame]:
+        out = []
+        while not self.silent and self.last + 10_000_000 <= self.clock.t:
+            self.last += 10_000_000
+            for f in FINGERS:
+                pdc = self.pdc + self.rng.normal(0, 2)
+                if f in self.pressed:
+                    pdc += 300
+                if f in self.shaky:
+                    pdc += self.rng.normal(0, 80)
+                out.append(
+                    BioTacFrame(
+                        finger=f,
+                        stamp_ns=self.last,
+                        pdc=SHADOW_ABSENT_PDC if f in self.absent else int(pdc),
+                        tdc=2500,
+                        tac=2000,
+                        electrodes=np.full(24, 3000, dtype=np.int32),
+                        pac=np.full(20, 2048, dtype=np.int32),
+                        pac_start_ns=self.last,
+                        pac_rate_hz=2000.0,
+                    )
+                )
+        return out
+
+
+def test_tare_ok_and_round_trip(tmp_path: Path) -> None:
+    clock = FakeClock()
+    res = tare(FakeTactile(clock), clock, TareParams())
+    assert set(res.baseline) == set(FINGERS) and res.warnings == ()
+    b = res.baseline["ff"]
+    assert b.n == 50 and b.pdc_mean == pytest.approx(2540, abs=2)
+    write_tare(build_tare_file(res.baseline, rig="fake", samples=50), tmp_path)
+    back = load_tare(tmp_path)
+    assert back["th"].pdc_mean == pytest.approx(res.baseline["th"].pdc_mean)
+    # A second tare after drift warns, against the previous file.
+    clock2 = FakeClock()
+    res2 = tare(
+        FakeTactile(clock2, pdc=2570.0), clock2, TareParams(), previous=read_previous_tare(tmp_path)
+    )
+    assert len(res2.warnings) == 5 and "drifted" in res2.warnings[0]
+    w = write_tare(build_tare_file(res2.baseline, rig="fake", samples=50), tmp_path)
+    assert w.previous is not None and w.previous.exists()
+
+
+def test_tare_refuses_contact() -> None:
+    clock = FakeClock()
+    with pytest.raises(CalibrationError, match=r"tare refused: BioTac mf: PDC baseline"):
+        tare(FakeTactile(clock, pressed=("mf",)), clock, TareParams())
+    clock = FakeClock()
+    with pytest.raises(CalibrationError, match=r"BioTac rf: PDC spread"):
+        tare(FakeTactile(clock, shaky=("rf",)), clock, TareParams())
+
+
+def test_tare_refuses_absent_sensor() -> None:
+    clock = FakeClock()
+    with pytest.raises(SensorAbsentError, match="BioTac lf is absent"):
+        tare(FakeTactile(clock, absent=("lf",)), clock, TareParams())
+
+
+def test_tare_times_out_without_frames() -> None:
+    clock = FakeClock()
+    with pytest.raises(RigError, match="too few BioTac frames"):
+        tare(FakeTactile(clock, silent=True), clock, TareParams(), timeout_s=0.5)
