@@ -1,0 +1,77 @@
+"""`graspctl render`: PNG frames of a simulated trial, rendered offscreen, to look at the grasp."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from graspctl.cli.common import guarded
+
+
+def register(app: typer.Typer) -> None:
+    app.command(
+        "render",
+        help=(
+            "Render PNG frames of a simulated trial (the scripted grasp-lift-hold of the "
+            "simulator's own tests) at the given simulated times, offscreen. Needs EGL or OSMesa "
+            "(Debian/Ubuntu: libegl1 + libegl-mesa0, or libosmesa6); MUJOCO_GL picks one."
+        ),
+    )(render_cmd)
+
+
+def _parse_times(text: str) -> list[float]:
+    from graspctl.errors import ProfileError
+
+    try:
+        times = sorted(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ProfileError("--times", None, f"{text!r}: give seconds separated by commas") from None
+    if not times or times[0] < 0:
+        raise ProfileError("--times", None, "give one or more times >= 0, e.g. 0,2,5")
+    return times
+
+
+@guarded
+def render_cmd(
+    object_name: Annotated[str, typer.Option("--object", "-o", help="Object profile.")] = "bottle",
+    seed: Annotated[int, typer.Option(help="Simulator seed (placement, yaw, mass, noise).")] = 0,
+    out: Annotated[Path, typer.Option("--out", help="Folder for the PNG files.")] = Path("frames"),
+    times: Annotated[
+        str, typer.Option(help="Simulated times (s) to render, comma-separated.")
+    ] = "0,2,5,9",
+    camera: Annotated[
+        str, typer.Option(help="Cameras, comma-separated: side, front, top.")
+    ] = "side",
+    rig_name: Annotated[str, typer.Option("--rig", help="Rig profile (a sim backend).")] = "sim",
+    width: Annotated[int, typer.Option(min=32, max=1920)] = 640,
+    height: Annotated[int, typer.Option(min=32, max=1080)] = 480,
+) -> None:
+    from graspctl.errors import RigError
+    from graspctl.profiles import load_object, load_rig
+    from graspctl.rig.sim import SimRig
+    from graspctl.rig.sim.render import FrameGrabber
+    from graspctl.rig.sim.scripted import ScriptParams, run_scripted
+
+    rig_p = load_rig(rig_name)
+    if rig_p.backend != "sim":
+        raise RigError(f"rig {rig_p.name!r} is not simulated: render needs the sim backend")
+    obj = load_object(object_name)
+    ts = _parse_times(times)
+    cams = [c.strip() for c in camera.split(",") if c.strip()]
+    rig = SimRig(rig_p, obj, seed=seed)
+    with rig:
+        names = {rig.physics[0].camera(i).name for i in range(rig.physics[0].ncam)}
+        bad = [c for c in cams if c not in names]
+        if bad:
+            raise RigError(f"unknown camera {bad[0]!r}; use: {', '.join(sorted(names))}")
+        prefix = f"{obj.name}_s{seed}"
+        with FrameGrabber(rig, ts, out, cams, prefix, width, height) as grab:
+            params = ScriptParams()
+            try:
+                run_scripted(rig, params, keep_frames=False, stop_after_s=ts[-1] + 1e-3)
+            finally:
+                grab.finish()
+        for p in grab.written:
+            typer.echo(str(p))
