@@ -231,6 +231,7 @@ def run_trial(
             last_truth = t
     ctrl_outcome = out.state.outcome
     outcome, source, why = _verdict(ctrl_outcome, last_truth, verdict)
+    why = why or out.state.reason or ""
     if out.state.phase != last_phase and out.state.phase is not None:
         phases.append((out.state.phase.value, (clock.now_ns() - t0) / 1e9))
     return TrialResult(

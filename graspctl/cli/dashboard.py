@@ -63,6 +63,9 @@ class TrialDashboard:
         if self._live is not None:
             self._live.refresh()
             self._live.__exit__(None, None, None)
+            if not self._console.is_terminal:
+                # Off a terminal rich prints only the last frame, without a final newline.
+                self._console.print()
 
     def update(self, output: ControlOutput, extra: Mapping[str, Any]) -> None:
         # Cheap on purpose: called every control tick.

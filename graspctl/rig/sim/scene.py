@@ -384,10 +384,12 @@ def _actuators_xml(rig: RigProfile) -> str:
                 f'forcerange="{-t:.4g} {t:.4g}" forcelimited="true"/>'
             )
     # Arm: x/y hold, z lift by an integrated-velocity servo (reference clamps at actrange).
-    lines.append('<position name="arm_x" joint="arm_x" kp="4000" forcerange="-300 300"/>')
-    lines.append('<position name="arm_y" joint="arm_y" kp="4000" forcerange="-300 300"/>')
+    # kp 40 kN/m: a held 0.5 kg object sags the lift ~0.1 mm, as stiff as a UR-10's position
+    # loop needs to be for the controller's 1 mm arrival tolerance (4 kN/m sagged > 1 mm).
+    lines.append('<position name="arm_x" joint="arm_x" kp="40000" forcerange="-300 300"/>')
+    lines.append('<position name="arm_y" joint="arm_y" kp="40000" forcerange="-300 300"/>')
     lines.append(
-        '<intvelocity name="arm_z" joint="arm_z" kp="4000" actrange="-0.5 0.5" '
+        '<intvelocity name="arm_z" joint="arm_z" kp="40000" actrange="-0.5 0.5" '
         'forcerange="-300 300" ctrlrange="-0.5 0.5"/>'
     )
     return "\n    ".join(lines)
@@ -467,9 +469,9 @@ def build_mjcf(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> str
     <camera name="front" pos="0.45 -0.12 0.25" xyaxes="0.2 1 0 -0.35 0.07 1" fovy="45"/>
     <camera name="top" pos="0.0 -0.05 0.55" xyaxes="1 0 0 0 1 0" fovy="45"/>
     <body name="arm" pos="{_f(placement.palm_pos_m)}" gravcomp="1">
-      <joint name="arm_x" type="slide" axis="1 0 0" damping="120" range="-0.2 0.2"/>
-      <joint name="arm_y" type="slide" axis="0 1 0" damping="120" range="-0.2 0.2"/>
-      <joint name="arm_z" type="slide" axis="0 0 1" damping="120" range="-0.3 0.5"/>
+      <joint name="arm_x" type="slide" axis="1 0 0" damping="500" range="-0.2 0.2"/>
+      <joint name="arm_y" type="slide" axis="0 1 0" damping="500" range="-0.2 0.2"/>
+      <joint name="arm_z" type="slide" axis="0 0 1" damping="500" range="-0.3 0.5"/>
       <inertial pos="0 0 0" mass="1.5" diaginertia="0.01 0.01 0.01"/>
       <body name="palm" quat="{_f(palm_quat)}" gravcomp="1">
         <geom name="palm" class="link" type="box" size="0.042 0.012 0.046" pos="0 0 0.043"
