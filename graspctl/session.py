@@ -134,7 +134,7 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
 
             metadata = {
                 "software_version": graspctl.__version__,
-                "rig_profile": profile_to_data(rig_profile),
+                "profile": profile_to_data(rig_profile),
                 "object_profile": profile_to_data(obj),
                 "object": obj.name,
                 "seed": setup.seed,

@@ -1,0 +1,3 @@
+from graspctl.cli import app
+
+app(prog_name="graspctl")

@@ -1,0 +1,300 @@
+"""One log in, one :class:`LogAnalysis` out: slopes, events, phases, replay, truth score, cue.
+
+What ``graspctl analyze`` runs. Reading is one pass over the log's chunks for every channel
+the analysis needs (:meth:`GraspctlLog.preload`); everything after is numpy on whole series.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from graspctl.analysis.material import SlopeRate, slope_rate
+from graspctl.analysis.params import LogParams, log_params
+from graspctl.analysis.phases import PhaseSummary, summarise
+from graspctl.analysis.replay import ReplayResult, replay_slip
+from graspctl.analysis.scoring import Score, score
+from graspctl.analysis.slopes import CHANNELS, FingerSlopes, channel_signal, finger_slopes
+from graspctl.control.tare import HandBaseline, TareBaseline, compute_baseline
+from graspctl.errors import RecordingError
+from graspctl.recording import schemas as S
+from graspctl.recording.reader import GraspctlLog, open_log
+
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class AnalyzeOptions:
+    channels: tuple[str, ...] = ("pdc",)
+    window_s: float | None = None  # None: the log's profile
+    threshold: float | None = None
+    min_samples: int | None = None
+    replay: bool = True
+    score: bool = True
+    slide_m: float = 0.002
+    speed_floor_mps: float = 0.002
+    tolerance_s: float = 0.2
+    keep_signals: bool = False  # keep the per-finger signals (for plots)
+
+
+@dataclass(frozen=True, eq=False)
+class LogAnalysis:
+    path: Path
+    object_label: str | None
+    truncated: bool
+    warnings: tuple[str, ...]
+    window_s: float
+    threshold: float
+    min_samples: int
+    origin_ns: int
+    span_ns: tuple[int, int]
+    slopes: dict[tuple[str, str], FingerSlopes]
+    phases: PhaseSummary
+    replay: ReplayResult | None
+    score: Score | None
+    slope_rates: dict[str, SlopeRate]
+    slope_rate_median: float
+    signals: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    duration_s: float = 0.0
+
+    @property
+    def verdict(self) -> str | None:
+        return self.phases.verdict
+
+    def slip_events(self) -> list[Any]:
+        out: list[Any] = []
+        for fs in self.slopes.values():
+            out.extend(
+                e for e in fs.events if self.span_ns[0] <= e.window_start_ns < self.span_ns[1]
+            )
+        return sorted(out, key=lambda e: (e.stamp_ns, e.finger))
+
+    def to_dict(self, windows: bool = False) -> dict[str, Any]:
+        sl: dict[str, Any] = {}
+        for (f, ch), fs in self.slopes.items():
+            w = fs.windows
+            fin = np.isfinite(w.slope)
+            d = {
+                "windows": len(w),
+                "fitted": int(fin.sum()),
+                "too_few_samples": fs.n_too_few,
+                "too_few_windows": [list(x) for x in fs.too_few_windows()[:50]],
+                "max_abs_slope": float(np.max(np.abs(w.slope[fin]))) if fin.any() else None,
+                "max_abs_delta": _nanmax_abs(fs.delta),
+                "events": [
+                    _event_dict(e)
+                    for e in fs.events
+                    if self.span_ns[0] <= e.window_start_ns < self.span_ns[1]
+                ],
+            }
+            if windows:
+                d["start_ns"] = w.start_ns.tolist()
+                d["n"] = w.n.tolist()
+                d["slope"] = [None if not math.isfinite(v) else v for v in w.slope.tolist()]
+            sl.setdefault(f, {})[ch] = d
+        return {
+            "path": str(self.path),
+            "object": self.object_label,
+            "verdict": self.verdict,
+            "truncated": self.truncated,
+            "warnings": list(self.warnings),
+            "duration_s": self.duration_s,
+            "window_s": self.window_s,
+            "threshold": self.threshold,
+            "min_samples": self.min_samples,
+            "origin_ns": self.origin_ns,
+            "detection_span_ns": list(self.span_ns),
+            "slopes": sl,
+            "n_slip_events": len(self.slip_events()),
+            "phases": self.phases.to_dict(),
+            "replay": self.replay.to_dict() if self.replay else None,
+            "score": self.score.to_dict() if self.score else None,
+            "slope_rate": {
+                "median_s_per_s2": _f(self.slope_rate_median),
+                "fingers": {
+                    f: {"median_s_per_s2": _f(r.median_rate), "pairs": r.n_pairs}
+                    for f, r in self.slope_rates.items()
+                },
+            },
+        }
+
+
+def _f(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
+def _nanmax_abs(a: np.ndarray) -> float | None:
+    a = a[np.isfinite(a)]
+    return float(np.max(np.abs(a))) if a.size else None
+
+
+def _event_dict(e: Any) -> dict[str, Any]:
+    return {
+        "finger": e.finger,
+        "channel": e.channel,
+        "stamp_ns": e.stamp_ns,
+        "window_start_ns": e.window_start_ns,
+        "slope_prev": e.slope_prev,
+        "slope": e.slope,
+        "delta": e.delta,
+    }
+
+
+def _baseline(log: GraspctlLog, p: LogParams, warnings: list[str]) -> HandBaseline:
+    bd = log.baseline()
+    if bd is not None:
+        try:
+            return HandBaseline.from_dict(bd)
+        except (KeyError, ValueError, TypeError) as e:
+            warnings.append(f"{log.path}: recorded tare baseline unreadable ({e}); re-tared")
+    # No recorded baseline (e.g. the trial crashed before tare): tare on the first frames,
+    # as the controller would have, and say so.
+    out: dict[str, TareBaseline] = {}
+    for f in log.biotac_fingers():
+        s = log.biotac(f)
+        n = min(p.tare.samples, len(s))
+        if n == 0:
+            continue
+        try:
+            out[f] = compute_baseline(list(s.frames(0, n)))
+        except Exception as e:  # noqa: BLE001 - an absent sensor: that finger is skipped
+            warnings.append(f"{log.path}: BioTac {f}: cannot tare ({e})")
+    if out:
+        warnings.append(
+            f"{log.path}: no tare baseline recorded; using the first {p.tare.samples} frames"
+        )
+    return HandBaseline(out)
+
+
+def analyze_log(path: Path | str, opts: AnalyzeOptions | None = None) -> LogAnalysis:
+    opts = opts or AnalyzeOptions()
+    for ch in opts.channels:
+        if ch not in CHANNELS:
+            raise RecordingError(f"unknown channel {ch!r}; use one of {', '.join(CHANNELS)}")
+    with open_log(path) as log:
+        return _analyze(log, opts)
+
+
+def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
+    warnings = list(log.warnings)
+    meta = log.metadata
+    p = log_params(meta, str(log.path))
+    warnings.extend(p.warnings)
+    sp = p.slip
+    window_s = opts.window_s if opts.window_s is not None else sp.window_s
+    threshold = opts.threshold if opts.threshold is not None else sp.threshold
+    min_samples = opts.min_samples if opts.min_samples is not None else sp.min_samples
+    fingers = log.biotac_fingers()
+    log.preload(
+        [S.biotac_topic(f) for f in fingers]
+        + [S.TOPIC_FSR, S.TOPIC_ARM_STATE, S.TOPIC_EVENTS, S.TOPIC_BASELINE, S.TOPIC_OUTCOME]
+        + ([S.TOPIC_TRUTH_CONTACTS, S.TOPIC_TRUTH_OBJECT, S.TOPIC_TRUTH_POSE] if opts.score else [])
+    )
+    events = log.events()
+    lift = next((e for e in events if e.kind == "phase" and e.detail.get("phase") == "lift"), None)
+    done = next((e for e in events if e.kind == "phase" and e.detail.get("phase") == "done"), None)
+    t0, t1 = log.time_range_ns
+    origin = lift.stamp_ns if lift is not None else 0
+    # Slip events are what the detector would report: from the lift start to the end of
+    # the trial (the controller only watches for slip in lift and hold). Without a lift
+    # phase (a partial or foreign log) the whole log is searched.
+    span = (origin, (done.stamp_ns + 1) if done is not None else t1 + 1) if lift else (t0, t1 + 1)
+    baseline = _baseline(log, p, warnings)
+    slopes: dict[tuple[str, str], FingerSlopes] = {}
+    signals: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
+    pdc_peaks: dict[str, float] = {}
+    rates: dict[str, SlopeRate] = {}
+    all_rates: list[np.ndarray] = []
+    for f in fingers:
+        if f not in baseline:
+            continue
+        s = log.biotac(f)
+        ok = s.pdc != -9784
+        if ok.any():
+            pdc_peaks[f] = float(s.pdc[ok].max() - baseline[f].pdc_mean)
+        for ch in opts.channels:
+            try:
+                t, x = channel_signal(s, baseline[f], ch, p.tare)
+            except ValueError as e:
+                warnings.append(f"{log.path}: {f}/{ch}: {e}")
+                continue
+            fs = finger_slopes(
+                t, x, finger=f, channel=ch, window_s=window_s, threshold=threshold,
+                min_samples=min_samples, origin_ns=origin,
+            )  # fmt: skip
+            slopes[(f, ch)] = fs
+            if opts.keep_signals:
+                signals[(f, ch)] = (t, x)
+            if ch == opts.channels[0] and ch != "pac_energy":
+                r, d = slope_rate(fs, t, x, p.wrap.tau_termination, span if lift else None)
+                rates[f] = r
+                all_rates.append(d)
+    fsr = log.fsr() if S.TOPIC_FSR in log.topics() else None
+    arm = log.arm() if S.TOPIC_ARM_STATE in log.topics() else None
+    truth = log.truth() if opts.score else None
+    truth_peaks = None
+    if truth is not None and truth.normal_force_n.size:
+        truth_peaks = {
+            f: float(np.nanmax(truth.normal_force_n[:, j])) for j, f in enumerate(truth.fingers)
+        }
+    phases = summarise(
+        events,
+        first_ns=t0,
+        last_ns=t1,
+        outcome=log.outcome,
+        fsr=fsr,
+        arm_t=arm.stamp_ns if arm else None,
+        arm_h=arm.height_m if arm else None,
+        pdc_peaks=pdc_peaks,
+        truth_peaks=truth_peaks,
+    )
+    rep = None
+    if opts.replay:
+        try:
+            rep = replay_slip(log, p)
+        except (ValueError, KeyError, TypeError) as e:
+            rep = ReplayResult(False, f"replay failed: {e}")
+    sc = None
+    if truth is not None:
+        recorded = [e.stamp_ns for e in events if e.kind == "slip"]
+        if recorded or not any(fs.events for fs in slopes.values()):
+            det = recorded
+        else:  # a log without recorded slip events: score the offline events
+            det = [e.stamp_ns for fs in slopes.values() for e in fs.events
+                   if span[0] <= e.window_start_ns < span[1]]  # fmt: skip
+        sc = score(
+            det, truth, arm, slide_m=opts.slide_m, speed_floor_mps=opts.speed_floor_mps,
+            tolerance_s=opts.tolerance_s,
+        )  # fmt: skip
+    med = np.concatenate(all_rates) if all_rates else np.zeros(0)
+    label = meta.get("object")
+    if isinstance(label, dict):
+        label = label.get("name")
+    return LogAnalysis(
+        path=log.path,
+        object_label=None if label is None else str(label),
+        truncated=log.truncated,
+        warnings=tuple(warnings),
+        window_s=window_s,
+        threshold=threshold,
+        min_samples=min_samples,
+        origin_ns=origin,
+        span_ns=span,
+        slopes=slopes,
+        phases=phases,
+        replay=rep,
+        score=sc,
+        slope_rates=rates,
+        slope_rate_median=float(np.median(med)) if med.size else float("nan"),
+        signals=signals,
+        duration_s=(t1 - t0) / NS,
+    )
+
+
+def analyze_logs(paths: Sequence[Path], opts: AnalyzeOptions | None = None) -> list[LogAnalysis]:
+    return [analyze_log(p, opts) for p in paths]

@@ -1,0 +1,207 @@
+"""Scoring the slip detector against the simulator's ground truth.
+
+True slip episodes come from the truth channels, two ways, merged:
+
+- *object slide*: the object's position relative to the hand (object height minus arm height)
+  changes by more than ``slide_m`` (default 2 mm) from where it was when the episode began;
+  an episode starts when the relative position starts moving (speed above ``speed_floor_mps``)
+  and ends when it stops, and counts only if its total slide reaches ``slide_m``;
+- *contact slide*: a fingertip's integrated slip speed exceeds ``slide_m`` within one run of
+  slip speed above the floor (per finger; episodes of all fingers are merged in time).
+
+The floor defaults to 2 mm/s: DESIGN.md 3b measured creep of 0.15-1.5 mm/s in held grasps,
+which any slip threshold must clear. Detections are the slip events (recorded by the trial,
+or computed offline). A true episode is *detected* if a slip event falls within
+[start - tolerance, end + tolerance]; an event matching no episode is a *false alarm*. The lead
+time before a drop is the drop time (object no longer held, after having been held) minus the
+first detection within the ``lead_window_s`` before it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from graspctl.recording.reader import ArmSeries, TruthSeries
+
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class Episode:
+    start_ns: int
+    end_ns: int
+    slide_m: float
+    source: str  # "object", "contact:<finger>", or merged "object+contact"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "start_ns": self.start_ns,
+            "end_ns": self.end_ns,
+            "slide_mm": self.slide_m * 1e3,
+            "source": self.source,
+        }
+
+
+@dataclass(frozen=True)
+class Score:
+    episodes: tuple[Episode, ...]
+    detections: int
+    detected: int
+    false_alarms: int
+    drop_ns: int | None
+    lead_time_s: float | None
+    first_detection_ns: tuple[int | None, ...] = ()  # per episode
+    settings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def recall(self) -> float | None:
+        return self.detected / len(self.episodes) if self.episodes else None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "episodes": [e.to_dict() for e in self.episodes],
+            "n_episodes": len(self.episodes),
+            "detections": self.detections,
+            "detected": self.detected,
+            "recall": self.recall,
+            "false_alarms": self.false_alarms,
+            "drop_ns": self.drop_ns,
+            "lead_time_s": self.lead_time_s,
+            "first_detection_ns": list(self.first_detection_ns),
+            "settings": dict(self.settings),
+        }
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[lo, hi) index runs where mask is True."""
+    if mask.size == 0:
+        return []
+    d = np.diff(np.r_[0, mask.astype(np.int8), 0])
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
+
+
+def relative_position(truth: TruthSeries, arm: ArmSeries | None) -> np.ndarray:
+    """Object height relative to the hand: object height minus arm height, at truth stamps."""
+    h = truth.object_height_m
+    if arm is None or len(arm.stamp_ns) == 0:
+        return h.copy()
+    a = np.interp(truth.object_stamp_ns, arm.stamp_ns, arm.height_m)
+    return h - a
+
+
+def true_episodes(
+    truth: TruthSeries,
+    arm: ArmSeries | None,
+    slide_m: float = 0.002,
+    speed_floor_mps: float = 0.002,
+    min_held_s: float = 0.0,
+) -> list[Episode]:
+    """True slip episodes (see the module docstring), merged where they overlap."""
+    eps: list[Episode] = []
+    # object relative to the hand, while held or in contact
+    t = truth.object_stamp_ns
+    if t.shape[0] >= 2:
+        rel = relative_position(truth, arm)
+        dt = np.diff(t) / NS
+        v = np.zeros_like(rel)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            v[1:] = np.abs(np.diff(rel)) / np.where(dt > 0, dt, np.nan)
+        v = np.nan_to_num(v)
+        moving = (v > speed_floor_mps) & (truth.object_in_contact | truth.object_held)
+        for lo, hi in _runs(moving):
+            a = max(lo - 1, 0)
+            slide = float(np.max(np.abs(rel[a:hi] - rel[a])))
+            if slide >= slide_m:
+                eps.append(Episode(int(t[a]), int(t[hi - 1]), slide, "object"))
+    # integrated fingertip slip speed
+    tc = truth.stamp_ns
+    if tc.shape[0] >= 2:
+        dtc = np.r_[0.0, np.diff(tc) / NS]
+        for j, f in enumerate(truth.fingers):
+            sp = np.nan_to_num(truth.slip_speed_mps[:, j])
+            for lo, hi in _runs(sp > speed_floor_mps):
+                dist = float(np.sum(sp[lo:hi] * dtc[lo:hi]))
+                if dist >= slide_m:
+                    eps.append(
+                        Episode(int(tc[max(lo - 1, 0)]), int(tc[hi - 1]), dist, f"contact:{f}")
+                    )
+    return merge(eps)
+
+
+def merge(eps: Sequence[Episode]) -> list[Episode]:
+    out: list[Episode] = []
+    for e in sorted(eps, key=lambda e: e.start_ns):
+        if out and e.start_ns <= out[-1].end_ns:
+            last = out[-1]
+            srcs = sorted(set(last.source.split("+")) | set(e.source.split("+")))
+            out[-1] = Episode(
+                last.start_ns,
+                max(last.end_ns, e.end_ns),
+                max(last.slide_m, e.slide_m),
+                "+".join(srcs),
+            )
+        else:
+            out.append(e)
+    return out
+
+
+def drop_time(truth: TruthSeries) -> int | None:
+    """First stamp the object is no longer held after having been held; None if never."""
+    held = truth.object_held
+    if not held.any():
+        return None
+    first = int(np.argmax(held))
+    after = np.flatnonzero(~held[first:])
+    return int(truth.object_stamp_ns[first + after[0]]) if after.size else None
+
+
+def score(
+    detections_ns: Sequence[int],
+    truth: TruthSeries,
+    arm: ArmSeries | None,
+    *,
+    slide_m: float = 0.002,
+    speed_floor_mps: float = 0.002,
+    tolerance_s: float = 0.2,
+    lead_window_s: float = 5.0,
+) -> Score:
+    """Recall, false alarms and lead time of ``detections_ns`` (slip event stamps)."""
+    eps = true_episodes(truth, arm, slide_m, speed_floor_mps)
+    det = np.sort(np.asarray(list(detections_ns), dtype=np.int64))
+    tol = int(tolerance_s * NS)
+    used = np.zeros(det.shape[0], dtype=bool)
+    detected = 0
+    firsts: list[int | None] = []
+    for e in eps:
+        m = (det >= e.start_ns - tol) & (det <= e.end_ns + tol)
+        used |= m
+        if m.any():
+            detected += 1
+            firsts.append(int(det[m][0]))
+        else:
+            firsts.append(None)
+    drop = drop_time(truth)
+    lead = None
+    if drop is not None:
+        before = det[(det <= drop) & (det >= drop - int(lead_window_s * NS))]
+        if before.size:
+            lead = (drop - int(before[0])) / NS
+    return Score(
+        episodes=tuple(eps),
+        detections=int(det.shape[0]),
+        detected=detected,
+        false_alarms=int(np.count_nonzero(~used)),
+        drop_ns=drop,
+        lead_time_s=lead,
+        first_detection_ns=tuple(firsts),
+        settings={
+            "slide_m": slide_m,
+            "speed_floor_mps": speed_floor_mps,
+            "tolerance_s": tolerance_s,
+            "lead_window_s": lead_window_s,
+        },
+    )

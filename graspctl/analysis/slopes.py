@@ -1,0 +1,112 @@
+"""Slip slopes over a whole log: the detector's input signal, per-window slopes, slip events.
+
+The slope maths and the event rule are the control core's (:func:`graspctl.control.slip.
+window_slopes`, :func:`~graspctl.control.slip.slip_events`), so the offline analysis and the
+live detector cannot disagree. The signal is the core's too: :func:`channel_signal` is the
+vectorised form of :func:`graspctl.control.tare.channel_value` (built on the core's
+:func:`~graspctl.control.tare.normalise`); a test checks the two give identical values, and
+the replay (:mod:`graspctl.analysis.replay`) uses ``channel_value`` itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from graspctl.control.slip import SlipEvent, SlopeWindows, slip_events, window_slopes
+from graspctl.control.tare import ELECTRODE_SIGN, PDC_SIGN, TareBaseline, normalise
+from graspctl.frames import SHADOW_ABSENT_PDC
+from graspctl.profiles import TareParams
+from graspctl.recording.reader import BioTacSeries
+
+CHANNELS = ("pdc", "electrodes", "pac_energy")
+
+
+def channel_signal(
+    s: BioTacSeries, baseline: TareBaseline, channel: str, tare: TareParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps_ns, values): what channel_value gives frame by frame, for a whole series.
+
+    Frames reporting the 'absent' PDC are dropped here (the live controller faults on them).
+    """
+    present = s.pdc != SHADOW_ABSENT_PDC
+    t = s.stamp_ns[present]
+    if channel == "pdc":
+        v = np.asarray(normalise(s.pdc[present].astype(np.float64), baseline.pdc_mean, PDC_SIGN,
+                                 tare), dtype=np.float64)  # fmt: skip
+        return t, np.atleast_1d(v)
+    if channel == "electrodes":
+        e = s.electrodes[present].astype(np.float64)
+        if e.shape[0] == 0:
+            return t, np.zeros(0)
+        v = np.asarray(normalise(e, baseline.electrodes_mean, ELECTRODE_SIGN, tare))
+        k = max(1, min(tare.electrode_top_k, v.shape[1]))
+        # mean of the k largest per frame (the core's combination of the 24 electrodes)
+        top = np.partition(v, v.shape[1] - k, axis=1)[:, -k:]
+        return t, top.mean(axis=1)
+    if channel == "pac_energy":
+        counts = np.diff(s.pac_offsets)
+        keep = present & (counts > 0)
+        if not np.any(keep):
+            return np.zeros(0, np.int64), np.zeros(0)
+        if not np.isfinite(baseline.pac_mean):
+            raise ValueError(f"BioTac {s.finger}: baseline has no PAC mean")
+        d = s.pac.astype(np.float64) - baseline.pac_mean
+        sq = d * d
+        starts = s.pac_offsets[:-1]
+        sums = np.add.reduceat(sq, starts[counts > 0]) if sq.size else np.zeros(0)
+        energy = np.zeros(len(s))
+        energy[counts > 0] = sums / counts[counts > 0]
+        return s.stamp_ns[keep], energy[keep]
+    raise ValueError(f"unknown slip channel {channel!r}; use one of {', '.join(CHANNELS)}")
+
+
+@dataclass(frozen=True, eq=False)
+class FingerSlopes:
+    """Windows, slopes, their changes and the slip events of one finger and channel."""
+
+    finger: str
+    channel: str
+    window_s: float
+    threshold: float
+    min_samples: int
+    origin_ns: int
+    windows: SlopeWindows
+    delta: np.ndarray  # slope change from the previous window (NaN if not consecutive/fitted)
+    events: list[SlipEvent]
+
+    @property
+    def n_windows(self) -> int:
+        return len(self.windows)
+
+    @property
+    def n_too_few(self) -> int:
+        """Windows reported but not fitted: fewer than min_samples samples."""
+        return int(np.count_nonzero(self.windows.n < self.min_samples))
+
+    def too_few_windows(self) -> list[tuple[int, int]]:
+        """(window start ns, samples) of each window with too few samples to fit."""
+        m = self.windows.n < self.min_samples
+        return list(zip(self.windows.start_ns[m].tolist(), self.windows.n[m].tolist(), strict=True))
+
+
+def finger_slopes(
+    t_ns: np.ndarray,
+    x: np.ndarray,
+    *,
+    finger: str,
+    channel: str,
+    window_s: float,
+    threshold: float,
+    min_samples: int,
+    origin_ns: int = 0,
+) -> FingerSlopes:
+    w = window_slopes(t_ns, x, window_s, min_samples, origin_ns)
+    delta = np.full(len(w), np.nan)
+    if len(w) > 1:
+        consecutive = np.diff(w.start_ns) == w.window_ns
+        d = np.diff(w.slope)
+        delta[1:] = np.where(consecutive, d, np.nan)
+    ev = slip_events(w, threshold, finger, channel, window_s)
+    return FingerSlopes(finger, channel, window_s, threshold, min_samples, origin_ns, w, delta, ev)

@@ -1,0 +1,183 @@
+"""What a graspctl log holds: its topics, their ros2msg schemas, and the metadata keys.
+
+Standard ROS 2 types where they fit (``sensor_msgs/msg/JointState``,
+``geometry_msgs/msg/PoseStamped``, ``std_msgs/msg/Header``), our own ``graspctl_msgs`` where
+they do not: a BioTac frame shaped like Shadow's ``sr_robot_msgs/Biotac`` (pac0, pac1, pdc,
+tac, tdc, electrodes) plus every PAC sample of the frame, FSR pads, arm state/command and the
+simulator's truth. All CDR channels carry the ``ros2msg`` schema text with its dependencies,
+so Foxglove plots them and ROS 2 tools (and ``mcap_ros2``) decode them. Low-rate controller
+state, events and the trial outcome are JSON (DESIGN.md section 5).
+
+Topics (rates are the simulated rig's defaults):
+
+====================  ===============================  =========  ======================
+topic                 schema                           rate       from
+====================  ===============================  =========  ======================
+/rh/tactile/<finger>  graspctl_msgs/msg/Biotac         ~100 Hz    one per finger
+/fsr                  graspctl_msgs/msg/Fsr            ~500 Hz    counts + newtons
+/joint_states         sensor_msgs/msg/JointState       ~100 Hz
+/hand/command         sensor_msgs/msg/JointState       tick       position = target
+/arm/command          graspctl_msgs/msg/ArmCommand     tick
+/arm/state            graspctl_msgs/msg/ArmState       tick
+/controller/state     JSON                             tick
+/controller/events    JSON                             on event   kind, finger, detail
+/controller/baseline  JSON                             on change  the tare baseline
+/truth/contacts       graspctl_msgs/msg/TruthContacts  ~100 Hz    sim only
+/truth/object_pose    geometry_msgs/msg/PoseStamped    ~100 Hz    sim only
+/truth/object         graspctl_msgs/msg/TruthObject    ~100 Hz    sim only
+/trial/outcome        JSON                             once       written by close()
+====================  ===============================  =========  ======================
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+from graspctl.recording.cdr import PRIMITIVES, Slot, flatten, parse_msg, resolve_type
+
+FORMAT_NAME = "graspctl-log"
+FORMAT_VERSION = 1
+METADATA_NAME = "graspctl"
+"""Name of the MCAP Metadata record written at open(); its ``graspctl_format`` key marks a
+graspctl log. The other keys are the trial's metadata, each value JSON-encoded."""
+OUTCOME_METADATA_NAME = "graspctl.outcome"
+PROFILE = "graspctl"  # MCAP header profile
+
+TOPIC_BIOTAC_PREFIX = "/rh/tactile/"
+TOPIC_FSR = "/fsr"
+TOPIC_JOINTS = "/joint_states"
+TOPIC_HAND_COMMAND = "/hand/command"
+TOPIC_ARM_COMMAND = "/arm/command"
+TOPIC_ARM_STATE = "/arm/state"
+TOPIC_CONTROLLER_STATE = "/controller/state"
+TOPIC_EVENTS = "/controller/events"
+TOPIC_BASELINE = "/controller/baseline"
+TOPIC_TRUTH_CONTACTS = "/truth/contacts"
+TOPIC_TRUTH_POSE = "/truth/object_pose"
+TOPIC_TRUTH_OBJECT = "/truth/object"
+TOPIC_OUTCOME = "/trial/outcome"
+
+
+def biotac_topic(finger: str) -> str:
+    return f"{TOPIC_BIOTAC_PREFIX}{finger}"
+
+
+# ------------------------------------------------------------------ message definitions ---
+
+DEFINITIONS: dict[str, str] = {
+    "builtin_interfaces/msg/Time": "int32 sec\nuint32 nanosec\n",
+    "std_msgs/msg/Header": "builtin_interfaces/Time stamp\nstring frame_id\n",
+    "geometry_msgs/msg/Point": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/msg/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
+    "geometry_msgs/msg/Pose": "Point position\nQuaternion orientation\n",
+    "geometry_msgs/msg/PoseStamped": "std_msgs/Header header\nPose pose\n",
+    "sensor_msgs/msg/JointState": (
+        "std_msgs/Header header\n"
+        "string[] name\n"
+        "float64[] position\n"
+        "float64[] velocity\n"
+        "float64[] effort\n"
+    ),
+    "graspctl_msgs/msg/Biotac": (
+        "# One BioTac SP frame of one finger, shaped like sr_robot_msgs/Biotac.\n"
+        "# Raw counts as the sensor reports them (SynTouch manual: 12-bit).\n"
+        "std_msgs/Header header  # stamp: the frame; frame_id: finger (ff mf rf lf th)\n"
+        "int16 pac0  # pac[0] (as sr_robot_msgs/Biotac), 0 if the frame has no PAC sample\n"
+        "int16 pac1  # pac[1]\n"
+        "int16 pdc  # -9784 on Shadow means sensor absent\n"
+        "int16 tac\n"
+        "int16 tdc\n"
+        "int16[] electrodes  # 24 impedance electrodes\n"
+        "builtin_interfaces/Time pac_start  # stamp of pac[0]\n"
+        "float64 pac_rate_hz  # pac[i] taken at pac_start + round(i * 1e9 / pac_rate_hz) ns\n"
+        "int16[] pac  # every PAC sample since this finger's previous frame\n"
+    ),
+    "graspctl_msgs/msg/Fsr": (
+        "# FSR pads at the finger bases, one reading each, same instant.\n"
+        "std_msgs/Header header\n"
+        "string[] finger\n"
+        "uint16[] counts  # 10-bit ADC counts\n"
+        "float32[] force_n  # through the calibration in use; empty when uncalibrated\n"
+    ),
+    "graspctl_msgs/msg/ArmCommand": (
+        "std_msgs/Header header\n"
+        "string mode  # hold, move, stop\n"
+        "float64 target_height_m  # relative to the trial start\n"
+        "float64 speed_mps\n"
+    ),
+    "graspctl_msgs/msg/ArmState": (
+        "std_msgs/Header header\nfloat64 height_m  # above the trial start\nfloat64 velocity_mps\n"
+    ),
+    "graspctl_msgs/msg/TruthContacts": (
+        "# Simulator ground truth per fingertip (distal) and per FSR pad; never seen by the\n"
+        "# controller.\n"
+        "std_msgs/Header header\n"
+        "string[] finger\n"
+        "float64[] normal_force_n\n"
+        "float64[] tangential_force_n\n"
+        "float64[] slip_speed_mps\n"
+        "string[] fsr_finger\n"
+        "float64[] fsr_force_n\n"
+    ),
+    "graspctl_msgs/msg/TruthObject": (
+        "std_msgs/Header header\n"
+        "float64 height_m  # lift above its resting height\n"
+        "bool in_contact  # touched by any hand geom\n"
+        "bool held  # off the table and touched by the hand\n"
+    ),
+}
+
+BIOTAC = "graspctl_msgs/msg/Biotac"
+FSR = "graspctl_msgs/msg/Fsr"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+ARM_COMMAND = "graspctl_msgs/msg/ArmCommand"
+ARM_STATE = "graspctl_msgs/msg/ArmState"
+TRUTH_CONTACTS = "graspctl_msgs/msg/TruthContacts"
+TRUTH_OBJECT = "graspctl_msgs/msg/TruthObject"
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+
+
+def _deps(name: str, seen: list[str]) -> None:
+    pkg = name.split("/")[0]
+    for typ, _n, _a in parse_msg(DEFINITIONS[name]):
+        if typ == "string" or typ in PRIMITIVES:
+            continue
+        full = resolve_type(typ, pkg, DEFINITIONS)
+        if full not in seen:
+            seen.append(full)
+            _deps(full, seen)
+
+
+@cache
+def schema_text(name: str) -> str:
+    """The ros2msg schema text: the message, then each dependency after a '=' separator line,
+    the format rosbag2 and Foxglove expect."""
+    deps: list[str] = []
+    _deps(name, deps)
+    parts = [DEFINITIONS[name]]
+    for d in deps:
+        short = d.replace("/msg/", "/")
+        parts.append("=" * 80 + f"\nMSG: {short}\n" + DEFINITIONS[d])
+    return "\n".join(parts)
+
+
+@cache
+def slots(name: str) -> tuple[Slot, ...]:
+    return tuple(flatten(name, DEFINITIONS))
+
+
+JSON_SCHEMAS: dict[str, str] = {
+    "graspctl/ControllerState": '{"type": "object", "title": "graspctl controller state"}',
+    "graspctl/ControlEvent": (
+        '{"type": "object", "title": "graspctl control event", "properties": {'
+        '"stamp_ns": {"type": "integer"}, "kind": {"type": "string"}, '
+        '"finger": {"type": ["string", "null"]}, "detail": {"type": "object"}}}'
+    ),
+    "graspctl/TareBaseline": (
+        '{"type": "object", "title": "graspctl tare baseline (HandBaseline.to_dict())"}'
+    ),
+    "graspctl/TrialOutcome": (
+        '{"type": "object", "title": "graspctl trial outcome", "properties": {'
+        '"outcome": {"type": "string"}, "summary": {"type": "object"}}}'
+    ),
+}
