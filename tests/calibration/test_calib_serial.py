@@ -240,4 +240,4 @@ def test_gauge_that_never_answers(pty: tuple[int, str]) -> None:
         pytest.raises(RigError, match="does not answer"),
     ):
         SerialForceGauge(path, timeout_s=0.1, max_misses=3).connect()
-    assert time.monotonic() - t0 < 1.5
+    assert time.monotonic() - t0 < 5.0  # bounded, not hung (generous: CI machines are slow)

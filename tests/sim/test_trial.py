@@ -60,7 +60,7 @@ def test_log_read_back_by_independent_decoder_matches_the_trial(bottle_trial) ->
     stamps: dict[str, list[int]] = {}
     with log.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for schema, channel, message, decoded in reader.iter_decoded_messages(
+        for _schema, channel, message, decoded in reader.iter_decoded_messages(
             topics=["/rh/tactile/ff", "/fsr", "/joint_states", "/truth/object"]
         ):
             seen[channel.topic] += 1
