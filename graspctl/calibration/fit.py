@@ -75,6 +75,20 @@ class FsrModel:
                 f = k * np.power(g, p)
         return np.asarray(np.maximum(f, 0.0))
 
+    def force_n(self, count: float) -> float:
+        """Scalar :meth:`predict` in plain floats: the trial converts every FSR frame (500 Hz x 5
+        pads), where numpy's per-call overhead on one value cost ~11 us against ~1 us here."""
+        if self.kind == "linear_counts":
+            a, b = self.coefficients
+            return max(a + b * count, 0.0)
+        c = min(max(float(count), 0.0), self.adc_steps - 1.5)
+        g = 1e6 * c / (self.divider_r_ohm * (self.adc_steps - c))
+        if self.kind == "linear_conductance":
+            a, b = self.coefficients
+            return max(a + b * g, 0.0)
+        k, p = self.coefficients
+        return max(k * g**p, 0.0)
+
 
 @dataclass(frozen=True)
 class FitQuality:

@@ -175,7 +175,7 @@ class FsrCalibration:
         """A mapping pad -> counts gives pad -> newtons; an array (..., n_pads) in ``pads``
         order gives an array of the same shape."""
         if isinstance(counts, Mapping):
-            return {p: float(self.model(p).predict(c)) for p, c in counts.items()}
+            return {p: self.model(p).force_n(c) for p, c in counts.items()}
         arr = np.asarray(counts, dtype=np.float64)
         if arr.shape[-1] != len(self.pads):
             raise CalibrationError(

@@ -196,3 +196,13 @@ def test_pair_series_skips_reference_gaps() -> None:
     gap_lo, gap_hi = 7 * 12_500_000, 11 * 12_500_000
     assert not ((s.stamps_ns > gap_lo) & (s.stamps_ns < gap_hi)).any()
     assert len(s) > 50
+
+
+def test_scalar_force_matches_vectorised_predict() -> None:
+    from graspctl.calibration.fit import MODELS, FsrModel
+
+    counts = np.array([0, 1, 40, 300, 700, 1000, 1023])
+    for kind in MODELS:
+        m = FsrModel(kind, (0.5, 0.02) if kind != "power_law" else (0.9, 1.1))
+        vec = m.predict(counts)
+        assert [m.force_n(int(c)) for c in counts] == pytest.approx(vec.tolist(), rel=1e-12)
