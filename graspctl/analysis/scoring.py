@@ -149,14 +149,31 @@ def merge(eps: Sequence[Episode]) -> list[Episode]:
     return out
 
 
-def drop_time(truth: TruthSeries) -> int | None:
-    """First stamp the object is no longer held after having been held; None if never."""
-    held = truth.object_held
-    if not held.any():
+def drop_time(truth: TruthSeries, min_held_s: float = 0.5, min_lost_s: float = 0.5) -> int | None:
+    """First stamp the object is lost after having been held; None if never.
+
+    Both states must last: contact flickers while the fingers close and the object can leave the
+    table for a few milliseconds during the wrap, which is no grasp and no drop. Held means held
+    for ``min_held_s``; lost means not held for ``min_lost_s`` (or until the log ends).
+    """
+    held = np.asarray(truth.object_held, dtype=bool)
+    t = np.asarray(truth.object_stamp_ns, dtype=np.int64)
+    runs_held = _runs(held)
+    runs_lost = _runs(~held)
+    held_since: int | None = None
+    for lo, hi in runs_held:
+        if (t[hi - 1] - t[lo]) / NS >= min_held_s:
+            held_since = int(t[lo])
+            break
+    if held_since is None:
         return None
-    first = int(np.argmax(held))
-    after = np.flatnonzero(~held[first:])
-    return int(truth.object_stamp_ns[first + after[0]]) if after.size else None
+    for lo, hi in runs_lost:
+        if t[lo] <= held_since:
+            continue
+        lasts = (t[hi - 1] - t[lo]) / NS >= min_lost_s or hi == len(held)
+        if lasts:
+            return int(t[lo])
+    return None
 
 
 def score(

@@ -103,3 +103,16 @@ def test_log_without_truth_has_no_score(tmp_path: Path) -> None:
     assert a.score is None
     with open_log(p) as log:
         assert log.truth() is None
+
+
+def test_drop_needs_a_lasting_hold_then_a_lasting_loss() -> None:
+    from graspctl.analysis.scoring import drop_time
+
+    t = np.arange(0, 10, 0.01)
+    zero = np.zeros_like(t)
+    # a 50 ms flicker of "held" during the wrap, then a real hold from 3 s to the end: no drop
+    held = ((t >= 2.0) & (t < 2.05)) | (t >= 3.0)
+    assert drop_time(_truth(t, zero, zero, held)) is None
+    # held 3-6 s, a 0.1 s contact loss at 4 s (re-grip), lost for good at 6 s: drop at 6 s
+    held = (t >= 3.0) & (t < 6.0) & ~((t >= 4.0) & (t < 4.1))
+    assert drop_time(_truth(t, zero, zero, held)) == int(round(6.0 * 100)) * 10_000_000
