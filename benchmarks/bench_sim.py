@@ -9,14 +9,20 @@ Run: ``.venv/bin/python benchmarks/bench_sim.py [--object bottle] [--seed 0] [--
 2. The same model from the same seed, the recorded controls replayed tick by tick, physics only:
    ``mj_step`` the same number of times, no sensor processing. Same contacts, same load.
 
-Prints both wall times and their ratio (target <= 1.15). Timings on a shared machine wobble: the
-best of ``--repeat`` runs of each is reported.
+Prints both wall times and their ratio (target <= 1.15), and the full trial's wall time split:
+physics (``mj_step`` and the per-step row copy inside ``wait_until``), sensors (the rig's batched
+sensor pipeline, ``_Engine.process``) and the Python loop (the scripted controller, reading the
+frames, the recording). Timings on a shared machine wobble: each figure is the median of
+``--repeat`` runs, and the ratio is taken run by run (full and bare back to back) before the
+median.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -33,11 +39,38 @@ def _params() -> ScriptParams:
     return ScriptParams(hold_s=8.0)
 
 
-def full_trial(obj: str, seed: int) -> tuple[float, int, list[tuple[int, np.ndarray, np.ndarray]]]:
+@dataclass
+class Split:
+    """Where the full trial's wall time went (seconds)."""
+
+    advance: float = 0.0  # all of wait_until: physics + sensors
+    sensors: float = 0.0  # the sensor pipeline inside it
+
+
+def full_trial(
+    obj: str, seed: int, split: Split | None = None
+) -> tuple[float, int, list[tuple[int, np.ndarray, np.ndarray]]]:
     rig = SimRig(load_rig("sim"), load_object(obj), seed=seed)
     with rig:
         m, d = rig.physics
-        a = rig._eng().arm_z_act
+        eng = rig._eng()
+        a = eng.arm_z_act
+        if split is not None:
+            pc = time.perf_counter
+            process, advance_to = eng.process, eng.advance_to
+
+            def timed_process() -> None:
+                t0 = pc()
+                process()
+                split.sensors += pc() - t0
+
+            def timed_advance(t_ns: int) -> None:
+                t0 = pc()
+                advance_to(t_ns)
+                split.advance += pc() - t0
+
+            eng.process = timed_process  # type: ignore[method-assign]
+            eng.advance_to = timed_advance  # type: ignore[method-assign]
         log: list[tuple[int, np.ndarray, np.ndarray]] = []
         clock = rig.clock
         orig = clock.wait_until
@@ -89,19 +122,33 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    fulls, bares = [], []
+    fulls, bares, ratios, splits = [], [], [], []
     for _ in range(args.repeat):
-        wall, steps, log = full_trial(args.object, args.seed)
+        sp = Split()
+        wall, steps, log = full_trial(args.object, args.seed, sp)
         bare, bsteps = bare_replay(args.object, args.seed, log)
         fulls.append(wall)
         bares.append(bare)
-    wall, bare = min(fulls), min(bares)
+        ratios.append(wall / bare)
+        splits.append(sp)
+    med = statistics.median
+    wall, bare = med(fulls), med(bares)
+    ticks = len(log)
+    phys = med([s.advance - s.sensors for s in splits])
+    sens = med([s.sensors for s in splits])
+    loop = med([f - s.advance for f, s in zip(fulls, splits, strict=True)])
     print(f"object {args.object}, seed {args.seed}, {TRIAL_S:.0f} s simulated, {steps} steps")
     print(
         f"full rig, all sensors read every 10 ms: {wall:.3f} s wall ({TRIAL_S / wall:.1f}x real time)"
     )
     print(f"bare mj_step, same steps ({bsteps}), same controls: {bare:.3f} s wall")
-    print(f"ratio full / bare: {wall / bare:.2f} (target <= 1.15)")
+    print(f"full trial split ({ticks} ticks; per tick; / bare):")
+    for name, v in (("physics", phys), ("sensors", sens), ("python loop", loop)):
+        print(f"  {name:12s} {v:.3f} s  {v / ticks * 1e6:6.0f} us  {v / bare:.2f}")
+    print(
+        f"ratio full / bare: {med(ratios):.2f} (median of {args.repeat}: "
+        f"{', '.join(f'{r:.2f}' for r in ratios)}; target <= 1.15)"
+    )
 
 
 if __name__ == "__main__":

@@ -27,6 +27,8 @@ Numbers (SynTouch BioTac SP product manual and public recordings; DESIGN.md sect
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 from scipy import signal
@@ -102,7 +104,14 @@ class _NoiseTable:
 
 
 class BioTacBank:
-    """All BioTacs of one hand: per-sensor constants, filter, drift and noise state, seeded."""
+    """All BioTacs of one hand: per-sensor constants, filter, drift and noise state, seeded.
+
+    The hot path (:meth:`pac_into`, :meth:`slow_into`) writes float counts into views of a
+    caller's buffer so that the caller quantises every channel of a batch in one go
+    (:func:`quantise`); each costs a fixed few dozen numpy calls whatever the batch size, over
+    all fingers at once. Constants that only scale a noise table are folded into it at
+    construction (the same draws, in the same order, as one draw per use would give).
+    """
 
     def __init__(self, n: int, rng: np.random.Generator, pac_rate_hz: float, noise: bool) -> None:
         self.n = n
@@ -117,24 +126,39 @@ class BioTacBank:
         self.elec_depth = rng.uniform(150.0, 420.0, (n, N_ELECTRODES))
         self.pdc_gain = rng.uniform(0.9, 1.1, n)
         self._p_scale = PDC_PA_PER_COUNT * self.pdc_gain * PDC_SAT  # Pa at saturation
-        # Drift state (random walks) and the thermal state.
-        self.pdc_drift = np.zeros(n)
-        self.elec_drift = np.zeros((n, N_ELECTRODES))
-        self.tdc_drift = np.zeros(n)
-        self.cooling = np.zeros(n)  # counts of TDC fall from contact heat flow
-        self._last_tdc = self.tdc_idle.copy()
-        # PAC: first-order high-pass (10 Hz) of the fluid pressure, state carried across batches.
+        # Slow state per finger: PDC, TDC, 24 electrodes, each idle + drift (random walks), the
+        # PDC with its saturation offset and the electrodes less their full depth folded in
+        # (see slow_into).
+        self._pdc_sat = self._p_scale / PDC_PA_PER_COUNT
+        self._state = np.concatenate(
+            (
+                (self.pdc_idle + self._pdc_sat)[:, None],
+                self.tdc_idle[:, None],
+                self.elec_idle - self.elec_depth,
+            ),
+            1,
+        )
+        self._drift_gain = np.array([0.25, 0.3] + [0.35] * N_ELECTRODES)
+        # PAC: first-order high-pass (10 Hz) of the fluid pressure, state carried across batches
+        # (applied as one matrix product per block, see _hp_matrix).
         nyq = pac_rate_hz / 2
-        self._hp_b, self._hp_a = signal.butter(1, PAC_HP_HZ / nyq, btype="highpass")
-        self._hp_zi: FloatArray | None = None
-        # Stick-slip texture: band-limited noise (VIB_BAND_HZ), unit rms, precomputed.
+        b, a = signal.butter(1, PAC_HP_HZ / nyq, btype="highpass")
+        self._hp_b, self._hp_a = b, a
+        self._hp_zi0 = float(signal.lfilter_zi(b, a)[0])
+        self._hp_z: FloatArray | None = None
+        self._hp_cache: dict[int, FloatArray] = {}
+        self._paug = np.empty((_HP_BLOCK + 1, n))
+        # Stick-slip texture: band-limited noise (VIB_BAND_HZ), unit rms, precomputed; stored
+        # already times the full-slip amplitude per newton, in counts.
         lo, hi = VIB_BAND_HZ
         sos = signal.butter(2, [lo / nyq, min(hi, 0.9 * nyq) / nyq], btype="band", output="sos")
         m = int(40 * pac_rate_hz)
         vib = signal.sosfilt(sos, rng.normal(size=(m, n)), axis=0)
         vib /= np.sqrt(np.mean(vib**2))
-        self._vib = _NoiseTable(vib, rng)
-        self._pac_noise = _NoiseTable(rng.normal(0.0, PAC_NOISE if noise else 0.0, (m, n)), rng)
+        self._vib = _NoiseTable(vib * (VIB_PA_PER_N / PAC_PA_PER_COUNT), rng)
+        # PAC noise, stored with each sensor's idle level added.
+        pac_noise = rng.normal(0.0, PAC_NOISE if noise else 0.0, (m, n))
+        self._pac_noise = _NoiseTable(self.pac_idle + pac_noise, rng)
         k = 4096
         self._elec_noise = _NoiseTable(
             ELEC_NOISE_SCALE * rng.standard_t(ELEC_NOISE_DOF, (k, n, N_ELECTRODES))
@@ -142,15 +166,29 @@ class BioTacBank:
             else np.zeros((k, n, N_ELECTRODES)),
             rng,
         )
-        self._slow_noise = _NoiseTable(
+        slow = (
             rng.normal(0.0, 1.0, (k, 3, n)) * np.array([PDC_NOISE, 1.0, 1.5])[None, :, None]
             if noise
-            else np.zeros((k, 3, n)),
-            rng,
-        )
+            else np.zeros((k, 3, n))
+        )  # (k, channel, finger) as drawn; stored (k, finger, channel) to match the output
+        self._slow_noise = _NoiseTable(np.ascontiguousarray(slow.transpose(0, 2, 1)), rng)
         self._walk = _NoiseTable(rng.normal(0.0, 1.0, (k, n, N_ELECTRODES + 2)), rng)
-        self._elec_lateral = ELECTRODE_POS_M[:, :2].T / 0.0095  # (2, 24) offset directions
-        self._inv2s2 = 1.0 / (2 * ELEC_SIGMA_M**2)
+        self._elec_shear = ELEC_SHEAR_PER_N * ELECTRODE_POS_M[:, :2].T / 0.0095  # (2, 24)
+        # Electrode weight exp(log(F/F0) - |c - e|^2 / (2 s^2)) as one product of the augmented
+        # contact [c, |c|^2, 1, log(F/F0)] with this (6, 24) matrix.
+        inv2s2 = 1.0 / (2 * ELEC_SIGMA_M**2)
+        e = ELECTRODE_POS_M
+        self._elec_aug = np.vstack(
+            (
+                2 * inv2s2 * e.T,
+                np.full(N_ELECTRODES, -inv2s2),
+                -inv2s2 * (e * e).sum(1),
+                np.ones(N_ELECTRODES),
+            )
+        )
+        self._cool = [0.0] * n
+        self._last_tdc_l = self.tdc_idle.tolist()
+        self._tac_idle_l = self.tac_idle.tolist()
 
     # ---------------------------------------------------------------------------------- PAC ---
 
@@ -158,65 +196,128 @@ class BioTacBank:
         """Fluid pressure above idle (Pa) for normal force (..., n) >= 0."""
         return self._p_scale * (1.0 - np.exp(normal_n * (-1.0 / PDC_F0_N)))
 
-    def pac(self, normal_n: FloatArray, slip_mps: FloatArray) -> npt.NDArray[np.int32]:
-        """PAC counts for consecutive samples (m, n) at the PAC rate."""
+    def _hp_matrix(self, m: int) -> FloatArray:
+        """The 10 Hz high-pass over m samples as one (m+1, m+1) matrix on [x; z].
+
+        ``lfilter`` (transposed direct form II, first order): ``y[i] = b0 x[i] + z[i-1]``,
+        ``z[i] = b1 x[i] - a1 y[i]``; unrolled, ``y = H x + r^i z`` and the carried state
+        ``z' = c r^(m-1-j) x[j] + r^m z`` with ``r = -a1``, ``c = b1 + r b0``. Rows of ``y``
+        come out already in PAC counts (/ PAC_PA_PER_COUNT).
+        """
+        got = self._hp_cache.get(m)
+        if got is not None:
+            return got
+        b0, b1 = float(self._hp_b[0]), float(self._hp_b[1])
+        r = -float(self._hp_a[1]) / float(self._hp_a[0])
+        c = b1 + r * b0
+        i = np.arange(m + 1)
+        lag = i[:, None] - 1 - i[None, :]  # n-1-j
+        a = np.where(lag >= 0, c * r ** np.maximum(lag, 0), 0.0)
+        a[i[:m], i[:m]] = b0
+        a[:, m] = r**i
+        a[m, :m] = c * r ** (m - 1 - i[:m])
+        a[:m] *= 1.0 / PAC_PA_PER_COUNT
+        self._hp_cache[m] = a
+        return a
+
+    def pac_into(self, normal_n: FloatArray, slip_mps: FloatArray, out: FloatArray) -> None:
+        """PAC float counts for consecutive samples (m, n) at the PAC rate, into ``out`` (m, n).
+
+        The fluid pressure high-passed at 10 Hz, plus stick-slip vibration (band-limited noise
+        times normal force times a saturating function of slip speed), plus noise.
+        """
         m = normal_n.shape[0]
-        p = self.pressure_pa(normal_n)
-        if self._hp_zi is None:  # start the high-pass at rest on the first value
-            self._hp_zi = signal.lfilter_zi(self._hp_b, self._hp_a)[:, None] * p[:1]
-        hp, self._hp_zi = signal.lfilter(self._hp_b, self._hp_a, p, axis=0, zi=self._hp_zi)
-        v2 = slip_mps * slip_mps * (1.0 / VIB_V0_MPS**2)
-        amp = (VIB_PA_PER_N / PAC_PA_PER_COUNT) * normal_n * (v2 / (1.0 + v2))
-        counts = self.pac_idle + hp * (1.0 / PAC_PA_PER_COUNT) + amp * self._vib.take(m)
-        counts += self._pac_noise.take(m)
-        return np.minimum(np.maximum(np.rint(counts), 0), ADC_MAX).astype(np.int32)
+        vib = self._vib.take(m)
+        noise_idle = self._pac_noise.take(m)
+        for s in range(0, m, _HP_BLOCK):
+            e = min(m, s + _HP_BLOCK)
+            mm = e - s
+            p = self._paug[: mm + 1]
+            x = p[:mm]
+            np.multiply(normal_n[s:e], -1.0 / PDC_F0_N, out=x)
+            np.exp(x, out=x)
+            np.subtract(1.0, x, out=x)
+            x *= self._p_scale
+            if self._hp_z is None:  # start the high-pass at rest on the first value
+                self._hp_z = self._hp_zi0 * x[0]
+            p[mm] = self._hp_z
+            hz = self._hp_matrix(mm) @ p
+            self._hp_z = hz[mm]
+            # amplitude: normal * v^2 / (v0^2 + v^2), times the (scaled) texture
+            sl = slip_mps[s:e]
+            q = sl * sl
+            amp = normal_n[s:e] * q
+            q += VIB_V0_MPS**2
+            amp /= q
+            amp *= vib[s:e]
+            o = out[s:e]
+            np.add(amp, hz[:mm], out=o)
+            o += noise_idle[s:e]
 
     # ------------------------------------------------------------------ PDC, electrodes, T ---
 
-    def slow(
+    def slow_into(
         self,
         normal_n: FloatArray,
-        tangential_vec_local: FloatArray,
-        contact_local_m: FloatArray,
+        tangential_local: FloatArray,
+        contact_aug: FloatArray,
         dt_s: float,
-    ) -> tuple[
-        npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.int32]
-    ]:
-        """PDC, TDC, TAC (k, n) and electrodes (k, n, 24) for k samples ``dt_s`` apart.
+        out_scalar: FloatArray,
+        out_elec: FloatArray,
+    ) -> None:
+        """PDC, TDC, TAC and the 24 electrodes for k samples ``dt_s`` apart, as float counts.
 
-        ``tangential_vec_local`` (k, n, 3) and ``contact_local_m`` (k, n, 3) are in each
-        finger's distal frame (``contact_local_m`` far away where there is no contact).
+        ``normal_n`` (k, n); ``tangential_local`` (k, n, 2): the tangential force's first two
+        components in each finger's distal frame (z, along the finger, does not shear the
+        electrodes); ``contact_aug`` (k, n, 6): the contact point ``c`` in that frame,
+        ``|c|^2``, 1 and ``log(F_n / ELEC_F0_N)`` (very negative where there is no contact).
+        Writes ``out_scalar`` (k, n, 3: PDC, TDC, TAC) and ``out_elec`` (k, n, 24), unquantised.
         """
         k = normal_n.shape[0]
+        st = self._state
         if self.noise:
             # Slow drift: random walks of a few counts per minute (one step per batch).
-            w = self._walk.take(1)[0] * np.sqrt(k * dt_s)
-            self.pdc_drift += 0.25 * w[:, 0]
-            self.tdc_drift += 0.3 * w[:, 1]
-            self.elec_drift += 0.35 * w[:, 2:]
-        pdc = (self.pdc_idle + self.pdc_drift) + self.pressure_pa(normal_n) * (
-            1.0 / PDC_PA_PER_COUNT
-        )
-        # Electrodes: pressure near the contact point, plus skin shear.
-        diff = ELECTRODE_POS_M[None, None] - contact_local_m[:, :, None, :]
-        w = np.exp((diff * diff).sum(-1) * -self._inv2s2)  # (k, n, 24)
-        press = self.elec_depth * (1.0 - np.exp(w * (normal_n * (-1.0 / ELEC_F0_N))[:, :, None]))
-        shear = (ELEC_SHEAR_PER_N * tangential_vec_local[:, :, :2]) @ self._elec_lateral
-        elec = (self.elec_idle + self.elec_drift) - press - shear + self._elec_noise.take(k)
+            w = self._walk.take(1)[0] * math.sqrt(k * dt_s)
+            w *= self._drift_gain
+            st += w
+        # Electrodes: idle - depth * (1 - exp(-(F/F0) * exp(-|c - e|^2 / (2 s^2)))) - shear,
+        # i.e. (idle - depth) + depth * exp(-exp(aug @ M)) - shear, plus noise.
+        g = contact_aug @ self._elec_aug
+        np.exp(g, out=g)
+        np.negative(g, out=g)
+        np.exp(g, out=g)
+        g *= self.elec_depth
+        g += st[:, 2:]
+        g -= tangential_local @ self._elec_shear
+        np.add(g, self._elec_noise.take(k), out=out_elec)
         # Temperature: the core cools towards ~60 counts below idle in contact (tau ~8 s),
-        # one update per batch (the thermal time constants are seconds).
-        fn = normal_n[-1]
-        target = np.where(fn > 0.05, 60.0 * (1 - np.exp(-fn)), 0.0)
-        self.cooling += (target - self.cooling) * min(1.0, k * dt_s / 8.0)
-        tdc = self.tdc_idle + self.tdc_drift - self.cooling
-        tac = self.tac_idle - 40.0 * (tdc - self._last_tdc)
-        self._last_tdc = tdc
-        sn = self._slow_noise.take(k)  # (k, 3, n)
-        pdc = pdc + sn[:, 0]
-        tdc_k = tdc + sn[:, 1]
-        tac_k = tac + sn[:, 2]
+        # one update per batch (the thermal time constants are seconds). Five numbers: floats.
+        a = min(1.0, k * dt_s / 8.0)
+        cool, last, tac_idle = self._cool, self._last_tdc_l, self._tac_idle_l
+        tdc_b = st[:, 1].tolist()
+        base3 = []
+        for i, fn in enumerate(normal_n[-1].tolist()):
+            target = 60.0 * (1 - math.exp(-fn)) if fn > 0.05 else 0.0
+            cool[i] += (target - cool[i]) * a
+            tdc = tdc_b[i] - cool[i]
+            base3.append((0.0, tdc, tac_idle[i] - 40.0 * (tdc - last[i])))
+            last[i] = tdc
+        np.add(self._slow_noise.take(k), base3, out=out_scalar)
+        # PDC: idle + drift + saturation * (1 - exp(-F/F0)) (saturation folded into the state).
+        e = normal_n * (-1.0 / PDC_F0_N)
+        np.exp(e, out=e)
+        e *= -self._pdc_sat
+        e += st[:, 0]
+        out_scalar[..., 0] += e
 
-        def q(x: FloatArray) -> npt.NDArray[np.int32]:
-            return np.minimum(np.maximum(np.rint(x), 0), ADC_MAX).astype(np.int32)
 
-        return q(pdc), q(tdc_k), q(tac_k), q(elec)
+_HP_BLOCK = 64
+"""PAC samples per high-pass matrix product (longer batches are filtered block by block)."""
+
+
+def quantise(x: FloatArray) -> npt.NDArray[np.int32]:
+    """Round to 12-bit counts (0..4095), in place on a float array; returns int32."""
+    np.rint(x, out=x)
+    np.maximum(x, 0.0, out=x)
+    np.minimum(x, ADC_MAX, out=x)
+    return x.astype(np.int32)

@@ -55,8 +55,9 @@ _OPEN_R_OHM = 10.0e6
 """Unloaded pad (FSR 402 datasheet: non-actuated resistance > 10 MOhm)."""
 _F_CLAMP_N = 500.0
 """Forces beyond this are treated as this (the pad is fully saturated long before)."""
-_ADC_NOISE_LSB = 0.7
+ADC_NOISE_LSB = 0.7
 """Input-referred ADC noise, rms, in LSB: ~1 count of jitter after quantisation."""
+_ADC_NOISE_LSB = ADC_NOISE_LSB  # former private name, kept for existing importers
 
 # Dynamics (FsrPadStream): Interlink guide, "hysteresis +10 % average (R_F+ - R_F-)/R_F+" and
 # "drift < 5 % per log10(time)" under a constant load.
@@ -150,6 +151,56 @@ class FsrPadModel:
         return FsrPadStream(self)
 
 
+class FsrCountsTable:
+    """Fast path: :meth:`FsrPadModel.ideal_counts` tabulated once, interpolated per sample.
+
+    The table is uniform in ``sqrt(force)`` (fine where the pad's curve is steep, at small
+    forces) up to ``max_force_n``; beyond it a pad reads as at ``max_force_n`` (long saturated).
+    All pads are looked up in one ``np.interp`` call over their concatenated tables, so a batch
+    of samples costs a handful of numpy calls whatever its size. Agrees with the exact model to
+    well under a count (linear interpolation between 8192 points).
+    """
+
+    def __init__(self, model: FsrPadModel, max_force_n: float = 200.0, n: int = 8192) -> None:
+        self.model = model
+        self.n = n
+        npad = len(model.pads)
+        self.du = float(np.sqrt(max_force_n)) / (n - 1)
+        u = np.arange(n) * self.du
+        table = model.ideal_counts(np.repeat((u * u)[:, None], npad, axis=1))  # (n, pads)
+        self._fp = np.ascontiguousarray(table.T).reshape(-1)  # pad p at [p*n, (p+1)*n)
+        self._xp = np.arange(npad * n, dtype=np.float64)
+        self._offset = np.arange(npad, dtype=np.float64) * n
+        self._inv_du2 = 1.0 / (self.du * self.du)
+
+    def u_scale(self, gain: FloatArray | float = 1.0) -> FloatArray:
+        """Per-pad factor ``s`` such that ``sqrt(force * s)`` is the table coordinate.
+
+        ``gain`` multiplies the force before the law (e.g. an effective-force ratio from
+        :class:`FsrPadStream`); precompute it when it changes, pass it to :meth:`ideal_counts`.
+        """
+        return np.asarray(gain, dtype=np.float64) * self._inv_du2 + np.zeros(len(self._offset))
+
+    def ideal_counts(self, force_n: FloatArray, u_scale: FloatArray | None = None) -> FloatArray:
+        """Noise-free, unquantised counts for ``force_n`` (..., n_pads) >= 0 (a new array)."""
+        u = np.sqrt(force_n * (self._inv_du2 if u_scale is None else u_scale))
+        np.minimum(u, self.n - 1, out=u)
+        u += self._offset
+        return np.interp(u, self._xp, self._fp)
+
+
+def quantise_counts(ideal_plus_noise: FloatArray) -> IntArray:
+    """``floor`` to ADC counts, clipped to 0..1023, in place on a float array (fast path).
+
+    Same result as ``clip(floor(x), 0, ADC_MAX)``: for x >= 0 truncation is the floor, and
+    clipping first to [0, ADC_MAX] commutes with it.
+    """
+    x = ideal_plus_noise
+    np.maximum(x, 0.0, out=x)
+    np.minimum(x, ADC_MAX, out=x)
+    return x.astype(np.int32)
+
+
 def _quantise(ideal: FloatArray, rng: np.random.Generator) -> IntArray:
     noisy = ideal + rng.normal(0.0, _ADC_NOISE_LSB, size=ideal.shape)
     return np.clip(np.floor(noisy), 0, ADC_MAX).astype(np.int32)
@@ -200,9 +251,12 @@ class FsrPadStream:
 
 __all__ = [
     "ADC_MAX",
+    "ADC_NOISE_LSB",
     "ADC_STEPS",
     "DIVIDER_R_OHM",
     "VCC_V",
+    "FsrCountsTable",
     "FsrPadModel",
     "FsrPadStream",
+    "quantise_counts",
 ]
