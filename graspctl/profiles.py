@@ -54,6 +54,10 @@ class ContactParams:
     fsr_contact_force_n: float = field(default=0.3, metadata=rng(0.01, 50))
     step_deg: float = field(default=0.5, metadata=rng(0.001, 10))
     timeout_s: float = field(default=8.0, metadata=rng(0.1, 600))
+    stall_s: float = field(default=0.0, metadata=rng(0, 60))
+    """A contact joint held at the full ``safety.max_lead_deg`` lead this long is blocked by
+    the object with a part the FSR pad does not cover: it stops there (event ``contact_limit``,
+    reason ``stalled``) instead of pushing until the phase times out. 0 disables it."""
 
 
 @dataclass(frozen=True)

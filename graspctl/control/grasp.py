@@ -220,6 +220,7 @@ class _Finger:
     n_slips: int = 0
     n_tightens: int = 0
     tare_frames: list[BioTacFrame] = field(default_factory=list)
+    stall_since_ns: int | None = None
 
 
 class _Fault(Exception):
@@ -328,9 +329,16 @@ class GraspController:
             for fi in self._fingers.values():
                 fi.status = FingerStatus.MOVING
         elif phase is Phase.WRAP:
+            squeeze = min(math.radians(self.control.wrap.squeeze_deg), self._lead)
+            pos = self._obs.joints.position_rad if self._obs is not None else {}
             for fi in self._fingers.values():
                 fi.status = FingerStatus.WRAPPING
                 fi.j0_target = fi.wrap.clamp(fi.wrap.measured(self._targets))
+                j = fi.contact_joint
+                if squeeze > 0 and j in pos:
+                    # A base joint that ended the contact phase pushing at up to the full lead
+                    # (at its limit or blocked) grips with the same deliberate lead as the wrap.
+                    self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + squeeze))
         elif phase is Phase.LIFT:
             self._lift_start_ns = self._stamp
             start = self._arm_target
@@ -451,7 +459,16 @@ class GraspController:
                 continue
             hi = self._limits[j][1]
             self._targets[j] = self._clamp(j, min(self._targets[j] + step, pos[j] + self._lead))
-            if self._targets[j] >= hi - _EPS:
+            if self._stalled(fi, pos[j]):
+                # Blocked (full lead, no FSR): in touch with the object off the pad. Hold there
+                # with one step of lead rather than the full-torque lead.
+                self._targets[j] = self._clamp(j, pos[j] + step)
+                fi.status = FingerStatus.CONTACT_LIMIT
+                fi.contact_time_ns = self._stamp
+                self._ev(
+                    events, "contact_limit", f, joint_deg=math.degrees(pos[j]), reason="stalled"
+                )
+            elif self._targets[j] >= hi - _EPS:
                 fi.status = FingerStatus.CONTACT_LIMIT
                 self._ev(events, "contact_limit", f, joint_deg=math.degrees(hi), reason="limit")
         moving = [fi for fi in self._fingers.values() if fi.status is FingerStatus.MOVING]
@@ -468,6 +485,19 @@ class GraspController:
             moving = []
         if not moving:
             self._enter(Phase.WRAP, events)
+
+    def _stalled(self, fi: _Finger, measured: float) -> bool:
+        """Contact joint at the full lead (within one step) for ``contact.stall_s``."""
+        cp = self.control.contact
+        if cp.stall_s <= 0:
+            return False
+        lag = self._targets[fi.contact_joint] - measured
+        if lag < self._lead - math.radians(cp.step_deg):
+            fi.stall_since_ns = None
+            return False
+        if fi.stall_since_ns is None:
+            fi.stall_since_ns = self._stamp
+        return (self._stamp - fi.stall_since_ns) * 1e-9 >= cp.stall_s
 
     def _wrap(self, obs: Observation, events: list[ControlEvent]) -> None:
         """Algorithm 1, coupled joints: J0 += dtheta(S) (eqs. 1-3) until S >= tau."""

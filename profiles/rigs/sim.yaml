@@ -11,9 +11,14 @@ control:
   tare: {samples: 50, window_counts: 200.0, normalisation: signed, max_spread_counts: 25.0,
          max_offset_counts: 60.0, idle_pdc_counts: 2540.0, electrode_top_k: 4,
          timeout_s: 5.0}
-  contact: {fsr_contact_force_n: 0.3, step_deg: 0.5, timeout_s: 8.0}
+  # stall_s: a contact joint held at the full lead this long is blocked off its FSR pad (e.g. the
+  # thumb touching with its tip): stop it, do not push at full torque until the timeout.
+  contact: {fsr_contact_force_n: 0.3, step_deg: 0.5, timeout_s: 8.0, stall_s: 0.2}
   wrap: {bezier_k1: 3.0, bezier_k2: 2.0, theta_min_deg: 0.05, theta_max_deg: 1.0,
-         tau_termination: 0.1, channel: pdc, timeout_s: 10.0, squeeze_deg: 0.0}
+         tau_termination: 0.1, channel: pdc, timeout_s: 10.0,
+         # squeeze_deg: stopping at S = tau leaves ~0.1-0.5 N per tip, below the m*g/(2*mu) a
+         # lift needs; a lead of about half the servo range (full torque at max_lead_deg) grips.
+         squeeze_deg: 8.0}
   slip: {window_s: 0.1, channel: pdc, threshold: 0.5, min_samples: 3}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
@@ -26,6 +31,9 @@ hand:
     mf: {contact_joint: rh_MFJ3, wrap_joints: [rh_MFJ2, rh_MFJ1]}
     rf: {contact_joint: rh_RFJ3, wrap_joints: [rh_RFJ2, rh_RFJ1]}
     lf: {contact_joint: rh_LFJ3, wrap_joints: [rh_LFJ2, rh_LFJ1]}
+    # Thumb: THJ5 (base rotation) swings the thumb, its proximal FSR pad and tip across the palm to
+    # oppose the fingers (tried: it topples light tall objects and over-pushes small ones with
+    # the current placement; kept THJ2 until placement is fixed). THJ2 hits its 30 deg limit.
     th: {contact_joint: rh_THJ2, wrap_joints: [rh_THJ1], pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
   # Shadow Dexterous Hand joint ranges (Shadow documentation; DESIGN.md section 3).
   joint_limits:

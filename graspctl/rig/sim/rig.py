@@ -54,10 +54,9 @@ from graspctl.frames import (
 )
 from graspctl.profiles import ObjectProfile, RigProfile
 from graspctl.rig.base import JointLimit
-from graspctl.rig.sim.biotac import BioTacBank
-from graspctl.rig.sim.fsr_model import _ADC_NOISE_LSB as _FSR_ADC_NOISE_LSB
-from graspctl.rig.sim.fsr_model import ADC_MAX as FSR_ADC_MAX
-from graspctl.rig.sim.fsr_model import FsrPadModel
+from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
+from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
+from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
 from graspctl.rig.sim.scene import (
     ALL_JOINTS,
     Placement,
@@ -68,7 +67,9 @@ from graspctl.rig.sim.scene import (
 
 _NF = len(FINGERS)
 _NC = 2  # contacts per fingertip sensor (num="2")
-_CW = 15  # force3 pos3 normal3 tangent3 linvel3
+_SLOT = 16  # per contact: found1 force3 pos3 normal3 tangent3 linvel3
+_F, _POS, _NRM, _LV = 1, 4, 7, 13  # field offsets within a slot
+_BT_CH = 3 + N_ELECTRODES  # PDC, TDC, TAC, electrodes
 _BUF_ROWS = 256
 SETTLE_S = 0.3
 """Physics run before t = 0 so the object rests on the table and the hand holds its pose."""
@@ -120,29 +121,34 @@ class _Engine:
         # Sensor columns (every sensor is computed in C inside mj_step).
         adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
 
-        def cols(name: str, start: int, width: int) -> npt.NDArray[np.intp]:
-            base = np.array([adr[f"{f}_{name}"] + start for f in FINGERS])
-            return (base[:, None] + np.arange(width)[None]).reshape(-1)
+        def cols(spans: Sequence[tuple[str, int]]) -> slice | npt.NDArray[np.intp]:
+            idx = np.concatenate([adr[n] + np.arange(w) for n, w in spans])
+            if np.all(np.diff(idx) == 1):  # contiguous: a view, no gather
+                return slice(int(idx[0]), int(idx[-1]) + 1)
+            return idx
 
-        self.tip_cols = cols("tipc", 1, _NC * _CW)  # skip 'found'
-        self.net_cols = cols("tipn", 0, 3)
-        self.fsr_cols = cols("fsrc", 0, 3)
-        self.col_opos = adr["obj_pos"]
-        self.col_oquat = adr["obj_quat"]
-        self.col_hand = adr["obj_hand"]
-        self.col_table = adr["obj_table"]
+        self.tip_cols = cols([(f"{f}_tipc", _NC * _SLOT) for f in FINGERS])
+        self.net_cols = cols([(f"{f}_tipn", 3) for f in FINGERS])
+        self.fsr_cols = cols([(f"{f}_fsrc", 3) for f in FINGERS])
+        self.obj_cols = cols([("obj_pos", 3), ("obj_quat", 4), ("obj_hand", 1), ("obj_table", 1)])
         # Buffers and schedules (sample j of a stream at round(j * period) ns).
         self.buf = np.zeros((_BUF_ROWS, m.nsensordata))
         self.nbuf = 0
-        self.buf_step0 = 0  # step index of buf[0] (row i is the state after step buf_step0+i+1)
+        # Per-step normal force and slip speed; row 0 carries the last step of the previous
+        # batch (the PAC interpolates across the batch boundary).
+        self._normal = np.zeros((_BUF_ROWS + 1, _NF))
+        self._slip = np.zeros((_BUF_ROWS + 1, _NF))
+        self._aug = np.ones((_BUF_ROWS, _NF, 6))  # electrode inputs, see BioTacBank.slow_into
         self.fsr_period = 1e9 / sim.fsr_rate_hz
         self.bt_period = 1e9 / sim.biotac_rate_hz
         self.pac_period = 1e9 / sim.pac_rate_hz
+        self._pac_int = float(self.pac_period).is_integer()
+        self._pac_w: dict[tuple[int, int, int], npt.NDArray[np.float64]] = {}
         self.next_fsr = 1
         self.next_bt = 1
         self.next_pac = 1
-        self.pac_pending_t = np.zeros(0, dtype=np.int64)
-        self.pac_pending = np.zeros((0, _NF), dtype=np.int32)
+        self.pac_pending: npt.NDArray[np.int32] | None = None  # (5, n) PAC not yet in a frame
+        self.pac_pending_j = 0  # sample index of its first column
         self.out_bt: list[BioTacFrame] = []
         self.out_fsr: list[FsrFrame] = []
         self.out_truth: list[SimTruth] = []
@@ -158,26 +164,19 @@ class _Engine:
     # ------------------------------------------------------------------------- setup ---
 
     def _setup_fsr(self, seed: int, noise: bool) -> None:
-        """FSR pads from the shared model (fsr_model.py), tabulated for speed.
+        """FSR pads from the shared model (fsr_model.py) through its tabulated fast path.
 
-        ``FsrPadModel.ideal_counts`` is evaluated once on a grid (uniform in sqrt(force), fine
-        at small forces where the pad's curve is steep) and interpolated per sample; the ADC
-        noise and quantisation are the model's (``_ADC_NOISE_LSB``, floor, 0..1023). The
-        stream's hysteresis and creep (time constants of seconds) advance at ~10 Hz.
+        :class:`~graspctl.rig.sim.fsr_model.FsrCountsTable` interpolates the model's ideal
+        counts; the ADC noise and quantisation are the model's (``ADC_NOISE_LSB``, floor,
+        0..1023). The stream's hysteresis and creep (time constants of seconds) advance at ~10 Hz.
         """
         self.fsr_model = FsrPadModel.from_seed(FINGERS, seed)
         self.fsr_stream = self.fsr_model.stream()
-        self._fsr_ratio = np.ones(_NF)
-        self._fsr_acc = np.zeros(_NF)
-        self._fsr_acc_n = 0
+        self.fsr_table = FsrCountsTable(self.fsr_model, FSR_TABLE_MAX_N)
+        self._fsr_u = self.fsr_table.u_scale(1.0)
+        self._fsr_acc: list[npt.NDArray[np.float64]] = []  # forces since the last update
         self._fsr_acc_t = 0
-        g = 8192
-        self._fsr_du = math.sqrt(FSR_TABLE_MAX_N) / (g - 1)
-        u = np.arange(g) * self._fsr_du
-        self._fsr_table = self.fsr_model.ideal_counts(np.repeat((u * u)[:, None], _NF, axis=1))
-        self._fsr_g = g
-        self._fsr_noise = _FSR_ADC_NOISE_LSB if noise else 0.0
-        self._pad_idx = np.arange(_NF)[None, :]
+        self._fsr_noise = _BlockNormal(self.fsr_rng, FSR_ADC_NOISE_LSB, _NF) if noise else None
 
     def _setup_initial_state(self) -> None:
         m, d = self.m, self.d
@@ -192,9 +191,6 @@ class _Engine:
             mujoco.mj_step(m, d)
         d.time = 0.0
         self.z_rest = float(d.xipos[self.obj_body][2])
-        self.prev_t = 0
-        self.prev_normal = np.zeros(_NF)
-        self.prev_slip = np.zeros(_NF)
 
     def _apply_targets(self) -> None:
         ctrl = self.d.ctrl
@@ -231,157 +227,211 @@ class _Engine:
 
     # --------------------------------------------------------------------- pipeline ---
 
-    def process(self) -> None:
-        """Turn the buffered physics rows into sensor frames, vectorised over the batch.
-
-        Called once per ``wait_until`` (a control tick): it costs a fixed ~40 numpy calls
-        whatever the batch holds, which is what keeps the rig near bare-physics speed.
-        """
-        k = self.nbuf
-        if k == 0:
-            return
-        rows = self.buf[:k]
-        step0 = self.steps - k
-        t = (np.arange(step0 + 1, self.steps + 1, dtype=np.int64)) * self.dt_ns
-        t_end = int(t[-1])
-        c = rows[:, self.tip_cols].reshape(k, _NF, _NC, _CW)
-        fn = c[..., 0]  # (k, 5, 2) normal force per contact (>= 0; 0 for unused slots)
-        normal = fn[..., 0] + fn[..., 1]
-        lv = c[..., 13:15]
-        slip = (fn * np.sqrt((lv * lv).sum(-1))).sum(-1) / (normal + 1e-12)
-        fsr_v = rows[:, self.fsr_cols].reshape(k, _NF, 3)
-        fsr_f = np.sqrt((fsr_v * fsr_v).sum(-1))
-        self._emit_fsr(t, t_end, fsr_f)
-        self._emit_pac(t, t_end, normal, slip)
-        self._emit_slow(rows, t, t_end, c, normal, slip, fsr_f)
-        self.prev_t = t_end
-        self.prev_normal = normal[-1]
-        self.prev_slip = slip[-1]
-        self.nbuf = 0
-
     def _due(self, next_j: int, period: float, t_end: int) -> tuple[int, int]:
         """Sample indices [next_j, last] due by ``t_end``."""
         return next_j, int(math.floor(t_end / period + 1e-9))
 
-    def _emit_fsr(
-        self, t: npt.NDArray[np.int64], t_end: int, force: npt.NDArray[np.float64]
-    ) -> None:
+    @staticmethod
+    def _stamps(j0: int, j1: int, period: float) -> list[int]:
+        """Stamps ``round(j * period)`` of samples j0..j1."""
+        if period.is_integer():
+            p = int(period)
+            return list(range(j0 * p, j1 * p + 1, p))
+        return [round(j * period) for j in range(j0, j1 + 1)]
+
+    def _rows(self, stamps: list[int], step0: int, k: int) -> slice | list[int]:
+        """Buffer rows holding the first physics state at or after each stamp."""
+        dt = self.dt_ns
+        lo, hi = step0 + 1, step0 + k
+        first = min(max(-(-stamps[0] // dt), lo), hi) - lo
+        last = min(max(-(-stamps[-1] // dt), lo), hi) - lo
+        if last - first == len(stamps) - 1:  # consecutive (stamps at least one step apart)
+            return slice(first, last + 1)
+        return [min(max(-(-ts // dt), lo), hi) - lo for ts in stamps]
+
+    def process(self) -> None:
+        """Turn the buffered physics rows into sensor frames, vectorised over the batch.
+
+        Called once per ``wait_until`` (a control tick) and whenever the row buffer fills. It
+        costs a fixed number of numpy calls (all fingers and samples of a stream in each) and
+        one quantisation for every BioTac channel, whatever the batch holds.
+        """
+        k = self.nbuf
+        if k == 0:
+            return
+        self.nbuf = 0
+        step0 = self.steps - k
+        t_end = self.steps * self.dt_ns
+        rows = self.buf[:k]
+        c = rows[:, self.tip_cols].reshape(k, _NF, _NC, _SLOT)
+        fn = c[..., _F]  # (k, 5, 2) normal force per contact (>= 0; 0 for unused slots)
+        normal = self._normal[1 : k + 1]
+        slip = self._slip[1 : k + 1]
+        np.add(fn[..., 0], fn[..., 1], out=normal)
+        sp = np.hypot(c[..., _LV + 1], c[..., _LV + 2])  # tangential slip speed per contact
+        sp *= fn
+        np.add(sp[..., 0], sp[..., 1], out=slip)
+        slip /= normal + 1e-12  # force-weighted
+        fv = rows[:, self.fsr_cols].reshape(k, _NF, 3)
+        fsr_f = np.hypot(np.hypot(fv[..., 0], fv[..., 1]), fv[..., 2])
+        self._emit_fsr(step0, k, t_end, fsr_f)
+        # PAC and the slow channels land in one float buffer, quantised in one go.
+        p0, p1 = self._due(self.next_pac, self.pac_period, t_end)
+        b0, b1 = self._due(self.next_bt, self.bt_period, t_end)
+        npac = max(0, p1 - p0 + 1)
+        nbt = max(0, b1 - b0 + 1)
+        nel = nbt * _NF * N_ELECTRODES
+        nslow = nbt * _NF * _BT_CH
+        q = np.empty(nslow + npac * _NF)  # [electrodes | PDC, TDC, TAC | PAC (finger-major)]
+        if npac:
+            self.next_pac = p1 + 1
+            w = self._pac_weights(p0, npac, step0, k)
+            out = q[nslow:].reshape(_NF, npac).T
+            self.bt.pac_into(w @ self._normal[: k + 1], w @ self._slip[: k + 1], out)
+        if nbt:
+            self.next_bt = b1 + 1
+            stamps = self._stamps(b0, b1, self.bt_period)
+            sel = self._rows(stamps, step0, k)
+            tangential = self._slow(
+                rows,
+                c,
+                normal,
+                sel,
+                q[nel:nslow].reshape(nbt, _NF, 3),
+                q[:nel].reshape(nbt, _NF, N_ELECTRODES),
+            )
+        counts = quantise(q)
+        if npac:
+            pac = counts[nslow:].reshape(_NF, npac)
+            if self.pac_pending is not None and self.pac_pending.shape[1]:
+                pac = np.concatenate((self.pac_pending, pac), axis=1)
+            else:
+                self.pac_pending_j = p0
+            self.pac_pending = pac
+        if nbt:
+            self._emit_bt(
+                stamps,
+                counts[nel:nslow].reshape(nbt, _NF, 3).tolist(),
+                counts[:nel].reshape(nbt, _NF, N_ELECTRODES),
+            )
+            self._emit_truth(stamps, rows, sel, normal, tangential, slip, fsr_f)
+        self._normal[0] = self._normal[k]
+        self._slip[0] = self._slip[k]
+
+    def _pac_weights(self, j0: int, m: int, step0: int, k: int) -> npt.NDArray[np.float64]:
+        """(m, k+1) linear interpolation of the per-step rows (row 0: the previous batch's last)
+        to PAC samples j0..j0+m-1; cached when the pattern repeats (integer-ns periods)."""
+        dt = self.dt_ns
+        key = (0, 0, 0)
+        if self._pac_int:
+            key = (round(j0 * self.pac_period) - step0 * dt, m, k)
+            got = self._pac_w.get(key)
+            if got is not None:
+                return got
+        ts = np.round(np.arange(j0, j0 + m) * self.pac_period).astype(np.int64) - step0 * dt
+        hi = np.minimum(np.maximum(-(-ts // dt), 1), k)  # first row at or after the sample
+        frac = (ts - (hi - 1) * dt) / dt
+        w = np.zeros((m, k + 1))
+        r = np.arange(m)
+        w[r, hi - 1] = 1.0 - frac
+        w[r, hi] = frac
+        if self._pac_int:
+            if len(self._pac_w) > 64:
+                self._pac_w.clear()
+            self._pac_w[key] = w
+        return w
+
+    def _emit_fsr(self, step0: int, k: int, t_end: int, force: npt.NDArray[np.float64]) -> None:
         j0, j1 = self._due(self.next_fsr, self.fsr_period, t_end)
         if j1 < j0:
             return
         self.next_fsr = j1 + 1
-        ts = np.round(np.arange(j0, j1 + 1) * self.fsr_period).astype(np.int64)
-        f = force[np.minimum(np.searchsorted(t, ts), t.size - 1)] if ts.size != t.size else force
+        stamps = self._stamps(j0, j1, self.fsr_period)
+        f = force[self._rows(stamps, step0, k)]
         # Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update.
-        self._fsr_acc += f.sum(0)
-        self._fsr_acc_n += f.shape[0]
+        self._fsr_acc.append(f)
         if t_end - self._fsr_acc_t >= 100_000_000:
-            mean_f = self._fsr_acc / self._fsr_acc_n
+            acc = np.concatenate(self._fsr_acc)
+            mean_f = acc.sum(0) / acc.shape[0]
             eff = self.fsr_stream.effective_force_n(mean_f[None], (t_end - self._fsr_acc_t) / 1e9)
-            self._fsr_ratio = np.where(mean_f > 1e-6, eff[0] / np.maximum(mean_f, 1e-9), 1.0)
-            self._fsr_acc[:] = 0.0
-            self._fsr_acc_n = 0
+            ratio = np.where(mean_f > 1e-6, eff[0] / np.maximum(mean_f, 1e-9), 1.0)
+            self._fsr_u = self.fsr_table.u_scale(ratio)
+            self._fsr_acc = []
             self._fsr_acc_t = t_end
-        u = np.sqrt(f * self._fsr_ratio) * (1.0 / self._fsr_du)
-        i = np.minimum(u.astype(np.intp), self._fsr_g - 2)
-        w = np.minimum(u - i, 1.0)
-        tab = self._fsr_table
-        ideal = tab[i, self._pad_idx] * (1.0 - w) + tab[i + 1, self._pad_idx] * w
-        if self._fsr_noise:
-            ideal += self.fsr_rng.normal(0.0, self._fsr_noise, ideal.shape)
-        counts = np.minimum(np.maximum(np.floor(ideal), 0), FSR_ADC_MAX).astype(np.int32).tolist()
+        ideal = self.fsr_table.ideal_counts(f, self._fsr_u)
+        if self._fsr_noise is not None:
+            ideal += self._fsr_noise.take(ideal.shape[0])
         out = self.out_fsr
-        for stamp, row in zip(ts.tolist(), counts, strict=True):
+        for stamp, row in zip(stamps, quantise_counts(ideal).tolist(), strict=True):
             out.append(FsrFrame(stamp, dict(zip(FINGERS, row, strict=True))))
 
-    def _emit_pac(
-        self,
-        t: npt.NDArray[np.int64],
-        t_end: int,
-        normal: npt.NDArray[np.float64],
-        slip: npt.NDArray[np.float64],
-    ) -> None:
-        j0, j1 = self._due(self.next_pac, self.pac_period, t_end)
-        if j1 < j0:
-            return
-        self.next_pac = j1 + 1
-        ts = np.round(np.arange(j0, j1 + 1) * self.pac_period).astype(np.int64)
-        # Linear interpolation of the physics (one row per step) to the PAC instants.
-        t_ext = np.empty(t.size + 1)
-        t_ext[0] = self.prev_t
-        t_ext[1:] = t
-        ext = np.empty((t.size + 1, 2, _NF))
-        ext[0, 0] = self.prev_normal
-        ext[0, 1] = self.prev_slip
-        ext[1:, 0] = normal
-        ext[1:, 1] = slip
-        idx = np.minimum(np.maximum(np.searchsorted(t_ext, ts), 1), t.size)
-        w = ((ts - t_ext[idx - 1]) / (t_ext[idx] - t_ext[idx - 1]))[:, None, None]
-        v = ext[idx - 1] * (1.0 - w) + ext[idx] * w
-        pac = self.bt.pac(v[:, 0], v[:, 1])
-        if self.pac_pending_t.size:
-            self.pac_pending_t = np.concatenate((self.pac_pending_t, ts))
-            self.pac_pending = np.concatenate((self.pac_pending, pac))
-        else:
-            self.pac_pending_t, self.pac_pending = ts, pac
-
-    def _emit_slow(
+    def _slow(
         self,
         rows: npt.NDArray[np.float64],
-        t: npt.NDArray[np.int64],
-        t_end: int,
         c: npt.NDArray[np.float64],
         normal: npt.NDArray[np.float64],
-        slip: npt.NDArray[np.float64],
-        fsr_f: npt.NDArray[np.float64],
-    ) -> None:
-        j0, j1 = self._due(self.next_bt, self.bt_period, t_end)
-        if j1 < j0:
-            return
-        self.next_bt = j1 + 1
-        ts = np.round(np.arange(j0, j1 + 1) * self.bt_period).astype(np.int64)
-        idx = np.minimum(np.searchsorted(t, ts), t.size - 1)
-        nk = idx.size
-        r = rows[idx]
-        ci = c[idx]
-        fn = ci[..., 0]
-        nrm = normal[idx]
+        sel: slice | list[int],
+        out_scalar: npt.NDArray[np.float64],
+        out_elec: npt.NDArray[np.float64],
+    ) -> npt.NDArray[np.float64]:
+        """PDC, TDC, TAC, electrodes (float counts) into the outs; returns the tangential force."""
+        ci = c[sel]
+        nk = ci.shape[0]
+        fn = ci[..., _F]
+        nrm = normal[sel]
         # Contact point (force-weighted) and net tangential force, in each distal frame. The
         # distal pose is the current one: the samples are at most one control tick old.
         d = self.d
         rot = d.xmat[self.distal_ids].reshape(_NF, 3, 3)  # local -> world, rows = world axes
-        org = d.xpos[self.distal_ids]
-        pos_w = (fn[..., None] * ci[..., 3:6]).sum(-2) / (nrm + 1e-12)[..., None]
-        loc = np.einsum("nji,knj->kni", rot, pos_w - org)
-        loc[nrm <= 1e-6] = 1.0  # no contact: far from every electrode
-        fnet = r[:, self.net_cols].reshape(nk, _NF, 3)
-        n0 = ci[..., 0, 6:9]  # normal of the strongest contact
-        ft = fnet - (fnet * n0).sum(-1)[..., None] * n0
+        x = np.empty((nk, _NF, 2, 3))  # [contact point - origin, tangential force], world
+        pos_w = (fn[..., None] * ci[..., _POS : _POS + 3]).sum(-2)
+        pos_w /= (nrm + 1e-12)[..., None]
+        np.subtract(pos_w, d.xpos[self.distal_ids], out=x[:, :, 0])
+        fnet = rows[sel][:, self.net_cols].reshape(nk, _NF, 3)
+        n0 = ci[..., 0, _NRM : _NRM + 3]  # normal of the strongest contact
+        ft = x[:, :, 1]
+        np.subtract(fnet, (fnet * n0).sum(-1)[..., None] * n0, out=ft)
         tangential = np.sqrt((ft * ft).sum(-1))
-        ft_loc = np.einsum("nji,knj->kni", rot, ft)
-        pdc, tdc, tac, elec = self.bt.slow(nrm, ft_loc, loc, self.bt_period / 1e9)
-        # Attach the PAC samples taken up to each frame's stamp.
-        pac_t, pac_v = self.pac_pending_t, self.pac_pending
-        cut = np.searchsorted(pac_t, ts, side="right").tolist()
-        pac_cols = np.ascontiguousarray(pac_v.T)  # (5, m): one contiguous row per finger
+        loc = x @ rot  # (nk, 5, 2, 3) in the distal frames
+        aug = self._aug[:nk]
+        cp = loc[:, :, 0]
+        aug[..., :3] = cp
+        aug[..., 3] = (cp * cp).sum(-1)
+        lg = nrm * (1.0 / ELEC_F0_N)
+        lg[nrm <= 1e-6] = 1e-300  # no contact: no electrode feels it
+        np.log(lg, out=aug[..., 5])
+        self.bt.slow_into(nrm, loc[:, :, 1, :2], aug, self.bt_period / 1e9, out_scalar, out_elec)
+        return tangential
+
+    def _emit_bt(
+        self, stamps: list[int], scal: list[list[list[int]]], elec: npt.NDArray[np.int32]
+    ) -> None:
+        """BioTac frames; each takes the PAC samples taken up to its stamp."""
+        pac = self.pac_pending
+        if pac is None:
+            pac = np.zeros((_NF, 0), dtype=np.int32)
+        npend = pac.shape[1]
+        pj = self.pac_pending_j
+        period = self.pac_period
         rate = self.rig.sim.pac_rate_hz
         absent = self._absent_idx
-        start = 0
         out = self.out_bt
-        pdc_l, tdc_l, tac_l = pdc.tolist(), tdc.tolist(), tac.tolist()
-        stamps = ts.tolist()
-        for i in range(nk):
-            stamp = stamps[i]
-            e = cut[i]
-            p0 = int(pac_t[start]) if e > start else stamp
-            seg = pac_cols[:, start:e]
+        start = 0
+        for i, stamp in enumerate(stamps):
+            j = int(stamp // period)  # last PAC sample with round(j * period) <= stamp
+            while round((j + 1) * period) <= stamp:
+                j += 1
+            while j >= 0 and round(j * period) > stamp:
+                j -= 1
+            e = min(max(j - pj + 1, start), npend)
+            p0 = round((pj + start) * period) if e > start else stamp
+            seg = pac[:, start:e]
             el = elec[i]
-            pi, ti, ai = pdc_l[i], tdc_l[i], tac_l[i]
+            si = scal[i]
             for fi in range(_NF):
+                s3 = si[fi]
                 out.append(
-                    BioTacFrame(
-                        FINGERS[fi], stamp, pi[fi], ti[fi], ai[fi], el[fi], seg[fi], p0, rate
-                    )
+                    BioTacFrame(FINGERS[fi], stamp, s3[0], s3[1], s3[2], el[fi], seg[fi], p0, rate)
                 )
             for fi in absent:  # what a Shadow hand publishes for a disconnected BioTac
                 out[-_NF + fi] = BioTacFrame(
@@ -396,29 +446,66 @@ class _Engine:
                     rate,
                 )
             start = e
-        self.pac_pending_t = pac_t[start:]
-        self.pac_pending = pac_v[start:]
-        # Truth, from the same rows.
-        nl, tl, sl, fl = nrm.tolist(), tangential.tolist(), slip[idx].tolist(), fsr_f[idx].tolist()
-        for i in range(nk):
-            ri = r[i]
-            op = ri[self.col_opos : self.col_opos + 3].tolist()
-            oq = ri[self.col_oquat : self.col_oquat + 4].tolist()
-            touching = bool(ri[self.col_hand] > 0)
+        self.pac_pending = pac[:, start:]
+        self.pac_pending_j = pj + start
+
+    def _emit_truth(
+        self,
+        stamps: list[int],
+        rows: npt.NDArray[np.float64],
+        sel: slice | list[int],
+        normal: npt.NDArray[np.float64],
+        tangential: npt.NDArray[np.float64],
+        slip: npt.NDArray[np.float64],
+        fsr_f: npt.NDArray[np.float64],
+    ) -> None:
+        """Truth, from the same rows as the BioTac frames."""
+        nl, tl = normal[sel].tolist(), tangential.tolist()
+        sl, fl = slip[sel].tolist(), fsr_f[sel].tolist()
+        ob = rows[sel][:, self.obj_cols].tolist()
+        z_rest = self.z_rest
+        for i, stamp in enumerate(stamps):
+            o = ob[i]
+            touching = o[7] > 0
             self.out_truth.append(
                 SimTruth(
-                    stamp_ns=stamps[i],
+                    stamp_ns=stamp,
                     normal_force_n=dict(zip(FINGERS, nl[i], strict=True)),
                     tangential_force_n=dict(zip(FINGERS, tl[i], strict=True)),
                     slip_speed_mps=dict(zip(FINGERS, sl[i], strict=True)),
                     fsr_force_n=dict(zip(FINGERS, fl[i], strict=True)),
-                    object_pos_m=(op[0], op[1], op[2]),
-                    object_quat=(oq[0], oq[1], oq[2], oq[3]),
-                    object_height_m=op[2] - self.z_rest,
+                    object_pos_m=(o[0], o[1], o[2]),
+                    object_quat=(o[3], o[4], o[5], o[6]),
+                    object_height_m=o[2] - z_rest,
                     object_in_contact=touching,
-                    object_held=touching and not ri[self.col_table] > 0,
+                    object_held=touching and not o[8] > 0,
                 )
             )
+
+
+class _BlockNormal:
+    """Gaussian noise drawn from a generator in blocks and handed out row by row.
+
+    The same values, in the same order, as one ``rng.normal(0, scale, (rows, width))`` per use
+    would give, at one generator call per few thousand rows.
+    """
+
+    def __init__(self, rng: np.random.Generator, scale: float, width: int, block: int = 4096):
+        self.rng = rng
+        self.scale = scale
+        self.width = width
+        self.block = block
+        self.buf = np.zeros((0, width))
+        self.i = 0
+
+    def take(self, n: int) -> npt.NDArray[np.float64]:
+        if self.i + n > self.buf.shape[0]:
+            fresh = self.rng.normal(0.0, self.scale, (max(self.block, n), self.width))
+            self.buf = np.concatenate((self.buf[self.i :], fresh))
+            self.i = 0
+        out = self.buf[self.i : self.i + n]
+        self.i += n
+        return out
 
 
 # ------------------------------------------------------------------------------- parts ---

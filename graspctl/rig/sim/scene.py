@@ -73,6 +73,13 @@ TH_PROXIMAL_M = 0.038
 TH_MIDDLE_M = 0.032
 TH_RADIUS_M = 0.0100
 
+FSR_PAD_HALF_M = (0.0075, 0.001, 0.012)
+"""Half extents (across, thickness, along) of the FSR pad on a proximal phalanx: a ~15 x 24 mm
+Interlink 400-series pad under its rubber cover, on the palm side only (a real pad feels nothing
+on the back or the sides of the finger)."""
+FSR_PAD_PROUD_M = 0.0008
+"""How far the pad stands proud of the phalanx's surface, so palm-side contacts load it."""
+
 LEAD_FOR_FULL_TORQUE_RAD = math.radians(15.0)
 """Servo gain: full torque at this lead (the controller's default ``max_lead_deg``)."""
 
@@ -314,10 +321,11 @@ def _finger_xml(rig: RigProfile, f: str) -> str:
         <geom class="visual" type="sphere" size="0.0105" rgba="0.7 0.7 0.72 1"/>
         <body name="{f}_proximal">
           <joint name="rh_{F}J3" axis="1 0 0" range="{rng(3)}"/>
-          <geom name="{f}_fsr" class="link" type="capsule" size="{r}"
+          <geom name="{f}_proximal" class="link" type="capsule" size="{r}"
                 fromto="0 0 0.004 0 0 {PROXIMAL_M - 0.004}" rgba="0.25 0.25 0.27 1"/>
-          <geom class="visual" type="box" size="0.007 0.0008 0.011"
-                pos="0 {-r - 0.0002:.4f} 0.022" rgba="0.1 0.5 0.9 1"/>
+          <geom name="{f}_fsr" class="link" type="box" size="{_f(FSR_PAD_HALF_M)}"
+                pos="0 {-(r + FSR_PAD_PROUD_M - FSR_PAD_HALF_M[1]):.5f} {PROXIMAL_M / 2}"
+                rgba="0.1 0.5 0.9 1"/>
           <body name="{f}_middle" pos="0 0 {PROXIMAL_M}">
             <joint name="rh_{F}J2" axis="1 0 0" range="{rng(2)}"/>
             <geom name="{f}_middle" class="link" type="capsule" size="{r}"
@@ -348,8 +356,12 @@ def _thumb_xml(rig: RigProfile) -> str:
         <geom class="visual" type="sphere" size="0.013" rgba="0.7 0.7 0.72 1"/>
         <body name="th_proximal">
           <joint name="rh_THJ4" axis="1 0 0" range="{rng(4)}"/>
-          <geom name="th_fsr" class="link" type="capsule" size="{r + 0.001}"
+          <geom name="th_proximal" class="link" type="capsule" size="{r + 0.001}"
                 fromto="0 0 0.008 0 0 {TH_PROXIMAL_M - 0.006}" rgba="0.25 0.25 0.27 1"/>
+          <geom name="th_fsr" class="link" type="box"
+                size="{_f((FSR_PAD_HALF_M[1], FSR_PAD_HALF_M[0], FSR_PAD_HALF_M[2]))}"
+                pos="{-(r + 0.001 + FSR_PAD_PROUD_M - FSR_PAD_HALF_M[1]):.5f} 0 {TH_PROXIMAL_M / 2}"
+                rgba="0.1 0.5 0.9 1"/>
           <body name="th_hub" pos="0 0 {TH_PROXIMAL_M}">
             <joint name="rh_THJ3" axis="1 0 0" range="{rng(3)}"/>
             <inertial pos="0 0 0" mass="0.005" diaginertia="1e-6 1e-6 3e-7"/>
