@@ -313,7 +313,10 @@ class ObjectProfile:
 # ----------------------------------------------------------------------------------- loading ---
 
 
-def _resolve(kind: str, name_or_path: str, base: Path | None) -> Path:
+ProfileKind = Literal["rigs", "objects"]
+
+
+def _resolve(kind: ProfileKind, name_or_path: str, base: Path | None) -> Path:
     root = (base or PROFILES_DIR) / kind
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.parent != Path("."):
@@ -327,7 +330,7 @@ def _resolve(kind: str, name_or_path: str, base: Path | None) -> Path:
     return candidate
 
 
-def list_profiles(kind: Literal["rigs", "objects"], base: Path | None = None) -> list[str]:
+def list_profiles(kind: ProfileKind, base: Path | None = None) -> list[str]:
     root = (base or PROFILES_DIR) / kind
     return sorted(p.stem for p in root.glob("*.yaml"))
 

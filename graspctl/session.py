@@ -18,6 +18,7 @@ from rich.console import Console
 
 import graspctl
 from graspctl.calibration.store import FsrCalibration, ensure_sim_calibration, load_fsr_calibration
+from graspctl.cli.dashboard import TrialDashboard
 from graspctl.control.grasp import GraspController
 from graspctl.errors import RigError
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
@@ -74,9 +75,7 @@ class OpenTrial:
         self.recorder = recorder
         self.result: TrialResult | None = None
 
-    def dashboard(self, console: Console) -> Display:
-        from graspctl.cli.dashboard import TrialDashboard
-
+    def dashboard(self, console: Console) -> TrialDashboard:
         title = f"{self.rig_profile.name} | {self.obj.name} | seed {self.setup.seed}"
         return TrialDashboard(self.rig_profile.hand, title, console=console)
 

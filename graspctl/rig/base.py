@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from types import TracebackType
 from typing import Protocol, runtime_checkable
 
 from graspctl.frames import (
@@ -112,26 +111,25 @@ class TruthSource(Protocol):
 
 
 class Rig(Protocol):
-    """Everything a grasp trial needs, bundled. A backend may leave parts ``None``."""
+    """Everything a grasp trial needs, bundled. A backend may leave ``reference``/``truth`` None."""
 
-    name: str
-    clock: RigClock
-    hand: Hand
-    arm: Arm
-    tactile: TactileSensors
-    fsr: FsrPads
-    reference: ReferenceForce | None
-    truth: TruthSource | None
+    @property
+    def name(self) -> str: ...
+    @property
+    def clock(self) -> RigClock: ...
+    @property
+    def hand(self) -> Hand: ...
+    @property
+    def arm(self) -> Arm: ...
+    @property
+    def tactile(self) -> TactileSensors: ...
+    @property
+    def fsr(self) -> FsrPads: ...
+    @property
+    def reference(self) -> ReferenceForce | None: ...
+    @property
+    def truth(self) -> TruthSource | None: ...
 
     def connect(self) -> None: ...
 
     def close(self) -> None: ...
-
-    def __enter__(self) -> Rig: ...
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None: ...

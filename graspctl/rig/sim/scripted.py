@@ -117,8 +117,8 @@ def _script(
             res.biotac.extend(bt)
             res.fsr.extend(fs)
         step.last_fsr = fs[-1] if fs else step.last_fsr  # type: ignore[attr-defined]
-        for f in bt:
-            step.last_pdc[f.finger] = f.pdc  # type: ignore[attr-defined]
+        for frame in bt:
+            step.last_pdc[frame.finger] = frame.pdc  # type: ignore[attr-defined]
         return bt
 
     step.last_fsr = None  # type: ignore[attr-defined]
@@ -127,8 +127,8 @@ def _script(
     # Settle and tare (PDC baseline per finger).
     pdcs: dict[str, list[int]] = {f: [] for f in FINGERS}
     while t < clock.now_ns() + int(p.settle_s * 1e9) or not any(pdcs.values()):
-        for f in step():
-            pdcs[f.finger].append(f.pdc)
+        for frame in step():
+            pdcs[frame.finger].append(frame.pdc)
         if len(pdcs["ff"]) >= int(p.settle_s / p.tick_s):
             break
     base = {f: float(np.mean(v)) if v else 0.0 for f, v in pdcs.items()}
