@@ -184,6 +184,9 @@ class SimParams:
     fsr_rate_hz: float = field(default=500.0, metadata=rng(1, 5000))
     loadcell_rate_hz: float = field(default=80.0, metadata=rng(1, 1000))
     servo_torque_nm: float = field(default=1.5, metadata=rng(0.01, 20))
+    pad_seed: int = field(default=0, metadata=rng(0, 2**31 - 1))
+    """Seed of the simulated FSR pads' part-to-part variation. The pads are hardware: fixed
+    across trials (the trial seed randomises the object), so one calibration serves them all."""
     noise: bool = True
 
 

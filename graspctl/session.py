@@ -121,7 +121,9 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
     rig_profile = load_rig(setup.rig_name)
     obj = load_object(setup.object_name)
     if rig_profile.backend == "sim":
-        calib_path = ensure_sim_calibration(setup.calibration_dir, rig_profile, setup.seed, console)
+        calib_path = ensure_sim_calibration(
+            setup.calibration_dir, rig_profile, rig_profile.sim.pad_seed, console
+        )
     else:
         calib_path = setup.calibration_dir / "fsr.yaml"
     calibration = load_fsr_calibration(calib_path)

@@ -426,11 +426,12 @@ def _matches(path: Path, identity: str, pads: tuple[str, ...]) -> bool:
 def ensure_sim_calibration(
     calibration_dir: Path | str, rig_profile: Any, seed: int, console: Any = None
 ) -> Path:
-    """The FSR calibration of the simulated hand's pads for ``seed``, made if missing.
+    """The FSR calibration of the simulated hand's pads (``seed`` = the rig's ``sim.pad_seed``),
+    made if missing.
 
     ``calibration_dir/fsr.yaml`` is used when it was made on the simulated press for this rig
     and seed (``graspctl calibrate-fsr --seed N``); otherwise a cached one under
-    ``calibration_dir/sim/seed-N/fsr.yaml`` is used or made (a 5-pad press run, about a second).
+    ``calibration_dir/sim/pads-N/fsr.yaml`` is used or made (a 5-pad press run, about a second).
     The pads of the simulated hand and of the press come from the same seed, so it fits.
     """
     from graspctl.calibration.procedure import PressPlan, calibrate_fsr
@@ -442,12 +443,12 @@ def ensure_sim_calibration(
     top = base / FSR_FILE
     if _matches(top, identity, FINGERS):
         return top
-    cache_dir = base / "sim" / f"seed-{seed}"
+    cache_dir = base / "sim" / f"pads-{seed}"
     cached = cache_dir / FSR_FILE
     if _matches(cached, identity, FINGERS):
         return cached
     if console is not None:
-        console.print(f"calibrating the simulated FSR pads (seed {seed}) -> {cached}")
+        console.print(f"calibrating the simulated FSR pads (pad seed {seed}) -> {cached}")
     press = SimPress(FINGERS, seed=seed)
     with press:
         run = calibrate_fsr(press, press, press, guide=press, plan=PressPlan(max_force_n=20.0))

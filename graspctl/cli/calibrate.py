@@ -207,7 +207,10 @@ def calibrate_fsr_cmd(
     ] = None,
     out: Annotated[Path, typer.Option(help="Calibration folder.")] = Path("calibration"),
     seed: Annotated[
-        int, typer.Option(help="Simulated press: the seed of the simulated hand's pads.")
+        int,
+        typer.Option(
+            help="Simulated press: the simulated pads' seed (the sim profile's pad_seed)."
+        ),
     ] = 0,
     rig_name: Annotated[str, typer.Option("--rig", help="Rig name recorded in the file.")] = "sim",
     ramp_s: Annotated[

@@ -66,4 +66,5 @@ sim:
   fsr_rate_hz: 500.0
   loadcell_rate_hz: 80.0
   servo_torque_nm: 1.5
+  pad_seed: 0  # the simulated FSR pads are fixed hardware; the trial seed moves the object
   noise: true

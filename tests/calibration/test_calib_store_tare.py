@@ -103,7 +103,7 @@ def test_unwritable_folder_is_one_line(tmp_path: Path, run_ff_mf) -> None:  # ty
 def test_ensure_sim_calibration_makes_then_reuses(tmp_path: Path) -> None:
     rig = load_rig("sim")
     p = ensure_sim_calibration(tmp_path, rig, 5)
-    assert p == tmp_path / "sim" / "seed-5" / FSR_FILE
+    assert p == tmp_path / "sim" / "pads-5" / FSR_FILE
     assert load_fsr_calibration(p).pads == FINGERS
     mtime = p.stat().st_mtime_ns
     assert ensure_sim_calibration(tmp_path, rig, 5) == p and p.stat().st_mtime_ns == mtime

@@ -106,7 +106,7 @@ class _Engine:
         s_bt, s_fsr = ss.spawn(2)
         self.bt = BioTacBank(_NF, np.random.default_rng(s_bt), sim.pac_rate_hz, sim.noise)
         self.fsr_rng = np.random.default_rng(s_fsr)
-        self._setup_fsr(seed, sim.noise)
+        self._setup_fsr(sim.pad_seed, sim.noise)
         # Joint and actuator indices.
         self.jnt_qadr = {j: int(m.joint(j).qposadr[0]) for j in ALL_JOINTS}
         self.act = {j: int(m.actuator(j).id) for j in ALL_JOINTS}
