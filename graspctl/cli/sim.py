@@ -14,8 +14,9 @@ def register(app: typer.Typer) -> None:
     app.command(
         "render",
         help=(
-            "Render PNG frames of a simulated trial (the scripted grasp-lift-hold of the "
-            "simulator's own tests) at the given simulated times, offscreen. Needs EGL or OSMesa "
+            "Render PNG frames of a simulated trial at the given simulated times, offscreen: the "
+            "real controller's trial by default, or with --scripted the simulator's own scripted "
+            "grasp-lift-hold (no controller). Needs EGL or OSMesa "
             "(Debian/Ubuntu: libegl1 + libegl-mesa0, or libosmesa6); MUJOCO_GL picks one."
         ),
     )(render_cmd)
@@ -47,6 +48,10 @@ def render_cmd(
     rig_name: Annotated[str, typer.Option("--rig", help="Rig profile (a sim backend).")] = "sim",
     width: Annotated[int, typer.Option(min=32, max=1920)] = 640,
     height: Annotated[int, typer.Option(min=32, max=1080)] = 480,
+    scripted: Annotated[
+        bool,
+        typer.Option("--scripted", help="Render the scripted grasp instead of the controller's."),
+    ] = False,
 ) -> None:
     from graspctl.errors import RigError
     from graspctl.profiles import load_object, load_rig
@@ -60,18 +65,37 @@ def render_cmd(
     obj = load_object(object_name)
     ts = _parse_times(times)
     cams = [c.strip() for c in camera.split(",") if c.strip()]
-    rig = SimRig(rig_p, obj, seed=seed)
-    with rig:
-        names = {rig.physics[0].camera(i).name for i in range(rig.physics[0].ncam)}
-        bad = [c for c in cams if c not in names]
-        if bad:
-            raise RigError(f"unknown camera {bad[0]!r}; use: {', '.join(sorted(names))}")
-        prefix = f"{obj.name}_s{seed}"
-        with FrameGrabber(rig, ts, out, cams, prefix, width, height) as grab:
-            params = ScriptParams()
-            try:
-                run_scripted(rig, params, keep_frames=False, stop_after_s=ts[-1] + 1e-3)
-            finally:
-                grab.finish()
+    prefix = f"{obj.name}_s{seed}"
+    if scripted:
+        with SimRig(rig_p, obj, seed=seed) as rig:
+            _check_cameras(rig, cams)
+            with FrameGrabber(rig, ts, out, cams, prefix, width, height) as grab:
+                try:
+                    run_scripted(rig, ScriptParams(), keep_frames=False, stop_after_s=ts[-1] + 1e-3)
+                finally:
+                    grab.finish()
+    else:
+        from graspctl.session import TrialSetup, open_trial
+
+        # The trial stops (aborted) just after the last frame: nothing more to look at.
+        setup = TrialSetup(rig_name=rig_name, object_name=object_name, seed=seed,
+                           max_duration_s=ts[-1] + 0.01)  # fmt: skip
+        with open_trial(setup) as trial:
+            _check_cameras(trial.rig, cams)
+            with FrameGrabber(trial.rig, ts, out, cams, prefix, width, height) as grab:
+                try:
+                    trial.run()
+                finally:
+                    grab.finish()
         for p in grab.written:
             typer.echo(str(p))
+
+
+def _check_cameras(rig: object, cams: list[str]) -> None:
+    from graspctl.errors import RigError
+
+    m = rig.physics[0]  # type: ignore[attr-defined]
+    names = {m.camera(i).name for i in range(m.ncam)}
+    bad = [c for c in cams if c not in names]
+    if bad:
+        raise RigError(f"unknown camera {bad[0]!r}; use: {', '.join(sorted(names))}")

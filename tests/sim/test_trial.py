@@ -144,3 +144,18 @@ def test_unreadable_profile_is_one_line(tmp_path: Path) -> None:
     r = runner.invoke(app, ["grasp", "-q", "--object", str(p)])
     assert r.exit_code == 2
     assert r.output.strip().startswith(f"error: {p}: not valid YAML")
+
+
+def test_render_of_a_controller_trial(tmp_path: Path) -> None:
+    from graspctl.errors import RigError
+    from graspctl.rig.sim.render import choose_gl_backend
+
+    try:
+        choose_gl_backend()
+    except RigError as e:
+        pytest.skip(str(e))  # no offscreen GL on this machine: nothing to render with
+    r = runner.invoke(app, ["render", "--object", "bottle", "--times", "0.2", "--width", "64",
+                            "--height", "48", "--out", str(tmp_path)])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    pngs = list(tmp_path.glob("*.png"))
+    assert len(pngs) == 1 and pngs[0].read_bytes()[:4] == b"\x89PNG"
