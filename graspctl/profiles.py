@@ -89,6 +89,10 @@ class SlipParams:
     """Change of slope between consecutive windows that counts as slip, in normalised-signal
     units per second (S/s) for pdc/electrodes, and in counts^2/s for pac_energy."""
     min_samples: int = field(default=3, metadata=rng(2, 100000))
+    clip_signal: bool = False
+    """Clip the pdc/electrode slip signal to [0, 1] like the contact signal S (the paper's
+    literal normalisation). Off by default: a grip pressing PDC more than ``window_counts`` above
+    its baseline then reads a flat 1, and a flat signal hides every slip."""
 
 
 @dataclass(frozen=True)

@@ -219,7 +219,7 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
             pdc_peaks[f] = float(s.pdc[ok].max() - baseline[f].pdc_mean)
         for ch in opts.channels:
             try:
-                t, x = channel_signal(s, baseline[f], ch, p.tare)
+                t, x = channel_signal(s, baseline[f], ch, p.tare, p.slip.clip_signal)
             except ValueError as e:
                 warnings.append(f"{log.path}: {f}/{ch}: {e}")
                 continue

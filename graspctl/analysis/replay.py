@@ -108,7 +108,7 @@ def replay_slip(log: GraspctlLog, p: LogParams) -> ReplayResult:
         frames = [
             fr for i, fr in enumerate(s.frames(int(idx[0]), int(idx[-1]) + 1)) if use[idx[0] + i]
         ]
-        t, x = channel_value(frames, baseline[f], sp.channel, p.tare)
+        t, x = channel_value(frames, baseline[f], sp.channel, p.tare, sp.clip_signal)
         replayed.extend(det.push(t, x))
     rec_keys = {(e.finger, int(e.detail.get("window_start_ns", -1))): e for e in recorded}
     rep_keys = {(e.finger, e.window_start_ns): e for e in replayed}

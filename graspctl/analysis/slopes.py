@@ -24,7 +24,7 @@ CHANNELS = ("pdc", "electrodes", "pac_energy")
 
 
 def channel_signal(
-    s: BioTacSeries, baseline: TareBaseline, channel: str, tare: TareParams
+    s: BioTacSeries, baseline: TareBaseline, channel: str, tare: TareParams, clip: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """(stamps_ns, values): what channel_value gives frame by frame, for a whole series.
 
@@ -34,13 +34,13 @@ def channel_signal(
     t = s.stamp_ns[present]
     if channel == "pdc":
         v = np.asarray(normalise(s.pdc[present].astype(np.float64), baseline.pdc_mean, PDC_SIGN,
-                                 tare), dtype=np.float64)  # fmt: skip
+                                 tare, clip), dtype=np.float64)  # fmt: skip
         return t, np.atleast_1d(v)
     if channel == "electrodes":
         e = s.electrodes[present].astype(np.float64)
         if e.shape[0] == 0:
             return t, np.zeros(0)
-        v = np.asarray(normalise(e, baseline.electrodes_mean, ELECTRODE_SIGN, tare))
+        v = np.asarray(normalise(e, baseline.electrodes_mean, ELECTRODE_SIGN, tare, clip))
         k = max(1, min(tare.electrode_top_k, v.shape[1]))
         # mean of the k largest per frame (the core's combination of the 24 electrodes)
         top = np.partition(v, v.shape[1] - k, axis=1)[:, -k:]

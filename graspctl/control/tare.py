@@ -186,10 +186,14 @@ def normalise(
     baseline: float | FloatArray,
     sign: float,
     tare: TareParams,
+    clip: bool = True,
 ) -> float | FloatArray:
-    """Normalised value in the profile's mode ('signed': idle 0; 'minmax': idle 0.5)."""
+    """Normalised value in the profile's mode ('signed': idle 0; 'minmax': idle 0.5), clipped
+    to [0, 1] unless ``clip`` is False (the slip signal, see SlipParams.clip_signal)."""
     u = _u(x, baseline, sign, tare.window_counts)
-    v = np.clip(u, 0.0, 1.0) if tare.normalisation == "signed" else np.clip((u + 1) / 2, 0.0, 1.0)
+    v = u if tare.normalisation == "signed" else (u + 1) / 2
+    if clip:
+        v = np.clip(v, 0.0, 1.0)
     return float(v) if np.ndim(v) == 0 else v
 
 
@@ -198,17 +202,19 @@ def _combine_electrodes(values: FloatArray, top_k: int) -> float:
     return float(np.mean(np.partition(values, values.shape[-1] - k)[-k:]))
 
 
-def pdc_value(frame: BioTacFrame, b: TareBaseline, tare: TareParams) -> float:
+def pdc_value(frame: BioTacFrame, b: TareBaseline, tare: TareParams, clip: bool = True) -> float:
     """PDC normalised in the profile's mode."""
     check_present(frame)
-    return float(normalise(float(frame.pdc), b.pdc_mean, PDC_SIGN, tare))
+    return float(normalise(float(frame.pdc), b.pdc_mean, PDC_SIGN, tare, clip))
 
 
-def electrode_value(frame: BioTacFrame, b: TareBaseline, tare: TareParams) -> float:
+def electrode_value(
+    frame: BioTacFrame, b: TareBaseline, tare: TareParams, clip: bool = True
+) -> float:
     """Electrodes normalised per electrode in the profile's mode, mean of the top-k."""
     check_present(frame)
     e = np.asarray(frame.electrodes, dtype=np.float64)
-    v = np.asarray(normalise(e, b.electrodes_mean, ELECTRODE_SIGN, tare))
+    v = np.asarray(normalise(e, b.electrodes_mean, ELECTRODE_SIGN, tare, clip))
     return _combine_electrodes(v, tare.electrode_top_k)
 
 
@@ -246,10 +252,12 @@ def channel_value(
     baseline: TareBaseline,
     channel: Channel,
     tare: TareParams,
+    clip: bool = False,
 ) -> tuple[npt.NDArray[np.int64], FloatArray]:
     """The slip detector's input signal: (stamps_ns, values), one sample per frame.
 
-    'pdc' and 'electrodes' give the normalised value (profile's mode) at the frame stamp;
+    'pdc' and 'electrodes' give the normalised value (profile's mode) at the frame stamp,
+    unclipped unless ``clip`` (SlipParams.clip_signal);
     'pac_energy' gives the frame's PAC energy at the frame stamp (frames without PAC samples are
     skipped). Depends only on the frames, the baseline and the params, so analysis can replay
     the controller's detector from a log.
@@ -261,9 +269,9 @@ def channel_value(
         if f.finger != baseline.finger:
             raise ValueError(f"frame of {f.finger} given with the baseline of {baseline.finger}")
         if channel == "pdc":
-            v: float | None = pdc_value(f, baseline, tare)
+            v: float | None = pdc_value(f, baseline, tare, clip)
         elif channel == "electrodes":
-            v = electrode_value(f, baseline, tare)
+            v = electrode_value(f, baseline, tare, clip)
         elif channel == "pac_energy":
             v = pac_energy(f, baseline)
         else:

@@ -14,7 +14,10 @@ control:
   contact: {fsr_contact_force_n: 0.3, step_deg: 0.5, timeout_s: 8.0}
   wrap: {bezier_k1: 3.0, bezier_k2: 2.0, theta_min_deg: 0.05, theta_max_deg: 1.0,
          tau_termination: 0.1, channel: pdc, timeout_s: 10.0, squeeze_deg: 0.0}
-  slip: {window_s: 0.1, channel: pdc, threshold: 0.5, min_samples: 3}
+  # threshold (S/s, unclipped PDC signal): stable 10 s holds of the simulated bottle (seeds 0-2,
+  # 5 fingers, 445 window pairs) gave |slope change| p99 0.21-0.30, max 0.45; 1.0 clears that
+  # noise floor twice over. Re-measure on a real rig with `graspctl analyze`.
+  slip: {window_s: 0.1, channel: pdc, threshold: 1.0, min_samples: 3, clip_signal: false}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}

@@ -82,10 +82,11 @@ def test_vectorised_signal_equals_the_cores_channel_value(drop_log: Path) -> Non
         s = log.biotac("mf")
         frames = list(s.frames())
     for ch in ("pdc", "electrodes", "pac_energy"):
-        t1, v1 = channel_signal(s, b["mf"], ch, tare)
-        t2, v2 = channel_value(frames, b["mf"], ch, tare)  # type: ignore[arg-type]
-        assert np.array_equal(t1, t2)
-        np.testing.assert_allclose(v1, v2, rtol=1e-12, atol=0)
+        for clip in (False, True):
+            t1, v1 = channel_signal(s, b["mf"], ch, tare, clip)
+            t2, v2 = channel_value(frames, b["mf"], ch, tare, clip)  # type: ignore[arg-type]
+            assert np.array_equal(t1, t2)
+            np.testing.assert_allclose(v1, v2, rtol=1e-12, atol=0)
 
 
 def test_slope_rate_uses_consecutive_contact_windows() -> None:
