@@ -86,10 +86,12 @@ def replay_slip(log: GraspctlLog, p: LogParams) -> ReplayResult:
         fingers = tuple(f for f in baseline if _in_contact(lift_state, f, p))
     else:  # no state at the lift tick: every finger with a baseline
         fingers = tuple(baseline)
-    # ticks that *start* in lift or hold: the previous tick's state is lift/hold
-    feeding = np.zeros(len(states), dtype=bool)
+    # ticks that *start* in lift or hold (the previous tick's state is lift/hold), and the lift
+    # tick itself: the controller enters the lift and feeds that tick's frames stamped at the lift
+    # start in the same step.
+    feeding = tick_t == origin
     for i in range(1, len(states)):
-        feeding[i] = phases[i - 1] in ("lift", "hold")
+        feeding[i] |= phases[i - 1] in ("lift", "hold")
     replayed: list[SlipEvent] = []
     for f in fingers:
         if f not in log.biotac_fingers():

@@ -159,3 +159,15 @@ def test_render_of_a_controller_trial(tmp_path: Path) -> None:
     assert r.exit_code == 0, r.output
     pngs = list(tmp_path.glob("*.png"))
     assert len(pngs) == 1 and pngs[0].read_bytes()[:4] == b"\x89PNG"
+
+
+def test_replaying_the_trial_log_reproduces_its_slip_events(bottle_trial) -> None:  # type: ignore[no-untyped-def]
+    from graspctl.analysis.analyze import AnalyzeOptions, analyze_log
+
+    _, log, _ = bottle_trial
+    a = analyze_log(log, AnalyzeOptions())
+    rep = a.to_dict()["replay"]
+    assert rep["ran"], rep
+    assert rep["recorded"] > 0  # the lift's transients give the detector something to find
+    assert rep["missing"] == [] and rep["extra"] == [], rep
+    assert rep["max_delta_error"] < 1e-9, rep
