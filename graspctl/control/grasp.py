@@ -583,7 +583,9 @@ class GraspController:
         for f, frames in by_finger.items():
             fi = self._fingers[f]
             assert fi.detector is not None
-            t, x = channel_value(frames, self._baseline[f], sp.channel, self.control.tare)
+            t, x = channel_value(
+                frames, self._baseline[f], sp.channel, self.control.tare, sp.clip_signal
+            )
             for ev in fi.detector.push(t, x):
                 self._on_slip(fi, ev, events)
 

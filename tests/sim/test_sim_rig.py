@@ -304,6 +304,18 @@ def test_every_object_builds_and_steps(rig_profile, name: str) -> None:  # type:
     assert not tr[-1].object_held
 
 
+@pytest.mark.parametrize("name", list_profiles("objects"))
+def test_pregrasp_hand_starts_clear_of_the_object(rig_profile, name: str) -> None:  # type: ignore[no-untyped-def]
+    """The arm places the pre-grasp hand (thumb included) a few mm off the object: nothing of the
+    hand touches it before the controller moves, so the tare sees unloaded BioTacs."""
+    obj = load_object(name)
+    for seed in range(5):
+        with SimRig(rig_profile, obj, seed=seed) as rig:
+            _, _, tr = _run(rig, 0.1)
+        assert not any(t.object_in_contact for t in tr), (name, seed)
+        assert max(max(t.normal_force_n.values()) for t in tr) == 0.0, (name, seed)
+
+
 def test_render_png(tmp_path, rig_profile, bottle) -> None:  # type: ignore[no-untyped-def]
     from graspctl.rig.sim.render import choose_gl_backend
 

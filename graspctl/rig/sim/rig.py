@@ -61,6 +61,7 @@ from graspctl.rig.sim.scene import (
     ALL_JOINTS,
     Placement,
     build_mjcf,
+    clear_placement,
     pregrasp_targets_rad,
     sample_placement,
 )
@@ -90,7 +91,7 @@ class _Engine:
         self.obj = obj
         self.seed = seed
         self.absent = absent
-        self.placement: Placement = sample_placement(obj, seed)
+        self.placement: Placement = clear_placement(rig, obj, sample_placement(obj, seed))
         self.xml = build_mjcf(rig, obj, self.placement)
         try:
             self.m = mujoco.MjModel.from_xml_string(self.xml)

@@ -36,10 +36,19 @@ side: a power grasp whose normal forces are horizontal, so friction carries the 
 Fingers pointing up would curl over the top of a tall object; a hand above pointing down cannot
 reach round a 20 cm bottle and leaves boxes to two fingertip contacts. Side-on is also how the
 paper's pictures approach the objects.
+
+Pre-grasp placement (the arm's / operator's job; the controller never sees any of it): the object's
+axis over the palm ``GRASP_Z_PALM_M`` along the fingers (10 mm short of the knuckles), its near
+side ``PALM_STANDOFF_M`` off the palm's face; the profile's random offset is the placement error
+(along the fingers: moves the object along the palm, at most ``MAX_ALONG_ERROR_PAST_KNUCKLE_M``
+past the knuckles; along the palm normal: only widens the gap); then :func:`clear_placement`
+stands the hand off until no hand geom (the pre-shaped thumb on tall objects) is within
+``PREGRASP_CLEARANCE_M`` of the object. The object stays at the world origin; the hand moves.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -87,11 +96,28 @@ TORQUE_FACTOR: dict[int, float] = {4: 0.5, 3: 1.0, 2: 0.6, 1: 0.6}
 """Per finger joint, fraction of ``servo_torque_nm`` (abduction and distal joints are weaker)."""
 TH_TORQUE_FACTOR: dict[int, float] = {5: 1.0, 4: 1.0, 3: 0.6, 2: 0.8, 1: 0.6}
 
-PALM_STANDOFF_M = 0.012
-"""Gap from the palm's face to the object's near side in the pre-grasp pose."""
-GRASP_Z_PALM_M = 0.080
-"""Palm-frame z (along the fingers) of the object's axis: over the palm, just short of the
-knuckles, where a power grasp holds a bottle (measured with the scripted grasp, see tests)."""
+PALM_STANDOFF_M = 0.004
+"""Gap from the palm's face to the object's near side in the pre-grasp pose, before the placement
+error: the arm brings the palm up to the object and stops a few mm short of touching it (the
+operator's job in the paper's scenario). At the old 12 mm the FSR pad (10.5-34.5 mm along the
+proximal phalanx) could not reach a 33 mm-radius object at any J3 angle: the phalanx's end swept
+it away from the palm instead."""
+NORMAL_ERROR_FRACTION = 0.5
+"""The offset's component along the palm normal widens the gap by this fraction of its size
+(either sign): an arm that stops short of the object errs away from it, never into it."""
+PREGRASP_CLEARANCE_M = 0.003
+"""No hand geom (palm, thumb, fingers) may be closer than this to the object in the pre-grasp
+pose: where the sampled placement would touch (the pre-shaped thumb over a tall object), the arm
+stands the hand off along the separating direction until it is clear (:func:`clear_placement`)."""
+GRASP_Z_PALM_M = 0.085
+"""Palm-frame z (along the fingers) of the object's axis: over the palm, 10 mm short of the
+knuckles (z = 95-99 mm). With the near side a few mm off the palm, the flexing proximal
+phalanx then meets the object on its FSR pad (at ~25-33 mm along it, J3 ~ 35-60 deg) for any
+object radius (the distance knuckle -> object axis and the pad's contact offset grow together
+with the radius), and the flexed fingers close around the object's far side towards the palm."""
+MAX_ALONG_ERROR_PAST_KNUCKLE_M = 0.010
+"""The placement error along the fingers puts the object's axis at most this far past the
+knuckle line (an operator puts the object in front of the palm, not in front of the fingers)."""
 GRASP_X_PALM_M = 0.008
 """Palm-frame x (across the palm) of the object's grasp height: between FF and MF, under the
 thumb, so thumb and fingers squeeze without a large tilting moment."""
@@ -141,6 +167,10 @@ def _near_half_width(obj: ObjectProfile) -> float:
     return s.size_m[0] / 2
 
 
+def _knuckle_z() -> float:
+    return min(k[2] for f, k in KNUCKLE_POS_M.items() if f != "lf")
+
+
 def grasp_height_m(obj: ObjectProfile) -> float:
     """Height above the table the arm brings the palm's grasp point to (as an operator would)."""
     s = obj.shape
@@ -167,11 +197,17 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
     mass = float(g.uniform(*r.mass_kg))
     mu = float(g.uniform(*r.friction))
     h = grasp_height_m(obj)
-    # Nominal: object axis at palm (x=GRASP_X, y=-(palm face + standoff + half width), z=GRASP_Z).
+    # Object axis in the palm frame: GRASP_X across, GRASP_Z along the fingers, the near side
+    # PALM_STANDOFF off the palm's face. The sampled offset is the operator's placement error:
+    # its world-y part (along the fingers) moves the object along the palm, its world-x part
+    # (along the palm normal) only ever widens the gap (the arm stops short, it does not push).
     palm_face = 0.012
-    y_p = -(palm_face + PALM_STANDOFF_M + _near_half_width(obj))
-    grasp_in_palm = np.array([GRASP_X_PALM_M, y_p, GRASP_Z_PALM_M])
-    nominal_obj = np.array([0.0, 0.0, h])
+    gap = PALM_STANDOFF_M + NORMAL_ERROR_FRACTION * abs(off[0])
+    z_along = min(GRASP_Z_PALM_M - off[1], _knuckle_z() + MAX_ALONG_ERROR_PAST_KNUCKLE_M)
+    y_p = -(palm_face + gap + _near_half_width(obj))
+    grasp_in_palm = np.array([GRASP_X_PALM_M, y_p, z_along])
+    obj_xy = (0.0, 0.0)
+    nominal_obj = np.array([obj_xy[0], obj_xy[1], h])
     palm = nominal_obj - PALM_TO_WORLD @ grasp_in_palm
     return Placement(
         seed=seed,
@@ -179,10 +215,76 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
         yaw_rad=yaw,
         mass_kg=mass,
         friction=mu,
-        object_xy_m=off,
+        object_xy_m=obj_xy,
         palm_pos_m=(float(palm[0]), float(palm[1]), float(palm[2])),
         grasp_height_m=h,
     )
+
+
+def _hand_clearance(
+    rig: RigProfile, obj: ObjectProfile, placement: Placement
+) -> tuple[float, bool]:
+    """Smallest distance from the object to any colliding hand geom in the pre-grasp pose, and
+    whether the nearest hand geom is the thumb's."""
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_string(build_mjcf(rig, obj, placement))
+    d = mujoco.MjData(m)
+    for j, v in pregrasp_targets_rad(rig).items():
+        d.qpos[m.joint(j).qposadr[0]] = v
+    mujoco.mj_forward(m, d)
+    obj_body = m.body("object").id
+    arm = m.body("arm").id
+    thumb = m.body("th_base").id
+    hand = [
+        g
+        for g in range(m.ngeom)
+        if m.geom_contype[g] and _in_subtree(m, int(m.geom_bodyid[g]), arm)
+    ]
+    objs = [g for g in range(m.ngeom) if m.geom_bodyid[g] == obj_body]
+    best, by_thumb = math.inf, False
+    fromto = np.zeros(6)
+    for go in objs:
+        for gh in hand:
+            dist = mujoco.mj_geomDistance(m, d, go, gh, 0.05, fromto)
+            if dist < best:
+                best = dist
+                by_thumb = _in_subtree(m, int(m.geom_bodyid[gh]), thumb)
+    return best, by_thumb
+
+
+def _in_subtree(m: object, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = int(m.body_parentid[body])  # type: ignore[attr-defined]
+    return False
+
+
+def clear_placement(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> Placement:
+    """Stand the pre-grasp hand off the object until every hand geom is at least
+    ``PREGRASP_CLEARANCE_M`` from it, as an arm placing a hand next to an object would: the
+    pre-shaped thumb (THJ4 = 70 deg sticks it ~9 cm out of the palm, on the wrist side) must not
+    start the trial pressed on a tall object, or the tare rightly refuses.
+
+    Where the thumb is the nearest, the hand slides back along the fingers (the object ends up
+    nearer the knuckles, the thumb beside it on the wrist side, where it opposes the fingers);
+    where the palm or a finger is, the hand backs off along the palm normal. The placement error
+    drawn from the seed (``offset_xy_m``) is kept.
+    """
+    p = placement
+    along = PALM_TO_WORLD[:, 2]  # palm z (towards the fingertips) in world
+    normal = -PALM_TO_WORLD[:, 1]  # out of the palm's face, towards the object
+    for _ in range(60):
+        dist, by_thumb = _hand_clearance(rig, obj, p)
+        if dist >= PREGRASP_CLEARANCE_M:
+            return p
+        shift = min(PREGRASP_CLEARANCE_M - dist, 0.01) + 0.0005
+        # Moving the hand by -shift * along puts the object shift further along the fingers.
+        move = -shift * (along if by_thumb else normal)
+        palm = np.array(p.palm_pos_m) + move
+        p = dataclasses.replace(p, palm_pos_m=(float(palm[0]), float(palm[1]), float(palm[2])))
+    return p
 
 
 def pregrasp_targets_rad(rig: RigProfile) -> dict[str, float]:
