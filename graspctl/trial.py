@@ -20,7 +20,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from graspctl.control.grasp import ControlOutput, GraspController, Observation, Outcome, Phase
+from graspctl.control.grasp import (
+    ControllerState,
+    ControlOutput,
+    GraspController,
+    Observation,
+    Outcome,
+    Phase,
+)
 from graspctl.errors import GraspctlError, RigError, SensorAbsentError
 from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth
 from graspctl.rig.base import Rig
@@ -44,7 +51,9 @@ class Recorder(Protocol):
     def hand_command(self, cmd: Any) -> None: ...
     def arm_command(self, cmd: Any) -> None: ...
     def arm(self, state: Any) -> None: ...
-    def controller_state(self, stamp_ns: int, state: Mapping[str, Any]) -> None: ...
+    def controller_state(self, stamp_ns: int, state: ControllerState) -> None:
+        """The state object itself: a recorder encodes what it keeps (nothing, for a null one)."""
+
     def event(
         self, stamp_ns: int, kind: str, finger: str | None, detail: Mapping[str, Any]
     ) -> None: ...
@@ -148,7 +157,7 @@ def run_trial(
         if o.arm is not None:
             rig.arm.command_arm(o.arm)
             recorder.arm_command(o.arm)
-        recorder.controller_state(o.state.stamp_ns, o.state.to_dict())
+        recorder.controller_state(o.state.stamp_ns, o.state)
         for ev in o.events:
             recorder.event(ev.stamp_ns, ev.kind, ev.finger, ev.detail)
 
@@ -259,7 +268,7 @@ def _fault(rig: Rig, controller: GraspController, recorder: Recorder, why: str) 
     _safe_stop(rig)
     now = rig.clock.now_ns()
     out = controller.fault(now, why)
-    recorder.controller_state(out.state.stamp_ns, out.state.to_dict())
+    recorder.controller_state(out.state.stamp_ns, out.state)
     for ev in out.events:
         recorder.event(ev.stamp_ns, ev.kind, ev.finger, ev.detail)
     recorder.arm_command(ArmCommand(stamp_ns=now, mode=ArmMode.STOP))

@@ -857,7 +857,32 @@ class GraspctlLog:
         return out
 
     def controller_states(self) -> list[tuple[int, dict[str, Any]]]:
-        return self.json_messages(S.TOPIC_CONTROLLER_STATE)
+        """(log time, state) per control tick, sorted by time; the state in
+        ``ControllerState.to_dict()`` form without the baseline (see :meth:`baseline`): None
+        where the controller had none, enums as their values. Reads the CDR channel
+        (graspctl_msgs/msg/ControllerState) or the JSON one of older/synthetic logs."""
+        info = self._by_topic.get(S.TOPIC_CONTROLLER_STATE)
+        if info is None:
+            return []
+        if info.message_encoding != "cdr":
+            return self.json_messages(S.TOPIC_CONTROLLER_STATE)
+        out: list[tuple[int, dict[str, Any]]] = []
+        for times, b in self.blocks(S.TOPIC_CONTROLLER_STATE):
+            out.extend(zip(times.tolist(), _controller_dicts(b), strict=True))
+        out.sort(key=lambda x: x[0])
+        # The joint targets are the last /hand/command at or before each tick.
+        cmd = self.hand_commands()
+        t = np.array([st["stamp_ns"] for _t, st in out], dtype=np.int64)
+        k = np.searchsorted(cmd.stamp_ns, t, side="right") - 1
+        rows = cmd.position.tolist()
+        for (_t, st), i in zip(out, k.tolist(), strict=True):
+            if i < 0:
+                st["targets_rad"] = {}
+            else:
+                st["targets_rad"] = {
+                    j: v for j, v in zip(cmd.names, rows[i], strict=True) if v == v
+                }  # NaN: a joint that command did not name
+        return out
 
     def baseline(self) -> dict[str, Any] | None:
         """The last recorded tare baseline (HandBaseline.to_dict() form), or None."""
@@ -895,6 +920,60 @@ class GraspctlLog:
                 )
                 continue
             yield c, data
+
+
+def _controller_dicts(b: Block) -> list[dict[str, Any]]:
+    """One graspctl_msgs/msg/ControllerState block back to ControllerState.to_dict() form."""
+    r = b.records
+    n = len(r)
+    if not n:
+        return []
+    r0 = r[0]
+    fingers = _block_names(b, "finger", 9)
+    status = _block_names(b, "status", 10)
+    phase = r0["phase"].decode()
+    outcome = r0["outcome"].decode() or None
+    reason = r0["reason"].decode() or None
+    stamp = (
+        r["header.stamp.sec"].astype(np.int64) * 1_000_000_000
+        + r["header.stamp.nanosec"].astype(np.int64)
+    ).tolist()
+    arm = r["arm_target_m"].tolist()
+    p_start = r["phase_started_ns"].tolist()
+    lift = r["lift_started_ns"].tolist()
+    cols: list[tuple[str, list[list[Any]]]] = []
+    if fingers:
+        for name, kind in S.CONTROLLER_FINGER_FIELDS[1:]:
+            a = r[name]
+            if kind == "float":
+                v = np.where(np.isnan(a), None, a).tolist()  # NaN -> None, as to_dict()
+            elif kind == "stamp":
+                v = np.where(a < 0, None, a).tolist()
+            elif kind == "bool":
+                v = a.astype(bool).tolist()
+            else:
+                v = a.astype(np.int64).tolist()
+            cols.append((name, v))
+    out = []
+    for i in range(n):
+        fs = {
+            f: {"status": status[k], **{name: v[i][k] for name, v in cols}}
+            for k, f in enumerate(fingers)
+        }
+        out.append(
+            {
+                "stamp_ns": stamp[i],
+                "phase": phase,
+                "outcome": outcome,
+                "fingers": fs,
+                "arm_target_m": arm[i],
+                "phase_started_ns": p_start[i],
+                "targets_rad": {},  # filled from /hand/command by the caller
+                "reason": reason,
+                "lift_started_ns": None if lift[i] < 0 else lift[i],
+            }
+        )
+    return out
 
 
 def _stamp(bl: list[tuple[np.ndarray, Block]], prefix: str) -> np.ndarray:

@@ -4,29 +4,31 @@ Standard ROS 2 types where they fit (``sensor_msgs/msg/JointState``,
 ``geometry_msgs/msg/PoseStamped``, ``std_msgs/msg/Header``), our own ``graspctl_msgs`` where
 they do not: a BioTac frame shaped like Shadow's ``sr_robot_msgs/Biotac`` (pac0, pac1, pdc,
 tac, tdc, electrodes) plus every PAC sample of the frame, FSR pads, arm state/command and the
-simulator's truth. All CDR channels carry the ``ros2msg`` schema text with its dependencies,
-so Foxglove plots them and ROS 2 tools (and ``mcap_ros2``) decode them. Low-rate controller
-state, events and the trial outcome are JSON (DESIGN.md section 5).
+simulator's truth, and the controller's per-tick state. All CDR channels carry the ``ros2msg`` schema text with its dependencies,
+so Foxglove plots them and ROS 2 tools (and ``mcap_ros2``) decode them. Low-rate events, the
+tare baseline (written when it changes) and the trial outcome are JSON (DESIGN.md section 5).
+A recorder fed plain dicts as controller state (synthetic logs, older graspctl) writes
+/controller/state as JSON; readers accept both.
 
 Topics (rates are the simulated rig's defaults):
 
-====================  ===============================  =========  ======================
-topic                 schema                           rate       from
-====================  ===============================  =========  ======================
-/rh/tactile/<finger>  graspctl_msgs/msg/Biotac         ~100 Hz    one per finger
-/fsr                  graspctl_msgs/msg/Fsr            ~500 Hz    counts + newtons
-/joint_states         sensor_msgs/msg/JointState       ~100 Hz
-/hand/command         sensor_msgs/msg/JointState       tick       position = target
-/arm/command          graspctl_msgs/msg/ArmCommand     tick
-/arm/state            graspctl_msgs/msg/ArmState       tick
-/controller/state     JSON                             tick
-/controller/events    JSON                             on event   kind, finger, detail
-/controller/baseline  JSON                             on change  the tare baseline
-/truth/contacts       graspctl_msgs/msg/TruthContacts  ~100 Hz    sim only
-/truth/object_pose    geometry_msgs/msg/PoseStamped    ~100 Hz    sim only
-/truth/object         graspctl_msgs/msg/TruthObject    ~100 Hz    sim only
-/trial/outcome        JSON                             once       written by close()
-====================  ===============================  =========  ======================
+====================  =================================  =========  ======================
+topic                 schema                             rate       from
+====================  =================================  =========  ======================
+/rh/tactile/<finger>  graspctl_msgs/msg/Biotac           ~100 Hz    one per finger
+/fsr                  graspctl_msgs/msg/Fsr              ~500 Hz    counts + newtons
+/joint_states         sensor_msgs/msg/JointState         ~100 Hz
+/hand/command         sensor_msgs/msg/JointState         tick       position = target
+/arm/command          graspctl_msgs/msg/ArmCommand       tick
+/arm/state            graspctl_msgs/msg/ArmState         tick
+/controller/state     graspctl_msgs/msg/ControllerState  tick       JSON in older logs
+/controller/events    JSON                               on event   kind, finger, detail
+/controller/baseline  JSON                               on change  the tare baseline
+/truth/contacts       graspctl_msgs/msg/TruthContacts    ~100 Hz    sim only
+/truth/object_pose    geometry_msgs/msg/PoseStamped      ~100 Hz    sim only
+/truth/object         graspctl_msgs/msg/TruthObject      ~100 Hz    sim only
+/trial/outcome        JSON                               once       written by close()
+====================  =================================  =========  ======================
 """
 
 from __future__ import annotations
@@ -119,6 +121,33 @@ DEFINITIONS: dict[str, str] = {
         "string[] fsr_finger\n"
         "float64[] fsr_force_n\n"
     ),
+    "graspctl_msgs/msg/ControllerState": (
+        "# The grasp controller's state at one tick (graspctl.control.grasp.ControllerState; its\n"
+        "# tare baseline is on /controller/baseline, its joint targets on /hand/command). Per-finger\n"
+        "# arrays are indexed like `finger`; NaN (float) or -1 (stamps) where it has no value.\n"
+        "std_msgs/Header header  # stamp: the control tick\n"
+        "string phase  # pregrasp tare contact wrap lift hold done\n"
+        "string outcome  # empty until the trial has one\n"
+        "string reason  # why the trial ended as it did; empty until then\n"
+        "float64 arm_target_m\n"
+        "int64 phase_started_ns\n"
+        "int64 lift_started_ns  # -1 before the lift\n"
+        "string[] finger\n"
+        "string[] status  # FingerStatus value: idle moving fsr_contact ... tip_contact absent\n"
+        "float64[] s  # contact signal S in [0, 1]\n"
+        "float64[] fsr_force_n\n"
+        "float64[] slope  # slope of the last closed slip window; NaN before one\n"
+        "bool[] slip  # a slip event for this finger at this tick\n"
+        "int64[] contact_time_ns  # FSR contact; -1 before\n"
+        "int64[] tip_contact_time_ns  # -1 before\n"
+        "float64[] contact_target_rad\n"
+        "float64[] j0_target_rad\n"
+        "float64[] j0_measured_rad\n"
+        "float64[] pdc_above_baseline  # NaN before the tare\n"
+        "bool[] at_force_ceiling\n"
+        "uint32[] n_slips\n"
+        "uint32[] n_tightens\n"
+    ),
     "graspctl_msgs/msg/TruthObject": (
         "std_msgs/Header header\n"
         "float64 height_m  # lift above its resting height\n"
@@ -135,6 +164,26 @@ ARM_STATE = "graspctl_msgs/msg/ArmState"
 TRUTH_CONTACTS = "graspctl_msgs/msg/TruthContacts"
 TRUTH_OBJECT = "graspctl_msgs/msg/TruthObject"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+CONTROLLER_STATE = "graspctl_msgs/msg/ControllerState"
+
+CONTROLLER_FINGER_FIELDS: tuple[tuple[str, str], ...] = (
+    ("status", "string"),
+    ("s", "float"),
+    ("fsr_force_n", "float"),
+    ("slope", "float"),
+    ("slip", "bool"),
+    ("contact_time_ns", "stamp"),
+    ("tip_contact_time_ns", "stamp"),
+    ("contact_target_rad", "float"),
+    ("j0_target_rad", "float"),
+    ("j0_measured_rad", "float"),
+    ("pdc_above_baseline", "float"),
+    ("at_force_ceiling", "bool"),
+    ("n_slips", "count"),
+    ("n_tightens", "count"),
+)
+"""The per-finger fields of ControllerState (FingerState's fields, in the message's order) and
+how each is stored: 'float' NaN for None, 'stamp' -1 for None."""
 
 
 def _deps(name: str, seen: list[str]) -> None:

@@ -8,13 +8,20 @@ with the recorder on <= 1.05x the same trial with it off):
 - about once per second of *trial time* (or every ``max_pending`` messages) the lists are
   handed to a worker thread, which encodes them in batches (one numpy structured array per
   channel and message shape, laid out as complete MCAP Message records, see
-  :mod:`graspctl.recording.cdr`; JSON for state and events), compresses the chunk with zstd
-  and writes it. The worker yields the GIL after every batch (``time.sleep(0)``), so the loop
+  :mod:`graspctl.recording.cdr`; controller state too; JSON only for events, the tare
+  baseline and the outcome), compresses the chunk with zstd and writes it. The worker yields the GIL after every batch (``time.sleep(0)``), so the loop
   never waits more than one batch for it; zstd and file writes release the GIL anyway.
   A crash therefore loses at most about a second (DESIGN.md: 1 MiB chunks lost 10.7 s of
   BioTac data, a flush per second <= 1 s) plus the chunk being encoded.
-- Objects handed to the recorder are kept by reference until their chunk is written: frames
-  and commands are frozen dataclasses; pass a fresh dict to ``controller_state``/``event``.
+- Holding a second of frames (~55 GC-tracked objects per 100 Hz tick) makes CPython's cyclic
+  GC run ~100 young and ~10 middle collections per trial and, every other trial, a full one
+  (measured 25-85 ms on a ~2 s simulated trial, where the loop alone allocates nothing that
+  lives long enough to trigger any). So between ``open()`` and ``close()`` the recorder raises
+  the generation-0 threshold (``gc_threshold0``; None leaves the GC alone) and restores the
+  previous thresholds at ``close()``.
+- Objects handed to the recorder are kept by reference until their chunk is written: frames,
+  commands and ControllerState are frozen dataclasses; pass a fresh dict to ``event`` (and
+  to ``controller_state`` when feeding dicts rather than ControllerState objects).
 
 The file is a standard chunked, indexed MCAP (message indexes after each chunk, chunk /
 attachment / metadata indexes and statistics in the summary), readable by ``mcap``'s own
@@ -30,6 +37,7 @@ adds a ``graspctl.outcome`` metadata record and a ``/trial/outcome`` message.
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -41,6 +49,7 @@ import zlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, is_dataclass
 from enum import Enum
+from itertools import chain
 from operator import attrgetter, itemgetter
 from pathlib import Path
 from typing import Any
@@ -155,6 +164,7 @@ class _Pending:
     truth: list[SimTruth]
     json: list[tuple[str, int, Any]]
     bulk: list[tuple[str, Any, Any]]
+    ctrl: list[tuple[int, Any]]
 
 
 class _Encoded:
@@ -173,7 +183,8 @@ class TrialRecorder:
 
     Parameters beyond the trial loop's contract: ``flush_interval_s`` (trial time between
     chunks), ``max_pending`` (messages buffered before a chunk regardless of time),
-    ``compression_level`` (zstd), ``threaded`` (compress and write on a worker thread).
+    ``compression_level`` (zstd), ``threaded`` (compress and write on a worker thread),
+    ``gc_threshold0`` (see the module docstring).
     """
 
     def __init__(
@@ -184,8 +195,9 @@ class TrialRecorder:
         *,
         flush_interval_s: float = 1.0,
         max_pending: int = 20_000,
-        compression_level: int = 3,
+        compression_level: int = 1,
         threaded: bool = True,
+        gc_threshold0: int | None = 100_000,
     ) -> None:
         self.path = Path(path)
         self._metadata = dict(metadata)
@@ -194,6 +206,8 @@ class TrialRecorder:
         self._max_pending = max_pending
         self._level = compression_level
         self._threaded = threaded
+        self._gc_threshold0 = gc_threshold0
+        self._gc_saved: tuple[int, ...] | None = None
         self._counted: dict[str, int] = {}
         self._flush_at = -(2**62)  # the first message opens the first chunk
         self._opened = False
@@ -208,6 +222,9 @@ class TrialRecorder:
         self._arm: list[ArmState] = []
         self._truth: list[SimTruth] = []
         self._json: list[tuple[str, int, Any]] = []  # topic, stamp, JSON-able object
+        self._ctrl: list[tuple[int, Any]] = []  # stamp, ControllerState (CDR)
+        self._ctrl_form: str | None = None  # "cdr" (ControllerState objects) or "json" (dicts)
+        self._last_baseline_obj: Any = None  # the worker's: last HandBaseline written
         self._bulk: list[tuple[str, Any, Any]] = []
         self._bulk_pending: dict[str, int] = {}
         self._bulk_last = 0
@@ -234,6 +251,7 @@ class TrialRecorder:
         self._t_min: int | None = None
         self._t_max = 0
         self._zstd: zstandard.ZstdCompressor | None = None
+        self._templates: dict[tuple[Any, ...], np.ndarray] = {}  # (channel, shape, consts)
 
     # ------------------------------------------------------------------------- lifecycle ---
 
@@ -270,6 +288,10 @@ class TrialRecorder:
         for p, data, mtime in blobs:
             self._write_attachment(p.name, _media_type(p), data, mtime)
         self._file.flush()
+        if self._gc_threshold0 is not None:
+            self._gc_saved = gc.get_threshold()
+            t1, t2 = self._gc_saved[1:]
+            gc.set_threshold(max(self._gc_threshold0, self._gc_saved[0]), t1, t2)
         if self._threaded:
             self._thread = threading.Thread(
                 target=self._work, name=f"recorder:{self.path.name}", daemon=True
@@ -298,6 +320,9 @@ class TrialRecorder:
             raise RecordingError(f"{self.path}: cannot write the log: {e}") from None
         finally:
             self._file.close()
+            if self._gc_saved is not None:
+                gc.set_threshold(*self._gc_saved)
+                self._gc_saved = None
 
     def _last_stamp(self) -> int:
         """Latest stamp recorded (the outcome message is stamped with it)."""
@@ -311,6 +336,8 @@ class TrialRecorder:
             last = max(last, max(t.stamp_ns for t in self._truth))
         if self._json:
             last = max(last, max(t for _, t, _ in self._json))
+        if self._ctrl:
+            last = max(last, max(t for t, _ in self._ctrl))
         return last
 
     def __enter__(self) -> TrialRecorder:
@@ -356,6 +383,9 @@ class TrialRecorder:
                 out[topic] = out.get(topic, 0) + len(items)
         for topic, _t, _p in self._json:
             out[topic] = out.get(topic, 0) + 1
+        if self._ctrl:
+            t = S.TOPIC_CONTROLLER_STATE
+            out[t] = out.get(t, 0) + len(self._ctrl)
         for topic, n in self._bulk_pending.items():
             out[topic] = out.get(topic, 0) + n
         return out
@@ -484,16 +514,39 @@ class TrialRecorder:
 
                 self._batch(out, S.TOPIC_ARM_STATE, S.ARM_STATE, (0, 0, 0, 0, 0), st, fill)
 
-    def controller_state(self, stamp_ns: int, state: Mapping[str, Any]) -> None:
-        """Record the controller's state (JSON).
+    def controller_state(self, stamp_ns: int, state: Any) -> None:
+        """Record the controller's state.
 
-        The dict is kept by reference and encoded off the loop at the next chunk (in the
-        worker thread): pass a fresh dict each tick (``ControllerState.to_dict()`` does) and do
-        not mutate it afterwards. A ``baseline`` key is moved to its own latched channel,
-        /controller/baseline, written only when it changes: the tare baseline is ~5 kB of JSON
-        and would otherwise dominate the log and the recorder's cost at 100 Hz.
+        ``state`` is the :class:`~graspctl.control.grasp.ControllerState` itself (what the trial
+        loop passes): kept by reference (it is frozen) and encoded at the next chunk as one
+        compact ``graspctl_msgs/msg/ControllerState`` CDR message (per-finger arrays, see
+        :mod:`graspctl.recording.schemas`), read from its public fields; nothing is converted
+        on the loop. Its ``baseline`` goes to the latched /controller/baseline channel (JSON),
+        written only when the controller's baseline object changes.
+
+        A plain mapping (synthetic logs, tools) is written as JSON instead, as older graspctl
+        did: pass a fresh dict and do not mutate it afterwards; a ``baseline`` key is moved to
+        /controller/baseline the same way, when its value changes. One recorder should get one
+        form: a log's channel has one encoding (the first form seen wins; the reader accepts
+        either).
         """
-        self._add_json(S.TOPIC_CONTROLLER_STATE, stamp_ns, state)
+        if isinstance(state, Mapping):
+            if self._ctrl_form == "cdr":
+                raise RecordingError(
+                    f"{self.path}: {S.TOPIC_CONTROLLER_STATE}: a dict after ControllerState "
+                    "objects (one channel, one encoding)"
+                )
+            self._ctrl_form = "json"
+            self._add_json(S.TOPIC_CONTROLLER_STATE, stamp_ns, state)
+            return
+        if self._ctrl_form == "json":  # this log's channel is JSON already
+            self._add_json(S.TOPIC_CONTROLLER_STATE, stamp_ns, state.to_dict())
+            return
+        self._ctrl_form = "cdr"
+        self._ctrl.append((stamp_ns, state))
+        self._pending += 1
+        if stamp_ns >= self._flush_at or self._pending >= self._max_pending:
+            self._boundary(stamp_ns)
 
     def event(
         self, stamp_ns: int, kind: str, finger: str | None, detail: Mapping[str, Any]
@@ -550,21 +603,38 @@ class TrialRecorder:
         shape: tuple[Any, ...],
         stamps: np.ndarray,
         fill: Callable[[np.ndarray], None],
+        consts: tuple[tuple[str, Any], ...] = (),
     ) -> None:
-        """Encode one batch of same-shape messages of one channel as MCAP Message records."""
+        """Encode one batch of same-shape messages of one channel as MCAP Message records.
+
+        ``consts``: (field, value) pairs the same in every message of the batch (names,
+        frame ids): written once into the channel's cached template record."""
         ch = self._ros_channel(topic, msg)
-        slots = S.slots(msg)
-        dt = record_dtype(slots, shape)
+        key = (ch, shape, consts)
+        tmpl = self._templates.get(key)
+        if tmpl is None:
+            # One record of this channel, shape and constants with everything that follows
+            # from them (record header, encapsulation, length prefixes), copied per batch.
+            if len(self._templates) > 4096:
+                self._templates.clear()
+            slots = S.slots(msg)
+            dt = record_dtype(slots, shape)
+            tmpl = np.zeros(1, dtype=dt)
+            tmpl["_op"] = MESSAGE_OPCODE
+            tmpl["_len"] = dt.itemsize - 9
+            tmpl["_channel"] = ch
+            fill_constants(tmpl, slots, shape)
+            for name, value in consts:
+                tmpl[name] = value
+            self._templates[key] = tmpl
+        dt = tmpl.dtype
         n = stamps.shape[0]
         self._counted[topic] = self._counted.get(topic, 0) + n
         lo, hi = int(stamps.min()), int(stamps.max())
         if lo < 0:
             raise RecordingError(f"{self.path}: {topic}: negative timestamp {lo} ns")
         self._last_ns = max(self._last_ns, hi)
-        arr = np.zeros(n, dtype=dt)
-        arr["_op"] = MESSAGE_OPCODE
-        arr["_len"] = dt.itemsize - 9
-        arr["_channel"] = ch
+        arr = np.repeat(tmpl, n)
         seq0 = self._seq[ch]
         arr["_seq"] = np.arange(seq0, seq0 + n, dtype=np.uint32)
         self._seq[ch] = seq0 + n
@@ -572,13 +642,13 @@ class TrialRecorder:
         arr["_publish_time"] = stamps
         arr["header.stamp.sec"] = stamps // _NS
         arr["header.stamp.nanosec"] = stamps % _NS
-        fill_constants(arr, slots, shape)
         fill(arr)
         enc = out.setdefault(ch, _Encoded())
         enc.parts.append(arr.tobytes())
         enc.times.append(stamps)
         enc.sizes.append(np.full(n, dt.itemsize, dtype=np.int64))
-        _yield()
+        if self._thread is not None:
+            _yield()
 
     @staticmethod
     def _i16(name: str, a: np.ndarray) -> np.ndarray:
@@ -590,36 +660,39 @@ class TrialRecorder:
         groups: dict[tuple[str, int, int], list[BioTacFrame]] = {}
         for f in frames:
             groups.setdefault((f.finger, f.electrodes.shape[0], f.pac.shape[0]), []).append(f)
-        get = attrgetter("stamp_ns", "pdc", "tdc", "tac", "pac_start_ns", "pac_rate_hz")
+        get = attrgetter("stamp_ns", "pdc", "tdc", "tac", "pac_start_ns")
         for (finger, n_el, n_pac), fs in groups.items():
-            scal = np.array([get(f) for f in fs], dtype=np.float64)
-            ints = np.array([get(f)[:5] for f in fs], dtype=np.int64)
+            n = len(fs)
+            ints = np.fromiter(chain.from_iterable(map(get, fs)), np.int64, 5 * n).reshape(n, 5)
             cols = {
                 "stamp": ints[:, 0],
                 "pdc": ints[:, 1],
                 "tdc": ints[:, 2],
                 "tac": ints[:, 3],
                 "pac_start": ints[:, 4],
-                "rate": scal[:, 5],
-                "electrodes": np.stack([f.electrodes for f in fs])
+                "rate": np.fromiter((f.pac_rate_hz for f in fs), np.float64, n),
+                "electrodes": np.concatenate([f.electrodes for f in fs]).reshape(n, n_el)
                 if n_el
-                else np.zeros((len(fs), 0), np.int64),
-                "pac": np.stack([f.pac for f in fs]) if n_pac else np.zeros((len(fs), 0), np.int64),
+                else np.zeros((n, 0), np.int64),
+                "pac": np.concatenate([f.pac for f in fs]).reshape(n, n_pac)
+                if n_pac
+                else np.zeros((n, 0), np.int64),
             }
-            self._biotac_batch(out, finger, cols)
+            self._i16("pdc/tdc/tac", ints[:, 1:4])
+            self._biotac_batch(out, finger, cols, checked=True)
 
     def _biotac_batch(
-        self, out: dict[int, _Encoded], finger: str, c: dict[str, np.ndarray]
-    ) -> None:
+        self, out: dict[int, _Encoded], finger: str, c: dict[str, np.ndarray],
+        checked: bool = False,
+    ) -> None:  # fmt: skip
         n_el = c["electrodes"].shape[1]
         n_pac = c["pac"].shape[1]
         fid = finger.encode()
 
         def fill(a: np.ndarray) -> None:
-            a["header.frame_id"] = fid
-            a["pdc"] = self._i16("pdc", c["pdc"])
-            a["tac"] = self._i16("tac", c["tac"])
-            a["tdc"] = self._i16("tdc", c["tdc"])
+            a["pdc"] = c["pdc"] if checked else self._i16("pdc", c["pdc"])
+            a["tac"] = c["tac"] if checked else self._i16("tac", c["tac"])
+            a["tdc"] = c["tdc"] if checked else self._i16("tdc", c["tdc"])
             if n_el:
                 a["electrodes"] = self._i16("electrodes", c["electrodes"])
             ps = c["pac_start"]
@@ -634,7 +707,8 @@ class TrialRecorder:
                     a["pac1"] = pac[:, 1]
 
         shape = (0, 0, len(fid), 0, 0, 0, 0, 0, n_el, 0, 0, 0, n_pac)
-        self._batch(out, S.biotac_topic(finger), S.BIOTAC, shape, c["stamp"], fill)
+        self._batch(out, S.biotac_topic(finger), S.BIOTAC, shape, c["stamp"], fill,
+                    (("header.frame_id", fid),))  # fmt: skip
 
     def _encode_fsr(
         self, out: dict[int, _Encoded], items: list[tuple[FsrFrame, FsrForces | None]]
@@ -642,16 +716,13 @@ class TrialRecorder:
         # Fast path: every frame has the first frame's pads (in any order) and forces for all
         # of them or none; itemgetter pulls the values in C. Otherwise group by pad set.
         names = tuple(items[0][0].counts)
-        get = itemgetter(*names) if names else None
-        n = len(names)
-        with_f = [(fr, fo) for fr, fo in items if fo is not None]
+        n, m = len(names), len(items)
+        n_f = sum(1 for _, fo in items if fo is not None)
         try:
-            if get is None or len(with_f) not in (0, len(items)):
+            if not n or n_f not in (0, m) or any(len(fr.counts) != n for fr, _ in items):
                 raise KeyError
-            counts = [get(fr.counts) for fr, _ in items]
-            if any(len(fr.counts) != n for fr, _ in items):
-                raise KeyError
-            forces = [get(fo.force_n) for _, fo in with_f]  # type: ignore[union-attr]
+            counts = _table([fr.counts for fr, _ in items], names, np.int64)
+            forces = _table([fo.force_n for _, fo in items], names, np.float64) if n_f else None  # type: ignore[union-attr]
         except KeyError:
             groups: dict[tuple[Any, ...], list[tuple[FsrFrame, FsrForces | None]]] = {}
             for fr, fo in items:
@@ -663,17 +734,25 @@ class TrialRecorder:
                 return
             self._encode_fsr_group(out, items)
             return
-        self._fsr_batch(out, names, items, counts, forces if with_f else None)
+        stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, m)
+        self._fsr_batch_arrays(out, names, stamps, counts, forces)
 
     def _encode_fsr_group(
         self, out: dict[int, _Encoded], items: list[tuple[FsrFrame, FsrForces | None]]
     ) -> None:
         names = tuple(items[0][0].counts)
-        counts = [tuple(fr.counts[k] for k in names) for fr, _ in items]
+        m = len(items)
+        counts = np.array(
+            [tuple(fr.counts[k] for k in names) for fr, _ in items], dtype=np.int64
+        ).reshape(m, len(names))
         forces = None
         if items[0][1] is not None:
-            forces = [tuple(fo.force_n.get(k, math.nan) for k in names) for _, fo in items]  # type: ignore[union-attr]
-        self._fsr_batch(out, names, items, counts, forces)
+            forces = np.array(
+                [tuple(fo.force_n.get(k, math.nan) for k in names) for _, fo in items],  # type: ignore[union-attr]
+                dtype=np.float64,
+            ).reshape(m, len(names))
+        stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, m)
+        self._fsr_batch_arrays(out, names, stamps, counts, forces)
 
     def _fsr_batch_arrays(
         self,
@@ -687,38 +766,14 @@ class TrialRecorder:
         nf = len(names) if force is not None else 0
 
         def fill(a: np.ndarray) -> None:
-            for k, e in enumerate(enc):
-                a[f"finger#{k}"] = e
             if names:
                 a["counts"] = counts
             if nf:
                 a["force_n"] = force
 
         shape = (0, 0, 0, tuple(len(e) for e in enc), len(names), nf)
-        self._batch(out, S.TOPIC_FSR, S.FSR, shape, stamps, fill)
-
-    def _fsr_batch(
-        self,
-        out: dict[int, _Encoded],
-        names: tuple[str, ...],
-        items: list[tuple[FsrFrame, FsrForces | None]],
-        counts: list[Any],
-        forces: list[Any] | None,
-    ) -> None:
-        stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, len(items))
-        enc = [k.encode() for k in names]
-        nf = len(names) if forces is not None else 0
-
-        def fill(a: np.ndarray) -> None:
-            for k, e in enumerate(enc):
-                a[f"finger#{k}"] = e
-            if names:
-                a["counts"] = np.array(counts, dtype=np.int64).reshape(len(items), len(names))
-            if nf:
-                a["force_n"] = np.array(forces, dtype=np.float64).reshape(len(items), nf)
-
-        shape = (0, 0, 0, tuple(len(e) for e in enc), len(names), nf)
-        self._batch(out, S.TOPIC_FSR, S.FSR, shape, stamps, fill)
+        consts = tuple((f"finger#{k}", e) for k, e in enumerate(enc))
+        self._batch(out, S.TOPIC_FSR, S.FSR, shape, stamps, fill, consts)
 
     def _encode_joint_like(
         self,
@@ -734,17 +789,22 @@ class TrialRecorder:
             enc = [n.encode() for n in names]
             ne = len(names) if has_e else 0
 
-            def fill(a: np.ndarray, its: Any = its, names: Any = names, enc: Any = enc,
-                     ne: int = ne) -> None:  # fmt: skip
-                for k, e in enumerate(enc):
-                    a[f"name#{k}"] = e
-                if names:
-                    a["position"] = np.array([list(p.values()) for _, p, _ in its])
+            def fill(a: np.ndarray, its: Any = its, names: Any = names, ne: int = ne) -> None:
+                m, nn = len(its), len(names)
+                if names:  # the group's key is tuple(position): values() are in name order
+                    a["position"] = np.fromiter(
+                        chain.from_iterable(p.values() for _, p, _ in its), np.float64, m * nn
+                    ).reshape(m, nn)
                 if ne:
-                    a["effort"] = np.array([[e.get(n, np.nan) for n in names] for _, _, e in its])
+                    try:
+                        eff = _table([e for _, _, e in its], names, np.float64)
+                    except KeyError:  # an effort missing for some joint: NaN there
+                        eff = np.array([[e.get(n, np.nan) for n in names] for _, _, e in its])
+                    a["effort"] = eff
 
             shape = (0, 0, 0, tuple(len(e) for e in enc), len(names), 0, ne)
-            self._batch(out, topic, S.JOINT_STATE, shape, stamps, fill)
+            consts = tuple((f"name#{k}", e) for k, e in enumerate(enc))
+            self._batch(out, topic, S.JOINT_STATE, shape, stamps, fill, consts)
 
     def _encode_arm_cmd(self, out: dict[int, _Encoded], items: list[ArmCommand]) -> None:
         groups: dict[str, list[ArmCommand]] = {}
@@ -754,13 +814,12 @@ class TrialRecorder:
             stamps = np.fromiter((c.stamp_ns for c in cs), np.int64, len(cs))
             m = mode.encode()
 
-            def fill(a: np.ndarray, cs: list[ArmCommand] = cs, m: bytes = m) -> None:
-                a["mode"] = m
+            def fill(a: np.ndarray, cs: list[ArmCommand] = cs) -> None:
                 a["target_height_m"] = [c.target_height_m for c in cs]
                 a["speed_mps"] = [c.speed_mps for c in cs]
 
             self._batch(out, S.TOPIC_ARM_COMMAND, S.ARM_COMMAND, (0, 0, 0, len(m), 0, 0),
-                        stamps, fill)  # fmt: skip
+                        stamps, fill, (("mode", m),))  # fmt: skip
 
     def _encode_arm(self, out: dict[int, _Encoded], items: list[ArmState]) -> None:
         stamps = np.fromiter((s.stamp_ns for s in items), np.int64, len(items))
@@ -802,25 +861,113 @@ class TrialRecorder:
             ep = [f.encode() for f in pads]
 
             def fill_c(a: np.ndarray, ts: list[SimTruth] = ts, fingers: Any = fingers,
-                       pads: Any = pads, ef: Any = ef, ep: Any = ep) -> None:  # fmt: skip
-                for k, e in enumerate(ef):
-                    a[f"finger#{k}"] = e
-                for k, e in enumerate(ep):
-                    a[f"fsr_finger#{k}"] = e
+                       pads: Any = pads) -> None:  # fmt: skip
+                m, nf = len(ts), len(fingers)
                 if fingers:
-                    a["normal_force_n"] = [list(t.normal_force_n.values()) for t in ts]
-                    a["tangential_force_n"] = [
-                        [t.tangential_force_n.get(f, np.nan) for f in fingers] for t in ts
-                    ]
-                    a["slip_speed_mps"] = [
-                        [t.slip_speed_mps.get(f, np.nan) for f in fingers] for t in ts
-                    ]
+                    a["normal_force_n"] = np.fromiter(
+                        chain.from_iterable(t.normal_force_n.values() for t in ts),
+                        np.float64, m * nf,
+                    ).reshape(m, nf)  # fmt: skip
+                    for name, attr in (("tangential_force_n", "tangential_force_n"),
+                                       ("slip_speed_mps", "slip_speed_mps")):  # fmt: skip
+                        rows = [getattr(t, attr) for t in ts]
+                        try:
+                            a[name] = _table(rows, fingers, np.float64)
+                        except KeyError:  # missing for some finger: NaN there
+                            a[name] = [[r.get(f, np.nan) for f in fingers] for r in rows]
                 if pads:
-                    a["fsr_force_n"] = [list(t.fsr_force_n.values()) for t in ts]
+                    a["fsr_force_n"] = np.fromiter(
+                        chain.from_iterable(t.fsr_force_n.values() for t in ts),
+                        np.float64, m * len(pads),
+                    ).reshape(m, len(pads))  # fmt: skip
 
             nf, np_ = len(fingers), len(pads)
             shape = (0, 0, 0, tuple(map(len, ef)), nf, nf, nf, tuple(map(len, ep)), np_)
-            self._batch(out, S.TOPIC_TRUTH_CONTACTS, S.TRUTH_CONTACTS, shape, st, fill_c)
+            consts = tuple((f"finger#{k}", e) for k, e in enumerate(ef)) + tuple(
+                (f"fsr_finger#{k}", e) for k, e in enumerate(ep)
+            )
+            self._batch(out, S.TOPIC_TRUTH_CONTACTS, S.TRUTH_CONTACTS, shape, st, fill_c, consts)
+
+    def _encode_controller(self, out: dict[int, _Encoded], items: list[tuple[int, Any]]) -> None:
+        """ControllerState objects -> graspctl_msgs/msg/ControllerState, one batch per shape
+        (phase, outcome, reason, fingers and their statuses: they change a few times a trial);
+        the baseline to /controller/baseline when the controller's object changes. The joint
+        targets are not repeated here: they are the /hand/command messages."""
+        groups: dict[tuple[Any, ...], list[tuple[int, Any]]] = {}
+        baselines: list[tuple[str, int, Any]] = []
+        last_b = self._last_baseline_obj
+        for stamp, st in items:
+            b = st.baseline
+            if b is not None and b is not last_b:
+                last_b = b
+                baselines.append((S.TOPIC_BASELINE, stamp, {"baseline": b.to_dict()}))
+            fs = st.fingers
+            key = (st.phase, st.outcome, st.reason, tuple(fs), *[f.status for f in fs.values()])
+            groups.setdefault(key, []).append((stamp, st))
+        self._last_baseline_obj = last_b
+        if baselines:
+            self._encode_json(out, baselines)
+        for key, sts in groups.items():
+            phase, outcome, reason, fingers, *status = key
+            self._controller_batch(
+                out,
+                _enum_str(phase),
+                "" if outcome is None else _enum_str(outcome),
+                reason or "",
+                fingers,
+                [_enum_str(x) for x in status],
+                sts,
+            )
+
+    def _controller_batch(
+        self,
+        out: dict[int, _Encoded],
+        phase: str,
+        outcome: str,
+        reason: str,
+        fingers: tuple[str, ...],
+        status: list[str],
+        sts: list[tuple[int, Any]],
+    ) -> None:
+        n, nf = len(sts), len(fingers)
+        stamps = np.fromiter((t for t, _ in sts), np.int64, n)
+        e_phase, e_outcome, e_reason = phase.encode(), outcome.encode(), reason.encode()
+        e_fingers = [f.encode() for f in fingers]
+        e_status = [x.encode() for x in status]
+
+        def fill(a: np.ndarray) -> None:
+            a["arm_target_m"] = np.fromiter((st.arm_target_m for _, st in sts), np.float64, n)
+            a["phase_started_ns"] = [st.phase_started_ns for _, st in sts]  # exact int64
+            a["lift_started_ns"] = [
+                -1 if st.lift_started_ns is None else st.lift_started_ns for _, st in sts
+            ]
+            if not nf:
+                return
+            per = [f for _, st in sts for f in st.fingers.values()]
+            # the numeric per-finger fields in one pass (None -> NaN), the stamps exactly
+            v = np.fromiter(
+                chain.from_iterable(map(_CTRL_NUM, per)), np.float64, n * nf * len(_CTRL_NUM_F)
+            ).reshape(n, nf, len(_CTRL_NUM_F))
+            for k, name in enumerate(_CTRL_NUM_F):
+                a[name] = v[:, :, k] if name not in _CTRL_BOOL_F else v[:, :, k] != 0
+            for name in _CTRL_STAMP_F:
+                a[name] = np.array(
+                    [-1 if x is None else x for x in map(attrgetter(name), per)], np.int64
+                ).reshape(n, nf)
+
+        shape = (
+            0, 0, 0, len(e_phase), len(e_outcome), len(e_reason), 0, 0, 0,
+            tuple(map(len, e_fingers)), tuple(map(len, e_status)),
+            *(nf,) * (len(S.CONTROLLER_FINGER_FIELDS) - 1),
+        )  # fmt: skip
+        consts = (
+            ("phase", e_phase),
+            ("outcome", e_outcome),
+            ("reason", e_reason),
+            *((f"finger#{k}", e) for k, e in enumerate(e_fingers)),
+            *((f"status#{k}", e) for k, e in enumerate(e_status)),
+        )
+        self._batch(out, S.TOPIC_CONTROLLER_STATE, S.CONTROLLER_STATE, shape, stamps, fill, consts)
 
     _JSON_SCHEMA_OF = {
         S.TOPIC_CONTROLLER_STATE: "graspctl/ControllerState",
@@ -850,7 +997,7 @@ class TrialRecorder:
                     expanded.append((S.TOPIC_BASELINE, stamp, dumps({"baseline": b})))
                 obj = {key: v for key, v in obj.items() if key != "baseline"}
             expanded.append((topic, stamp, dumps(obj)))
-            if k % 4 == 3:
+            if k % 4 == 3 and self._thread is not None:
                 _yield()
         for topic, stamp, payload in expanded:
             if stamp < 0:
@@ -878,11 +1025,11 @@ class TrialRecorder:
             return
         job = _Pending(
             self._biotac, self._fsr, self._joints, self._hand_cmd, self._arm_cmd, self._arm,
-            self._truth, self._json, self._bulk,
+            self._truth, self._json, self._bulk, self._ctrl,
         )  # fmt: skip
         self._biotac, self._fsr, self._joints, self._hand_cmd = [], [], [], []
         self._arm_cmd, self._arm, self._truth, self._json = [], [], [], []
-        self._bulk, self._bulk_pending = [], {}
+        self._bulk, self._bulk_pending, self._ctrl = [], {}, []
         self._pending = 0
         self._chunk_t0 = None
         self._flush_at = -(2**62)
@@ -912,6 +1059,8 @@ class TrialRecorder:
             self._encode_arm(out, p.arm)
         if p.truth:
             self._encode_truth(out, p.truth)
+        if p.ctrl:
+            self._encode_controller(out, p.ctrl)
         if p.json:
             self._encode_json(out, p.json)
         if p.bulk:
@@ -1125,6 +1274,26 @@ def _mode_str(mode: Any) -> str:
     return str(mode.value if isinstance(mode, Enum) else mode)
 
 
+def _table(rows: Sequence[Mapping[str, Any]], names: tuple[str, ...], dtype: Any) -> np.ndarray:
+    """(len(rows), len(names)) array of ``row[name]``; KeyError if a row lacks a name."""
+    m, n = len(rows), len(names)
+    if n == 1:
+        k = names[0]
+        return np.fromiter((r[k] for r in rows), dtype, m).reshape(m, 1)
+    get = itemgetter(*names)
+    return np.fromiter(chain.from_iterable(map(get, rows)), dtype, m * n).reshape(m, n)
+
+
+def _enum_str(v: Any) -> str:
+    return str(v.value if isinstance(v, Enum) else v)
+
+
+_CTRL_NUM_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS[1:] if kind != "stamp")
+_CTRL_BOOL_F = frozenset(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "bool")
+_CTRL_STAMP_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "stamp")
+_CTRL_NUM = attrgetter(*_CTRL_NUM_F)
+
+
 class NullRecorder:
     """Same interface as :class:`TrialRecorder`, records nothing (benchmarks, ``--no-log``)."""
 
@@ -1156,7 +1325,7 @@ class NullRecorder:
     def arm(self, state: ArmState) -> None:
         pass
 
-    def controller_state(self, stamp_ns: int, state: Mapping[str, Any]) -> None:
+    def controller_state(self, stamp_ns: int, state: Any) -> None:
         pass
 
     def event(

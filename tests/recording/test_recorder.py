@@ -325,3 +325,97 @@ def test_foxglove_layout_plots_fields_that_exist(tmp_path: Path) -> None:
         schema = topics[topic]
         if schema in S.DEFINITIONS:
             assert any(s.path.split(".")[0] == field for s in S.slots(schema)), p
+
+
+def _controller_states(rng: np.random.Generator) -> list:  # type: ignore[type-arg]
+    from graspctl.control.grasp import ControllerState, FingerState, FingerStatus, Outcome, Phase
+    from graspctl.control.tare import HandBaseline, compute_baseline
+
+    baseline = HandBaseline(
+        {f: compute_baseline([_frame(rng, f, k * 10_000_000 + 1, 20) for k in range(5)])
+         for f in FINGERS}
+    )  # fmt: skip
+    joints = {"rh_FFJ3": 0.1, "rh_THJ5": -0.2}
+    out = []
+    for k in range(250):
+        t = k * 10_000_000 + 1
+        phase = Phase.WRAP if k < 100 else Phase.LIFT if k < 249 else Phase.DONE
+        fingers = {
+            f: FingerState(
+                status=FingerStatus.WRAPPING if (k + i) % 3 else FingerStatus.TIP_CONTACT,
+                s=float(rng.random()),
+                fsr_force_n=float(rng.random()),
+                slope=None if k < 120 else float(rng.normal()),
+                slip=k % 17 == i,
+                contact_time_ns=None if k < 50 else 500_000_001 + i,
+                tip_contact_time_ns=None if k < 90 else 2**41 + 7,
+                contact_target_rad=0.1 * i,
+                j0_target_rad=0.01 * k,
+                j0_measured_rad=0.009 * k,
+                pdc_above_baseline=None if k < 10 else math.nan if k == 11 else 3.5 * k,
+                at_force_ceiling=k > 200,
+                n_slips=k // 17,
+                n_tightens=k // 20,
+            )
+            for i, f in enumerate(FINGERS)
+        }
+        out.append(
+            ControllerState(
+                stamp_ns=t,
+                phase=phase,
+                outcome=Outcome.SUCCESS if phase is Phase.DONE else None,
+                fingers=fingers,
+                arm_target_m=0.12,
+                phase_started_ns=t - 1000,
+                baseline=baseline if k >= 20 else None,
+                targets_rad={j: v + 0.001 * k for j, v in joints.items()},
+                reason="held" if phase is Phase.DONE else None,
+                lift_started_ns=1_000_000_001 if k >= 100 else None,
+            )
+        )
+    return out
+
+
+def test_controller_state_objects_are_compact_cdr_and_read_back_as_to_dict(tmp_path: Path) -> None:
+    """ControllerState objects go to graspctl_msgs/msg/ControllerState (CDR); mcap_ros2 decodes
+    them, and the reader gives back ControllerState.to_dict() without the baseline."""
+    import gc
+
+    rng = np.random.default_rng(5)
+    states = _controller_states(rng)
+    path = tmp_path / "c.mcap"
+    before = gc.get_threshold()
+    rec = TrialRecorder(path, {}, threaded=False, flush_interval_s=0.7)
+    rec.open()
+    for cs in states:
+        if cs.phase.value != "done":
+            rec.hand_command(HandCommand(cs.stamp_ns, dict(cs.targets_rad)))
+        rec.controller_state(cs.stamp_ns, cs)
+    rec.close("success", {})
+    assert gc.get_threshold() == before  # the recorder's GC tuning is undone at close
+    got = _oracle(path)
+    dec = got[S.TOPIC_CONTROLLER_STATE]
+    assert len(dec) == len(states)
+    m = dec[150][1]
+    cs = states[150]
+    assert m.phase == "lift" and m.outcome == "" and list(m.finger) == list(FINGERS)
+    assert list(m.status) == [fs.status.value for fs in cs.fingers.values()]
+    assert list(m.s) == [fs.s for fs in cs.fingers.values()]
+    assert list(m.n_slips) == [fs.n_slips for fs in cs.fingers.values()]
+    assert m.lift_started_ns == 1_000_000_001 and dec[0][1].lift_started_ns == -1
+    assert len(got[S.TOPIC_BASELINE]) == 1  # once, when the baseline appeared
+    assert dec[-1][1].reason == "held"
+
+    def plain(d: dict) -> dict:  # type: ignore[type-arg]
+        return json.loads(json.dumps(d, default=str).replace("NaN", "null"))
+
+    with open_log(path) as log:
+        back = log.controller_states()
+        assert [t for t, _ in back] == [s.stamp_ns for s in states]
+        for (_t, d), cs in zip(back, states, strict=True):
+            want = cs.to_dict(include_baseline=False)
+            del want["baseline"]
+            if cs.phase.value == "done":  # no hand command at that tick: the previous targets
+                want["targets_rad"] = dict(states[-2].targets_rad)
+            assert plain(d) == plain(want)
+        assert log.baseline() == plain(states[-1].baseline.to_dict())
