@@ -14,16 +14,22 @@ from __future__ import annotations
 import argparse
 import statistics
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 from graspctl.session import TrialSetup, open_trial
 
+CPU_S: list[float] = []
+
 
 def one(setup: TrialSetup) -> float:
+    """Wall time of the trial loop; its process CPU time (steadier on a shared VM) to CPU_S."""
+    c0 = time.process_time()
     with open_trial(setup) as trial:
         res = trial.run()
+    CPU_S.append(time.process_time() - c0)
     assert res.outcome.value == "success", res.summary()
     return res.wall_s
 
@@ -41,19 +47,29 @@ def main() -> None:
         one(base)  # warm-up: imports, calibration cache, model compile
         off: list[float] = []
         on: list[float] = []
+        cpu_off: list[float] = []
+        cpu_on: list[float] = []
         for i in range(args.repeats):
             off.append(one(base))
+            cpu_off.append(CPU_S[-1])
             on.append(one(TrialSetup(object_name=args.object, seed=0, calibration_dir=cal,
                                      log_path=d / f"t{i}.mcap")))  # fmt: skip
+            cpu_on.append(CPU_S[-1])
         m_off, m_on = statistics.median(off), statistics.median(on)
         size = (d / "t0.mcap").stat().st_size
+        cpu = statistics.median(cpu_on) / statistics.median(cpu_off)
         print(
             f"trial wall time, recorder off: {m_off:.3f} s (runs {', '.join(f'{x:.3f}' for x in off)})"
         )
         print(
             f"trial wall time, recorder on : {m_on:.3f} s (runs {', '.join(f'{x:.3f}' for x in on)})"
         )
-        print(f"ratio on/off: {m_on / m_off:.3f}x   (target <= 1.05x); log {size / 1e6:.2f} MB")
+        pairs = statistics.median(b / a for a, b in zip(off, on, strict=True))
+        print(
+            f"ratio on/off: {m_on / m_off:.3f}x of medians, {pairs:.3f}x median of pairs "
+            f"(target <= 1.05x); log {size / 1e6:.2f} MB"
+        )
+        print(f"process CPU time on/off (trial incl. setup): {cpu:.3f}x")
 
         rt = TrialSetup(object_name=args.object, seed=0, calibration_dir=cal, realtime=True,
                         log_path=d / "rt.mcap", max_duration_s=args.realtime_s)  # fmt: skip

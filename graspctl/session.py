@@ -142,7 +142,11 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
                 "calibration_file": str(calib_path),
                 "realtime": setup.realtime,
             }
-            rec = TrialRecorder(setup.log_path, metadata, attachments=[calib_path])
+            # Realtime: encode on a worker thread, in the loop's sleeps. As fast as possible: a
+            # worker only adds GIL hand-offs on this one effective core (1.17x vs 1.13x inline).
+            rec = TrialRecorder(
+                setup.log_path, metadata, attachments=[calib_path], threaded=setup.realtime
+            )
             rec.open()
             recorder = rec
         else:

@@ -215,9 +215,7 @@ def run_trial(
             clock.wait_until(next_t)
             if realtime:
                 target = wall0 + (next_t - t0) / 1e9
-                delay = target - wall_clock()
-                if delay > 0:
-                    time.sleep(delay)
+                _sleep_until(target, wall_clock)
                 lateness.append((wall_clock() - target) * 1e3)
     except SensorAbsentError as e:
         out = _fault(rig, controller, recorder, str(e))
@@ -255,6 +253,19 @@ def run_trial(
         final_object_height_m=last_truth.object_height_m if last_truth else None,
         tick_lateness_ms=np.asarray(lateness) if realtime else None,
     )
+
+
+SPIN_S = 0.0015
+"""Realtime pacing sleeps until this close to the tick, then spins: the OS wakes a sleeper up to
+~1-2 ms late here (p99 1.1 ms measured with plain sleep), a spin is exact to microseconds."""
+
+
+def _sleep_until(target: float, wall_clock: Callable[[], float]) -> None:
+    delay = target - wall_clock()
+    if delay > SPIN_S:
+        time.sleep(delay - SPIN_S)
+    while wall_clock() < target:
+        pass
 
 
 def _safe_stop(rig: Rig) -> None:
