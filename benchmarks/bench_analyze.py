@@ -10,8 +10,8 @@ Timed in the same run, best of ``--repeat``:
   finger, FSR, arm, truth, events) - the index-based path, the fastest this project has;
 - analyze: ``analyze_log`` without the replay (slopes, events, phases, truth score, slope rate),
   target <= 1.2x raw;
-- analyze + replay: the default, which also pushes every lift/hold frame through the core's
-  live ``SlipDetector`` frame object by frame object (reported, not part of the target);
+- analyze + replay: the default, which also replays the slip detection over every lift/hold
+  frame (vectorised core maths; the target applies to it too);
 - for scale, the generic reader (``mcap`` + ``mcap_ros2`` decode) on one BioTac topic over the
   first ``--generic-s`` seconds, extrapolated to the log's length.
 

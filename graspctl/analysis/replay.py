@@ -1,12 +1,12 @@
-"""Replay a log's BioTac frames through the control core's live slip detector.
+"""Replay a log's BioTac frames through the control core's slip detection.
 
-The grasp controller (graspctl.control.grasp) creates one :class:`SlipDetector` per finger in
-contact when the lift begins (origin = the lift start stamp, which its 'phase' event records),
-and at every tick that starts in lift or hold feeds it that tick's frames stamped at or after
-the lift start, through :func:`channel_value` with the tare baseline. The replay rebuilds the
-ticks from the log (one /controller/state message per tick; a tick's frames are those stamped
-after the previous tick and up to its own stamp), and does the same. If the controller and
-the log agree, the replayed slip events equal the recorded ones exactly.
+When the lift begins the grasp controller (graspctl.control.grasp) creates one SlipDetector per
+finger in contact, records which in a 'slip_watch' event at the lift start, and from then to the
+end of the hold feeds each every frame stamped at or after the lift start, through
+``channel_value`` with the tare baseline. The replay selects the same frames from the log and
+runs the core's vectorised detector maths (``window_slopes`` + ``slip_events``, equal to the live
+detector by property test) over them: an hour of frames in seconds. If the controller and the
+log agree, the replayed slip events equal the recorded ones exactly.
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from graspctl.analysis.params import LogParams
-from graspctl.control.slip import SlipDetector, SlipEvent
-from graspctl.control.tare import HandBaseline, channel_value
+from graspctl.analysis.slopes import channel_signal
+from graspctl.control.slip import SlipEvent, slip_events, window_slopes
+from graspctl.control.tare import HandBaseline
 from graspctl.recording.reader import GraspctlLog, LoggedEvent
 
 
@@ -56,15 +57,8 @@ class ReplayResult:
         }
 
 
-def _in_contact(state: dict[str, Any], finger: str, p: LogParams) -> bool:
-    fs = (state.get("fingers") or {}).get(finger) or {}
-    s = fs.get("s") or 0.0
-    force = fs.get("fsr_force_n") or 0.0
-    return bool(s >= p.wrap.tau_termination or force >= p.contact.fsr_contact_force_n)
-
-
 def replay_slip(log: GraspctlLog, p: LogParams) -> ReplayResult:
-    """Run the core's SlipDetector over the log as the controller did; compare the events."""
+    """Redo the controller's slip detection over the log; compare with the recorded events."""
     events = log.events()
     recorded = tuple(e for e in events if e.kind == "slip")
     lift = [e for e in events if e.kind == "phase" and e.detail.get("phase") == "lift"]
@@ -75,43 +69,61 @@ def replay_slip(log: GraspctlLog, p: LogParams) -> ReplayResult:
     if bd is None:
         return ReplayResult(False, "the log has no tare baseline", recorded=recorded)
     baseline = HandBaseline.from_dict(bd)
-    states = log.controller_states()
-    if not states:
-        return ReplayResult(False, "the log has no controller states", recorded=recorded)
-    tick_t = np.array([t for t, _ in states], dtype=np.int64)
-    phases = [st.get("phase") for _t, st in states]
-    lift_state = next((st for t, st in states if t == origin), None)
+    watch = next((e for e in events if e.kind == "slip_watch" and e.stamp_ns == origin), None)
+    if watch is None:
+        return ReplayResult(
+            False, "the log has no slip_watch event at the lift start", recorded=recorded
+        )
+    return _replay_watched(log, p, events, recorded, baseline, origin, watch)
+
+
+def _replay_watched(
+    log: GraspctlLog,
+    p: LogParams,
+    events: list[LoggedEvent],
+    recorded: tuple[LoggedEvent, ...],
+    baseline: HandBaseline,
+    origin: int,
+    watch: LoggedEvent,
+) -> ReplayResult:
+    """Replay from the controller's 'slip_watch' event: it names the watched fingers, and every
+    frame stamped from the lift start to the end of the hold (the 'done' or 'outcome' event) was
+    fed. No per-tick controller state is needed, so an hour of log replays in seconds."""
     sp = p.slip
-    if lift_state is not None:
-        fingers = tuple(f for f in baseline if _in_contact(lift_state, f, p))
-    else:  # no state at the lift tick: every finger with a baseline
-        fingers = tuple(baseline)
-    # ticks that *start* in lift or hold (the previous tick's state is lift/hold), and the lift
-    # tick itself: the controller enters the lift and feeds that tick's frames stamped at the lift
-    # start in the same step.
-    feeding = tick_t == origin
-    for i in range(1, len(states)):
-        feeding[i] |= phases[i - 1] in ("lift", "hold")
+    fingers = tuple(f for f in str(watch.detail.get("fingers", "")).split(",") if f)
+    ends = [e.stamp_ns for e in events if e.stamp_ns >= origin and (
+        e.kind == "outcome" or (e.kind == "phase" and e.detail.get("phase") == "done"))]  # fmt: skip
+    end = min(ends) if ends else None
     replayed: list[SlipEvent] = []
     for f in fingers:
-        if f not in log.biotac_fingers():
+        if f not in log.biotac_fingers() or f not in baseline:
             continue
-        s = log.biotac(f)
-        det = SlipDetector(f, sp.channel, sp.window_s, sp.threshold, sp.min_samples, origin)
-        # tick index of each frame: first tick stamp >= frame stamp
-        tick_of = np.searchsorted(tick_t, s.stamp_ns, side="left")
-        use = (tick_of < len(states)) & (s.stamp_ns >= origin)
-        use &= feeding[np.minimum(tick_of, len(states) - 1)]
-        idx = np.flatnonzero(use)
-        if idx.size == 0:
-            continue
-        # One push of every fed frame in time order gives the same events as one push per
-        # tick: a window closes on the first later sample either way (SlipDetector's rule).
-        frames = [
-            fr for i, fr in enumerate(s.frames(int(idx[0]), int(idx[-1]) + 1)) if use[idx[0] + i]
-        ]
-        t, x = channel_value(frames, baseline[f], sp.channel, p.tare, sp.clip_signal)
-        replayed.extend(det.push(t, x))
+        t, x = channel_signal(log.biotac(f), baseline[f], sp.channel, p.tare, sp.clip_signal)
+        use = t >= origin
+        if end is not None:
+            use &= t <= end
+        replayed.extend(_detect(t[use], x[use], f, sp, origin))
+    return _compare(recorded, replayed, fingers, origin)
+
+
+def _detect(t: np.ndarray, x: np.ndarray, f: str, sp: Any, origin: int) -> list[SlipEvent]:
+    """The core's offline detector maths (window_slopes + slip_events), which property tests hold
+    equal to the live SlipDetector on the same samples; a window the live detector never closed
+    (no later sample came) yields no event."""
+    if t.size == 0:
+        return []
+    w = window_slopes(t, x, sp.window_s, sp.min_samples, origin)
+    evs = slip_events(w, sp.threshold, f, sp.channel, sp.window_s)
+    last = int(t[-1])
+    return [e for e in evs if e.stamp_ns <= last]
+
+
+def _compare(
+    recorded: tuple[LoggedEvent, ...],
+    replayed: list[SlipEvent],
+    fingers: tuple[str, ...],
+    origin: int,
+) -> ReplayResult:
     rec_keys = {(e.finger, int(e.detail.get("window_start_ns", -1))): e for e in recorded}
     rep_keys = {(e.finger, e.window_start_ns): e for e in replayed}
     matched = [k for k in rep_keys if k in rec_keys]

@@ -349,6 +349,9 @@ class GraspController:
                     fi.detector = SlipDetector(
                         fi.name, sp.channel, sp.window_s, sp.threshold, sp.min_samples, self._stamp
                     )
+            # Which fingers are watched from here on: what a log replay needs to redo this.
+            watched = [fi.name for fi in self._fingers.values() if fi.detector is not None]
+            self._ev(events, "slip_watch", None, fingers=",".join(watched), channel=sp.channel)
             if self._obs is not None:  # this tick's frames stamped at the lift start count too
                 self._slip(self._obs, events)
 

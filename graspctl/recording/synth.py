@@ -296,6 +296,8 @@ class ScriptedController:
                 f: SlipDetector(f, "pdc", sc.window_s, sc.threshold, sc.min_samples, tick.stamp_ns)
                 for f in sc.fingers
             }
+            tick.events.append((tick.stamp_ns, "slip_watch", None,
+                                {"fingers": ",".join(sc.fingers), "channel": "pdc"}))  # fmt: skip
         elif self.phase == "lift" and t >= hold_s:
             self._enter(tick, "hold")
         tick.phase = self.phase
@@ -482,6 +484,8 @@ def write_long_log(
                         detectors = {
                             f: SlipDetector(f, "pdc", 0.1, 0.5, 3, lift_ns) for f in FINGERS
                         }
+                        rec.event(t, "slip_watch", None,
+                                  {"fingers": ",".join(FINGERS), "channel": "pdc"})  # fmt: skip
             if detectors and phase in ("lift", "hold") and t > lift_ns:
                 assert baseline is not None
                 for f, det in detectors.items():
