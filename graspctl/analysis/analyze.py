@@ -204,6 +204,11 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     # the trial (the controller only watches for slip in lift and hold). Without a lift
     # phase (a partial or foreign log) the whole log is searched.
     span = (origin, (done.stamp_ns + 1) if done is not None else t1 + 1) if lift else (t0, t1 + 1)
+    # The material cue is read while the load comes on: the lift. On the simulated objects
+    # (held trials, seeds 0-1) its median |slope change| rate was 0.64-1.06 S/s^2 for the hard
+    # ones and 1.18-19 for the soft ones; over the quiet hold it was 0.61-0.73 for all alike.
+    hold = next((e for e in events if e.kind == "phase" and e.detail.get("phase") == "hold"), None)
+    rate_span = (origin, hold.stamp_ns if hold is not None else span[1]) if lift else None
     baseline = _baseline(log, p, warnings)
     slopes: dict[tuple[str, str], FingerSlopes] = {}
     signals: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
@@ -230,8 +235,8 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
             slopes[(f, ch)] = fs
             if opts.keep_signals:
                 signals[(f, ch)] = (t, x)
-            if ch == opts.channels[0] and ch != "pac_energy":
-                r, d = slope_rate(fs, t, x, p.wrap.tau_termination, span if lift else None)
+            if ch == opts.channels[0] and ch != "pac_energy" and rate_span is not None:
+                r, d = slope_rate(fs, t, x, p.wrap.tau_termination, rate_span)
                 rates[f] = r
                 all_rates.append(d)
     fsr = log.fsr() if S.TOPIC_FSR in log.topics() else None
