@@ -24,13 +24,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from types import TracebackType
 
 import numpy as np
 import numpy.typing as npt
 
 from graspctl.errors import CalibrationError, RigError
 from graspctl.frames import FINGERS, ForceSample, FsrFrame
+from graspctl.rig.base import Connection
 from graspctl.rig.sim.fsr_model import FsrPadModel, FsrPadStream
 from graspctl.rig.sim.loadcell import LoadCellModel
 
@@ -74,7 +74,7 @@ class PressProfile:
         return np.asarray(np.maximum(f, 0.0))
 
 
-class SimPress:
+class SimPress(Connection):
     """Simulated press bench (see module docstring)."""
 
     name = "sim-press"
@@ -125,18 +125,6 @@ class SimPress:
 
     def close(self) -> None:
         self._open = False
-
-    def __enter__(self) -> SimPress:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # --------------------------------------------------------------------------- guide ---
 

@@ -946,9 +946,10 @@ def _controller_dicts(b: Block) -> list[dict[str, Any]]:
         for name, kind in S.CONTROLLER_FINGER_FIELDS[1:]:
             a = r[name]
             if kind == "float":
-                v = np.where(np.isnan(a), None, a).tolist()  # NaN -> None, as to_dict()
+                # NaN -> None, as to_dict()
+                v = np.where(np.isnan(a), np.array(None, dtype=object), a).tolist()
             elif kind == "stamp":
-                v = np.where(a < 0, None, a).tolist()
+                v = np.where(a < 0, np.array(None, dtype=object), a).tolist()
             elif kind == "bool":
                 v = a.astype(bool).tolist()
             else:

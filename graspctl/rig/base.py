@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from types import TracebackType
+from typing import Protocol, Self, runtime_checkable
 
 from graspctl.frames import (
     ArmCommand,
@@ -36,6 +37,31 @@ from graspctl.frames import (
 class JointLimit:
     lower_rad: float
     upper_rad: float
+
+
+class Connection:
+    """Lifecycle for backends: ``with backend:`` connects on entry and closes on exit.
+
+    Subclasses implement ``connect()`` (the first I/O) and ``close()`` (idempotent).
+    """
+
+    def connect(self) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        self.connect()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
 
 
 @runtime_checkable

@@ -24,12 +24,11 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Sequence
-from types import TracebackType
 from typing import Any
 
 from graspctl.errors import RigError, SensorAbsentError
 from graspctl.frames import FINGERS, ForceSample, FsrFrame
-from graspctl.rig.base import RigClock
+from graspctl.rig.base import Connection, RigClock
 from graspctl.rig.serial._port import (
     SERIAL_ERRORS,
     HostClock,
@@ -47,7 +46,7 @@ graspctl.rig.sim.loadcell). A real cell has its own factor: pass ``loadcell_coun
 _OFFSET_CREEP_PER_S = 0.01
 
 
-class ArduinoFsrRig:
+class ArduinoFsrRig(Connection):
     """FSR pads + HX711 load cell from the fsr_stream sketch (see module docstring)."""
 
     def __init__(
@@ -129,18 +128,6 @@ class ArduinoFsrRig:
         if port is not None:
             with contextlib.suppress(*SERIAL_ERRORS):
                 port.close()
-
-    def __enter__(self) -> ArduinoFsrRig:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # --------------------------------------------------------------------------- reading ---
 

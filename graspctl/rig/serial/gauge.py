@@ -16,12 +16,11 @@ from __future__ import annotations
 import contextlib
 import re
 from dataclasses import dataclass
-from types import TracebackType
 from typing import Any
 
 from graspctl.errors import RigError
 from graspctl.frames import ForceSample
-from graspctl.rig.base import RigClock
+from graspctl.rig.base import Connection, RigClock
 from graspctl.rig.serial._port import (
     SERIAL_ERRORS,
     HostClock,
@@ -62,7 +61,7 @@ class GaugeStats:
         return f"{self.answers} readings, {self.misses} unanswered, {self.bad_lines} bad lines"
 
 
-class SerialForceGauge:
+class SerialForceGauge(Connection):
     """ReferenceForce from a ``?``-polled force gauge on any pyserial URL."""
 
     def __init__(
@@ -117,18 +116,6 @@ class SerialForceGauge:
         if port is not None:
             with contextlib.suppress(*SERIAL_ERRORS):
                 port.close()
-
-    def __enter__(self) -> SerialForceGauge:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def summary(self) -> str:
         return f"{self.url}: {self.stats.line()}"

@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import mujoco
@@ -53,7 +52,7 @@ from graspctl.frames import (
     joint_name,
 )
 from graspctl.profiles import ObjectProfile, RigProfile
-from graspctl.rig.base import JointLimit
+from graspctl.rig.base import Connection, JointLimit
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
@@ -682,7 +681,7 @@ class SimTruthSource:
         return out
 
 
-class SimRig:
+class SimRig(Connection):
     """The simulated reference rig (see the module docstring).
 
     ``SimRig(rig_profile, object_profile, seed, absent=("mf",), missing=("fsr",))``. The
@@ -728,18 +727,6 @@ class SimRig:
 
     def close(self) -> None:
         self._engine = None
-
-    def __enter__(self) -> SimRig:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def _eng(self) -> _Engine:
         if self._engine is None:
