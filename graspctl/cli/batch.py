@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import threading
 from collections import Counter
 from pathlib import Path
 from typing import Annotated
@@ -13,7 +12,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from graspctl.cli.common import guarded
+from graspctl.cli.common import guarded, stop_on_signals
 from graspctl.errors import ProfileError
 from graspctl.profiles import list_profiles
 
@@ -69,32 +68,32 @@ def batch_cmd(
     )
     seed_list = _parse_seeds(seeds)
     console = Console(stderr=True)
-    stop = threading.Event()
     rows: list[dict[str, object]] = []
-    try:
-        with Progress(console=console, transient=True) as progress:
-            task = progress.add_task("trials", total=len(names) * len(seed_list))
-            for name in names:
-                for seed in seed_list:
-                    log = out_dir / f"{Path(name).stem}_s{seed}.mcap" if out_dir else None
-                    setup = TrialSetup(
-                        rig_name=rig_name,
-                        object_name=name,
-                        seed=seed,
-                        log_path=log,
-                        calibration_dir=calibration,
-                    )
-                    with open_trial(setup) as trial:
-                        res = trial.run(stop=stop)
-                    rows.append({"object": name, "seed": seed, "log": str(log) if log else None}
-                                | res.summary())  # fmt: skip
-                    progress.update(
-                        task, advance=1, description=f"{name} s{seed}: {res.outcome.value}"
-                    )
-    except KeyboardInterrupt:
-        console.print("interrupted: table covers the trials finished so far")
+    with stop_on_signals() as stop, Progress(console=console, transient=True) as progress:
+        task = progress.add_task("trials", total=len(names) * len(seed_list))
+        for name in names:
+            for seed in seed_list:
+                if stop.is_set():
+                    break
+                log = out_dir / f"{Path(name).stem}_s{seed}.mcap" if out_dir else None
+                setup = TrialSetup(
+                    rig_name=rig_name,
+                    object_name=name,
+                    seed=seed,
+                    log_path=log,
+                    calibration_dir=calibration,
+                )
+                with open_trial(setup) as trial:
+                    res = trial.run(stop=stop)
+                rows.append({"object": name, "seed": seed, "log": str(log) if log else None}
+                            | res.summary())  # fmt: skip
+                progress.update(task, advance=1, description=f"{name} s{seed}: {res.outcome.value}")
+    if stop.is_set():
+        console.print(f"interrupted: the table covers the {len(rows)} trials run so far")
     if as_json:
         typer.echo(json.dumps(rows))
+        if stop.is_set():
+            raise typer.Exit(code=130)
         return
     table = Table(title=f"{len(rows)} simulated trials")
     outcomes = ["success", "dropped", "failed_to_close", "fault", "aborted"]
@@ -115,3 +114,5 @@ def batch_cmd(
         table.add_row("all", f"{100 * total['success'] / n:.1f}", *(str(total[o]) for o in outcomes),
                       style="bold")  # fmt: skip
     Console().print(table)
+    if stop.is_set():
+        raise typer.Exit(code=130)

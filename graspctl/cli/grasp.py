@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import json
-import signal
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 from datetime import datetime
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.console import Console
 
-from graspctl.cli.common import guarded
+from graspctl.cli.common import guarded, stop_on_signals
 
 # Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
 _EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
@@ -30,22 +27,6 @@ def register(app: typer.Typer) -> None:
             f"verdict then comes from the physics. Exit codes: {_EXIT_HELP}; 2 bad input."
         ),
     )(grasp_cmd)
-
-
-@contextmanager
-def _stop_on_signals() -> Iterator[threading.Event]:
-    """SIGINT/SIGTERM set an event the loop checks every tick, so it can stop cleanly."""
-    stop = threading.Event()
-
-    def handler(signum: int, frame: Any) -> None:
-        stop.set()
-
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield stop
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
 
 
 @guarded
@@ -97,7 +78,7 @@ def grasp_cmd(
     )
     console = Console(stderr=True)
     show = not quiet and not as_json
-    with _stop_on_signals() as stop, open_trial(setup, console=console if show else None) as trial:
+    with stop_on_signals() as stop, open_trial(setup, console=console if show else None) as trial:
         dash = trial.dashboard(console) if show else None
         with dash if dash is not None else nullcontext():
             result = trial.run(stop=stop, display=dash)

@@ -171,3 +171,14 @@ def test_replaying_the_trial_log_reproduces_its_slip_events(bottle_trial) -> Non
     assert rep["recorded"] > 0  # the lift's transients give the detector something to find
     assert rep["missing"] == [] and rep["extra"] == [], rep
     assert rep["max_delta_error"] < 1e-9, rep
+
+
+def test_batch_table_and_bad_seed_list(tmp_path: Path) -> None:
+    r = runner.invoke(app, ["batch", "--objects", "bottle", "--seeds", "0", "--json",
+                            "--calibration", str(tmp_path)])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.stdout.strip().splitlines()[-1])
+    assert [(x["object"], x["seed"], x["outcome"]) for x in rows] == [("bottle", 0, "success")]
+    r = runner.invoke(app, ["batch", "--seeds", "zero"])
+    assert r.exit_code == 2
+    assert "--seeds: 'zero' is not a seed list" in r.output
