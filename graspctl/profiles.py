@@ -148,6 +148,13 @@ class FingerJoints:
     wrap_joints: tuple[str, ...]
     """One joint, or two coupled (J2, J1) driven through J0 = J1 + J2 with J1 <= J2."""
     pregrasp_deg: dict[str, float] = field(default_factory=dict)
+    tip_stop: bool = False
+    """Contact phase: also stop this digit's contact joint when its fingertip BioTac reads
+    contact (S >= ``wrap.tau_termination``) before its FSR pad does (event ``contact_limit``,
+    reason ``tip``). For a digit whose contact joint lies distal to its FSR pad (the sim thumb's
+    THJ2 moves the middle and distal phalanges, not the proximal one carrying the pad) the pad
+    can never report the contact that joint makes: without this the tip pushes the object at
+    full lead until the joint's limit (it toppled the wine glass)."""
 
 
 @dataclass(frozen=True)

@@ -221,6 +221,7 @@ class _Finger:
     n_tightens: int = 0
     tare_frames: list[BioTacFrame] = field(default_factory=list)
     stall_since_ns: int | None = None
+    tip_stopped: bool = False
 
 
 class _Fault(Exception):
@@ -337,7 +338,10 @@ class GraspController:
                 j = fi.contact_joint
                 if squeeze > 0 and j in pos:
                     # A base joint that ended the contact phase pushing at up to the full lead
-                    # (at its limit or blocked) grips with the same deliberate lead as the wrap.
+                    # (at its limit or blocked) grips with the same deliberate lead as the wrap;
+                    # so does one that stopped on its fingertip's touch (held at one step).
+                    if fi.tip_stopped:
+                        self._targets[j] = self._clamp(j, pos[j] + squeeze)
                     self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + squeeze))
         elif phase is Phase.LIFT:
             self._lift_start_ns = self._stamp
@@ -445,7 +449,11 @@ class GraspController:
         self._enter(Phase.CONTACT, events)
 
     def _contact(self, obs: Observation, events: list[ControlEvent]) -> None:
-        """Algorithm 1, "until FSR contact": J3 += step per tick, never past its limit."""
+        """Algorithm 1, "until FSR contact": J3 += step per tick, never past its limit.
+
+        A digit with ``tip_stop`` (hand profile) also stops when its fingertip BioTac reads
+        contact first (S >= tau_termination): a rule on the digit's own sensors, not on the
+        object; it then grips with the wrap's squeeze lead (see the WRAP entry)."""
         cp = self.control.contact
         step = math.radians(cp.step_deg)
         pos = obs.joints.position_rad
@@ -458,6 +466,16 @@ class GraspController:
                 fi.contact_time_ns = self._stamp
                 self._ev(
                     events, "fsr_contact", f, force_n=fi.fsr_force_n, joint_deg=math.degrees(pos[j])
+                )
+                continue
+            if self.hand.fingers[f].tip_stop and fi.s >= self.control.wrap.tau_termination:
+                # Touching with the fingertip, off the pad: hold there with one step of lead.
+                self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + step))
+                fi.status = FingerStatus.CONTACT_LIMIT
+                fi.contact_time_ns = self._stamp
+                fi.tip_stopped = True
+                self._ev(
+                    events, "contact_limit", f, joint_deg=math.degrees(pos[j]), reason="tip", s=fi.s
                 )
                 continue
             hi = self._limits[j][1]

@@ -29,7 +29,11 @@ hand:
     mf: {contact_joint: rh_MFJ3, wrap_joints: [rh_MFJ2, rh_MFJ1]}
     rf: {contact_joint: rh_RFJ3, wrap_joints: [rh_RFJ2, rh_RFJ1]}
     lf: {contact_joint: rh_LFJ3, wrap_joints: [rh_LFJ2, rh_LFJ1]}
-    th: {contact_joint: rh_THJ2, wrap_joints: [rh_THJ1], pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
+    # tip_stop: THJ2 moves the thumb's middle/distal phalanges, distal to its FSR pad, so the pad
+    # cannot see the contact THJ2 makes; stop on the tip's BioTac instead of pushing to the limit.
+    # (The sim rig uses THJ5 as the thumb's contact joint; not yet tried on the real hand.)
+    th: {contact_joint: rh_THJ2, wrap_joints: [rh_THJ1], tip_stop: true,
+         pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
   # Shadow Dexterous Hand joint ranges (Shadow documentation; DESIGN.md section 3).
   joint_limits:
     rh_FFJ1: {lower_deg: 0.0, upper_deg: 90.0}

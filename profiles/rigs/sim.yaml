@@ -34,10 +34,16 @@ hand:
     mf: {contact_joint: rh_MFJ3, wrap_joints: [rh_MFJ2, rh_MFJ1]}
     rf: {contact_joint: rh_RFJ3, wrap_joints: [rh_RFJ2, rh_RFJ1]}
     lf: {contact_joint: rh_LFJ3, wrap_joints: [rh_LFJ2, rh_LFJ1]}
-    # Thumb: THJ5 (base rotation) swings the thumb, its proximal FSR pad and tip across the palm to
-    # oppose the fingers (tried: it topples light tall objects and over-pushes small ones with
-    # the current placement; kept THJ2 until placement is fixed). THJ2 hits its 30 deg limit.
-    th: {contact_joint: rh_THJ2, wrap_joints: [rh_THJ1], pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
+    # Thumb: THJ5 (base rotation) is the contact joint: from the paper's pre-grasp (THJ4 = 70 deg
+    # out of the palm, THJ5 = 0) it swings the thumb, its proximal FSR pad and its tip across
+    # the palm towards the fingers (opposition, as in a Shadow/human power grasp). With THJ2
+    # (the old contact joint; it moves only the middle/distal phalanges, never the pad) the thumb
+    # stayed 26-49 mm above small objects and never touched a sphere. tip_stop: the thumb
+    # usually meets the object with its tip, off the pad; it stops there (then grips with the
+    # wrap's squeeze lead) instead of pushing at full lead to the joint limit, which is what
+    # toppled the wine glass and pressed the tomato at 8 N in an earlier THJ5 try.
+    th: {contact_joint: rh_THJ5, wrap_joints: [rh_THJ1], tip_stop: true,
+         pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
   # Shadow Dexterous Hand joint ranges (Shadow documentation; DESIGN.md section 3).
   joint_limits:
     rh_FFJ1: {lower_deg: 0.0, upper_deg: 90.0}

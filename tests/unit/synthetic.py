@@ -83,6 +83,7 @@ class FingerScript:
     slip_counts_per_s: float = 400.0
     slip_duration_s: float = 0.3
     absent_at_ns: int | None = None  # from then on the BioTac reports the absent code
+    tip_on_contact_deg: float | None = None  # contact joint angle at which the TIP meets it
 
 
 @dataclass
@@ -135,6 +136,8 @@ class FakePlant:
             cj = fj.contact_joint
             if s.fsr_block_deg is not None:
                 self.pos[cj] = min(self.pos[cj], math.radians(s.fsr_block_deg))
+            if s.tip_on_contact_deg is not None:
+                self.pos[cj] = min(self.pos[cj], math.radians(s.tip_on_contact_deg))
             blk = self._blocked_j0(f)
             if blk is not None:
                 w = self.wrap[f]
@@ -168,6 +171,12 @@ class FakePlant:
         if s.absent_at_ns is not None and self.t_ns >= s.absent_at_ns:
             return absent_frame(f, self.t_ns)
         pdc = IDLE_PDC + s.pdc_per_deg * self._lead_deg(f)
+        if s.tip_on_contact_deg is not None:
+            cj = self.hand.fingers[f].contact_joint
+            if self.pos[cj] >= math.radians(s.tip_on_contact_deg) - 1e-9:
+                pdc += s.pdc_per_deg * (
+                    1.0 + max(0.0, math.degrees(self.targets[cj] - self.pos[cj]))
+                )
         if s.slip_at_height_m is not None and self.height_m >= s.slip_at_height_m:
             t0 = self.slip_started_ns.setdefault(f, self.t_ns)
             el = min((self.t_ns - t0) * 1e-9, s.slip_duration_s)

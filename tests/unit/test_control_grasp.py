@@ -121,6 +121,38 @@ def test_whole_grasp_success_finger_by_finger() -> None:
     json.dumps([e.to_dict() for o in outs for e in o.events])
 
 
+def test_tip_stop_thumb_stops_on_its_tip_and_grips_with_the_squeeze() -> None:
+    """A tip_stop digit whose tip meets the object off its FSR pad stops there (contact_limit,
+    reason tip) at one step of lead, then grips with the wrap's squeeze lead."""
+    assert HAND.fingers["th"].tip_stop
+    ctrl = GraspController(fast_control(), HAND)
+    th = FingerScript(tip_on_contact_deg=20, tip_block_deg=0)
+    outs = run(ctrl, FakePlant(HAND, good_scripts(th=th)))
+    lim = [e for e in events(outs, "contact_limit") if e.finger == "th"]
+    assert len(lim) == 1 and lim[0].detail["reason"] == "tip"
+    assert lim[0].detail["joint_deg"] == pytest.approx(20, abs=0.6)
+    assert not [e for e in events(outs, "fsr_contact") if e.finger == "th"]
+    j = HAND.fingers["th"].contact_joint
+    cp, wp = RIG.control.contact, RIG.control.wrap
+    stop = next(
+        o for o in outs if any(e.kind == "contact_limit" and e.finger == "th" for e in o.events)
+    )
+    assert stop.hand is not None
+    assert stop.hand.targets_rad[j] <= math.radians(20 + cp.step_deg) + 1e-6
+    wrap = next(o for o in outs if o.state.phase is Phase.WRAP)
+    assert wrap.hand is not None
+    assert wrap.hand.targets_rad[j] == pytest.approx(math.radians(20 + wp.squeeze_deg), abs=1e-3)
+    # A digit without tip_stop keeps flexing through a tip touch until its pad or its limit.
+    hand = dataclasses.replace(
+        HAND,
+        fingers={**HAND.fingers, "th": dataclasses.replace(HAND.fingers["th"], tip_stop=False)},
+    )
+    outs = run(GraspController(fast_control(), hand), FakePlant(hand, good_scripts(th=th)))
+    assert not [
+        e for e in events(outs, "contact_limit") if e.finger == "th" and e.detail["reason"] == "tip"
+    ]
+
+
 def test_lead_bounds_blocked_finger() -> None:
     """A blocked finger's targets never lead the measured joint by more than max_lead_deg."""
     ctrl = GraspController(fast_control(), HAND)
