@@ -120,6 +120,7 @@ class OpenTrial:
 def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[OpenTrial]:
     rig_profile = load_rig(setup.rig_name)
     obj = load_object(setup.object_name)
+    rig = build_rig(rig_profile, obj, setup.seed, setup.absent)  # no I/O yet
     if rig_profile.backend == "sim":
         calib_path = ensure_sim_calibration(
             setup.calibration_dir, rig_profile, rig_profile.sim.pad_seed, console
@@ -127,7 +128,6 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
     else:
         calib_path = setup.calibration_dir / "fsr.yaml"
     calibration = load_fsr_calibration(calib_path)
-    rig = build_rig(rig_profile, obj, setup.seed, setup.absent)
     with ExitStack() as stack:
         recorder: Recorder
         if setup.log_path is not None:

@@ -296,7 +296,10 @@ def _load(cls: type[Any], path: Path) -> tuple[Any, str]:
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise ProfileError(str(path), None, "file not found") from None
+        hint = {FSR_FILE: "graspctl calibrate-fsr", TARE_FILE: "graspctl tare"}.get(path.name)
+        raise ProfileError(
+            str(path), None, "file not found" + (f"; make it with `{hint}`" if hint else "")
+        ) from None
     except OSError as e:
         raise ProfileError(str(path), None, f"cannot read: {e.strerror or e}") from None
     return from_data(cls, read_yaml(path), str(path)), hashlib.sha256(raw).hexdigest()

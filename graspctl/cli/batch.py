@@ -35,8 +35,8 @@ def _parse_seeds(spec: str) -> list[int]:
         raise ProfileError(
             "--seeds", None, f"{spec!r} is not a seed list; use e.g. 0-9 or 1,4,7"
         ) from None
-    if not seeds:
-        raise ProfileError("--seeds", None, "no seeds given")
+    if not seeds or min(seeds) < 0:
+        raise ProfileError("--seeds", None, f"{spec!r}: give seeds >= 0, e.g. 0-9 or 1,4,7")
     return seeds
 
 

@@ -209,7 +209,7 @@ def calibrate_fsr_cmd(
     seed: Annotated[
         int,
         typer.Option(
-            help="Simulated press: the simulated pads' seed (the sim profile's pad_seed)."
+            min=0, help="Simulated press: the simulated pads' seed (the sim profile's pad_seed)."
         ),
     ] = 0,
     rig_name: Annotated[str, typer.Option("--rig", help="Rig name recorded in the file.")] = "sim",
@@ -347,7 +347,7 @@ def open_tactile(
 @guarded
 def tare_cmd(
     rig_name: Annotated[str, typer.Option("--rig", help="Rig profile (default: sim).")] = "sim",
-    seed: Annotated[int, typer.Option(help="Simulator seed.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Simulator seed.")] = 0,
     out: Annotated[Path, typer.Option(help="Calibration folder.")] = Path("calibration"),
     samples: Annotated[
         int | None, typer.Option(help="Readings per channel (default: the profile's tare.samples).")

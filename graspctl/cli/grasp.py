@@ -44,7 +44,8 @@ def grasp_cmd(
         str, typer.Option("--rig", help="Rig profile: sim (default) or a real rig (shadow).")
     ] = "sim",
     seed: Annotated[
-        int, typer.Option(help="Simulator seed: placement, yaw, mass, friction, sensor noise.")
+        int,
+        typer.Option(min=0, help="Simulator seed: placement, yaw, mass, friction, sensor noise."),
     ] = 0,
     out: Annotated[
         Path | None,

@@ -37,7 +37,9 @@ def _parse_times(text: str) -> list[float]:
 @guarded
 def render_cmd(
     object_name: Annotated[str, typer.Option("--object", "-o", help="Object profile.")] = "bottle",
-    seed: Annotated[int, typer.Option(help="Simulator seed (placement, yaw, mass, noise).")] = 0,
+    seed: Annotated[
+        int, typer.Option(min=0, help="Simulator seed (placement, yaw, mass, noise).")
+    ] = 0,
     out: Annotated[Path, typer.Option("--out", help="Folder for the PNG files.")] = Path("frames"),
     times: Annotated[
         str, typer.Option(help="Simulated times (s) to render, comma-separated.")

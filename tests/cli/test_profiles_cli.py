@@ -45,3 +45,11 @@ def test_show_rig() -> None:
     r = runner.invoke(app, ["profiles", "show", "sim"])
     assert r.exit_code == 0
     assert "tau_termination: 0.1" in r.output
+
+
+def test_negative_seed_and_real_rig_are_one_clear_line() -> None:
+    r = runner.invoke(app, ["grasp", "--seed", "-1", "--no-log", "-q"])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    r = runner.invoke(app, ["grasp", "--rig", "shadow", "--no-log", "-q"])
+    assert r.exit_code == 5
+    assert r.output.strip().startswith("error: rig 'shadow': backend 'shadow' needs the ROS bridge")
