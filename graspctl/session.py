@@ -12,7 +12,6 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from rich.console import Console
 
@@ -22,6 +21,7 @@ from graspctl.cli.dashboard import TrialDashboard
 from graspctl.control.grasp import GraspController
 from graspctl.errors import RigError
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
+from graspctl.recording import NullRecorder
 from graspctl.rig.base import Rig
 from graspctl.trial import Display, Recorder, TrialResult, VerdictRule, run_trial
 
@@ -48,11 +48,6 @@ def build_rig(rig: RigProfile, obj: ObjectProfile, seed: int, absent: tuple[str,
         f"rig {rig.name!r}: backend {rig.backend!r} needs the ROS bridge to the Shadow hand and "
         "the UR RTDE link (extras 'ros', 'ur'), which this build does not include yet"
     )
-
-
-class _NullRecorder:
-    def __getattr__(self, name: str) -> Any:
-        return lambda *a, **k: None
 
 
 class OpenTrial:
@@ -151,7 +146,7 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
             recorder = rec
         else:
             rec = None
-            recorder = _NullRecorder()
+            recorder = NullRecorder()
         rig.connect()
         stack.callback(rig.close)
         trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder)
