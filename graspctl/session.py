@@ -124,6 +124,8 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
         calib_path = setup.calibration_dir / "fsr.yaml"
     calibration = load_fsr_calibration(calib_path)
     with ExitStack() as stack:
+        rig.connect()
+        stack.callback(rig.close)
         recorder: Recorder
         if setup.log_path is not None:
             from graspctl.recording import TrialRecorder
@@ -137,6 +139,9 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
                 "calibration_file": str(calib_path),
                 "realtime": setup.realtime,
             }
+            scene = getattr(rig, "metadata", None)  # the simulator's sampled placement and object
+            if callable(scene):
+                metadata["scene"] = scene()
             # Realtime: encode on a worker thread, in the loop's sleeps. As fast as possible: a
             # worker only adds GIL hand-offs on this one effective core (1.17x vs 1.13x inline).
             rec = TrialRecorder(
@@ -147,8 +152,6 @@ def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[Op
         else:
             rec = None
             recorder = NullRecorder()
-        rig.connect()
-        stack.callback(rig.close)
         trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder)
         try:
             yield trial

@@ -86,6 +86,7 @@ def test_log_read_back_by_independent_decoder_matches_the_trial(bottle_trial) ->
     for topic, ts in stamps.items():
         assert ts == sorted(ts), f"{topic} stamps not monotonic"
     meta = {m.name: m.metadata for m in make_reader(log.open("rb")).iter_metadata()}
+    assert json.loads(meta["graspctl"]["scene"])["object"] == "bottle"
     # Metadata values are JSON-encoded (graspctl.recording.writer).
     assert json.loads(meta["graspctl"]["object"]) == "bottle"
     assert json.loads(meta["graspctl"]["seed"]) == 0

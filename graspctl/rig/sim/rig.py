@@ -758,6 +758,7 @@ class SimRig(Connection):
             "object_yaw_deg": math.degrees(p.yaw_rad),
             "object_mass_kg": p.mass_kg,
             "object_friction": p.friction,
+            "palm_tilt_deg": list(p.palm_tilt_deg),
             "absent": sorted(self.absent),
         }
 

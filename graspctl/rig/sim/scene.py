@@ -43,7 +43,9 @@ side ``PALM_STANDOFF_M`` off the palm's face; the profile's random offset is the
 (along the fingers: moves the object along the palm, at most ``MAX_ALONG_ERROR_PAST_KNUCKLE_M``
 past the knuckles; along the palm normal: only widens the gap); then :func:`clear_placement`
 stands the hand off until no hand geom (the pre-shaped thumb on tall objects) is within
-``PREGRASP_CLEARANCE_M`` of the object. The object stays at the world origin; the hand moves.
+``PREGRASP_CLEARANCE_M`` of the object. An object shorter than the little finger's clearance
+height is grasped with the wrist rolled (:func:`palm_tilt_deg`), and the arm raises the tilted
+hand until its lowest geom clears the table. The object stays at the world origin; the hand moves.
 """
 
 from __future__ import annotations
@@ -121,6 +123,10 @@ knuckle line (an operator puts the object in front of the palm, not in front of 
 GRASP_X_PALM_M = 0.008
 """Palm-frame x (across the palm) of the object's grasp height: between FF and MF, under the
 thumb, so thumb and fingers squeeze without a large tilting moment."""
+SHORT_OBJECT_ROLL_DEG = -25.0
+"""Wrist roll (about the fingers' axis; negative tips the palm's top, thumb side, towards the
+object) for objects whose centre is below the little finger's clearance height: see
+:func:`palm_tilt_deg`. Swept -10 to -30 deg on the small spheres; -25 held them all."""
 MAX_GRASP_HEIGHT_M = 0.11
 LOWEST_FINGER_CLEARANCE_M = 0.004
 TABLE_TOP_Z_M = 0.0
@@ -156,6 +162,9 @@ class Placement:
     palm_pos_m: tuple[float, float, float]
     """World position of the palm-frame origin in the pre-grasp pose."""
     grasp_height_m: float
+    palm_tilt_deg: tuple[float, float] = (0.0, 0.0)
+    """Pre-grasp wrist tilt (roll about the fingers' axis, pitch about the palm normal) from the
+    upright side-on pose (:func:`palm_tilt_deg`)."""
 
 
 def _near_half_width(obj: ObjectProfile) -> float:
@@ -186,6 +195,30 @@ def grasp_height_m(obj: ObjectProfile) -> float:
     return max(h, lowest)
 
 
+def palm_tilt_deg(obj: ObjectProfile) -> tuple[float, float]:
+    """The arm's wrist tilt for this object's size (roll about the fingers' axis, pitch about the
+    palm normal), from the upright side-on pose.
+
+    An object shorter than the little finger's clearance height (its centre below the palm's
+    grasp point, so the thumb base stands 40-50 mm above it and the pre-shaped thumb presses its
+    top) is grasped with the wrist rolled ``SHORT_OBJECT_ROLL_DEG``: the palm faces partly down
+    over the object, the thumb (which stands out of the palm) comes down to its equator and the
+    palm's face covers its top, so it cannot squeeze out towards the wrist in the lift.
+    """
+    if grasp_height_m(obj) <= 0.5 * obj.shape.height_extent_m() + 1e-9:
+        return (0.0, 0.0)
+    return (SHORT_OBJECT_ROLL_DEG, 0.0)
+
+
+def palm_to_world(tilt_deg: tuple[float, float]) -> np.ndarray:
+    """Palm-to-world rotation: the upright side-on pose, rolled about palm z then pitched about
+    palm y (both in the palm's own frame)."""
+    a, b = (math.radians(t) for t in tilt_deg)
+    rz = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    ry = np.array([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
+    return PALM_TO_WORLD @ rz @ ry
+
+
 def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
     """Draw offset (uniform in a disc), yaw, mass and friction from the profile, from ``seed``."""
     g = np.random.default_rng(seed)
@@ -209,6 +242,12 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
     obj_xy = (0.0, 0.0)
     nominal_obj = np.array([obj_xy[0], obj_xy[1], h])
     palm = nominal_obj - PALM_TO_WORLD @ grasp_in_palm
+    tilt = palm_tilt_deg(obj)
+    if tilt != (0.0, 0.0):
+        # Tilt the hand about the object's centre (its palm-frame position is kept).
+        centre = np.array([obj_xy[0], obj_xy[1], 0.5 * obj.shape.height_extent_m()])
+        in_palm = PALM_TO_WORLD.T @ (centre - palm)
+        palm = centre - palm_to_world(tilt) @ in_palm
     return Placement(
         seed=seed,
         offset_xy_m=off,
@@ -218,6 +257,7 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
         object_xy_m=obj_xy,
         palm_pos_m=(float(palm[0]), float(palm[1]), float(palm[2])),
         grasp_height_m=h,
+        palm_tilt_deg=tilt,
     )
 
 
@@ -253,6 +293,25 @@ def _hand_clearance(
     return best, by_thumb
 
 
+def _table_clearance(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> float:
+    """Height above the table top of the lowest colliding hand geom in the pre-grasp pose."""
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_string(build_mjcf(rig, obj, placement))
+    d = mujoco.MjData(m)
+    for j, v in pregrasp_targets_rad(rig).items():
+        d.qpos[m.joint(j).qposadr[0]] = v
+    mujoco.mj_forward(m, d)
+    arm = m.body("arm").id
+    table = m.geom("table").id
+    fromto = np.zeros(6)
+    best = math.inf
+    for g in range(m.ngeom):
+        if m.geom_contype[g] and _in_subtree(m, int(m.geom_bodyid[g]), arm):
+            best = min(best, mujoco.mj_geomDistance(m, d, table, g, 0.5, fromto))
+    return best
+
+
 def _in_subtree(m: object, body: int, root: int) -> bool:
     while body > 0:
         if body == root:
@@ -273,8 +332,15 @@ def clear_placement(rig: RigProfile, obj: ObjectProfile, placement: Placement) -
     drawn from the seed (``offset_xy_m``) is kept.
     """
     p = placement
-    along = PALM_TO_WORLD[:, 2]  # palm z (towards the fingertips) in world
-    normal = -PALM_TO_WORLD[:, 1]  # out of the palm's face, towards the object
+    r = palm_to_world(p.palm_tilt_deg)
+    along = r[:, 2]  # palm z (towards the fingertips) in world
+    normal = -r[:, 1]  # out of the palm's face, towards the object
+    if p.palm_tilt_deg != (0.0, 0.0):
+        # A tilted hand: the arm raises it until its lowest geom clears the table.
+        low = _table_clearance(rig, obj, p)
+        need = LOWEST_FINGER_CLEARANCE_M - low
+        palm = np.array(p.palm_pos_m) + np.array([0.0, 0.0, need])
+        p = dataclasses.replace(p, palm_pos_m=(float(palm[0]), float(palm[1]), float(palm[2])))
     for _ in range(60):
         dist, by_thumb = _hand_clearance(rig, obj, p)
         if dist >= PREGRASP_CLEARANCE_M:
@@ -539,7 +605,7 @@ def _sensors_xml() -> str:
 def build_mjcf(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> str:
     """The whole scene as MJCF text."""
     sim = rig.sim
-    palm_quat = _mat_to_quat(PALM_TO_WORLD)
+    palm_quat = _mat_to_quat(palm_to_world(placement.palm_tilt_deg))
     ox, oy = placement.object_xy_m
     hand = "".join(_finger_xml(rig, f) for f in FINGERS if f != "th") + _thumb_xml(rig)
     # Every hand body is gravity-compensated (the arm and the finger servos carry it).
