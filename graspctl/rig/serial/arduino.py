@@ -180,6 +180,9 @@ class ArduinoFsrRig(Connection):
             )
 
     def _take(self, queue: list[Any]) -> list[Any]:
+        if self._port is None and self._fault is None:
+            # Closed on purpose (not a fault): reading is a mistake, whatever is still queued.
+            raise RigError(f"FSR Arduino at {self.url} is not connected")
         self._pump()
         if queue:
             out = list(queue)

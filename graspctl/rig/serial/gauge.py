@@ -98,11 +98,15 @@ class SerialForceGauge(Connection):
         t0 = self.clock.now_ns()
         while self.stats.answers == 0:
             self._pump()
-            if self._fault is not None:
+            never_answered = self._misses_in_row >= self.max_misses
+            if self._fault is not None and not never_answered:
                 fault, self._fault = self._fault, None
                 self.close()
                 raise fault
-            if (self.clock.now_ns() - t0) / 1e9 > self.timeout_s * self.max_misses:
+            # A silent device: the miss count or the clock, whichever trips first, says so.
+            waited_s = (self.clock.now_ns() - t0) / 1e9
+            if never_answered or waited_s > self.timeout_s * self.max_misses:
+                self._fault = None
                 self.close()
                 raise RigError(
                     f"force gauge at {self.url} does not answer '?' "
