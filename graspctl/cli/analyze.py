@@ -48,6 +48,8 @@ def analyze(
 
     if window is not None and window <= 0:
         raise GraspctlError(f"--window must be positive, got {window}")
+    if threshold is not None and threshold < 0:
+        raise GraspctlError(f"--threshold must be >= 0 (a change of slope), got {threshold}")
     if plot is not None and len(logs) != 1:
         raise GraspctlError("--plot takes one log")
     if plot is not None:

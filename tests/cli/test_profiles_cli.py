@@ -53,3 +53,15 @@ def test_negative_seed_and_real_rig_are_one_clear_line() -> None:
     r = runner.invoke(app, ["grasp", "--rig", "shadow", "--no-log", "-q"])
     assert r.exit_code == 5
     assert r.output.strip().startswith("error: rig 'shadow': backend 'shadow' needs the ROS bridge")
+
+
+def test_analyze_negative_threshold_and_unwritable_render_are_one_line(tmp_path: Path) -> None:
+    log = tmp_path / "x.mcap"
+    log.write_bytes(b"not used: the threshold is checked first")
+    r = runner.invoke(app, ["analyze", str(log), "--threshold", "-2"])
+    assert r.exit_code == 2 and "--threshold must be >= 0" in r.output
+    r = runner.invoke(app, ["render", "--times", "0.05", "--out", "/proc/graspctl/frames"])
+    assert (
+        "Traceback" not in r.output and r.exception is None or isinstance(r.exception, SystemExit)
+    )
+    assert r.exit_code in (2, 5), r.output  # 2 unwritable; 5 if this machine has no offscreen GL

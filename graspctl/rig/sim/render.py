@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from graspctl.errors import RigError
+from graspctl.errors import GraspctlError, RigError
 
 _PROBE = (
     "import mujoco\n"
@@ -96,8 +96,11 @@ def write_png(path: Path, rgb: npt.NDArray[np.uint8]) -> Path:
         + chunk(b"IDAT", zlib.compress(raw, 6))
         + chunk(b"IEND", b"")
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_bytes(png)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(png)
+    except OSError as e:
+        raise GraspctlError(f"{path}: cannot write the frame: {e.strerror or e}") from None
     return path
 
 
