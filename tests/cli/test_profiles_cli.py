@@ -61,7 +61,7 @@ def test_analyze_negative_threshold_and_unwritable_render_are_one_line(tmp_path:
     r = runner.invoke(app, ["analyze", str(log), "--threshold", "-2"])
     assert r.exit_code == 2 and "--threshold must be >= 0" in r.output
     r = runner.invoke(app, ["render", "--times", "0.05", "--out", "/proc/graspctl/frames"])
-    assert (
-        "Traceback" not in r.output and r.exception is None or isinstance(r.exception, SystemExit)
-    )
-    assert r.exit_code in (2, 5), r.output  # 2 unwritable; 5 if this machine has no offscreen GL
+    # 2: the frame cannot be written; 5: this machine has no offscreen GL. One line either way.
+    assert r.exit_code in (2, 5), r.output
+    assert isinstance(r.exception, SystemExit)
+    assert r.output.strip().startswith("error: ") and len(r.output.strip().splitlines()) == 1
