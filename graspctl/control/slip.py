@@ -23,6 +23,7 @@ The same maths serves two callers and must give the same numbers:
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -217,14 +218,23 @@ class SlipDetector:
         xv = np.atleast_1d(np.asarray(x, dtype=np.float64))
         if t.shape != xv.shape:
             raise ValueError(f"t_ns and x differ in length: {t.shape[0]} vs {xv.shape[0]}")
-        if t.shape[0] == 0:
+        n = t.shape[0]
+        if n == 0:
             return []
-        k = np.floor_divide(t - np.int64(self.origin_ns), np.int64(self._w))
         events: list[SlipEvent] = []
-        # Split into runs of equal window index (samples are time-ordered, so runs are windows).
-        cuts = np.flatnonzero(np.diff(k)) + 1
-        for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, k.shape[0]], strict=True):
-            kk = int(k[lo])
+        if n == 1:
+            # The live case (one frame per finger per tick): plain ints, no run splitting; the
+            # numpy path below cost ~70 us a call, a third of a simulated trial's loop.
+            runs: Iterable[tuple[int, int, int]] = (
+                ((int(t[0]) - self.origin_ns) // self._w, 0, 1),
+            )
+        else:
+            k = np.floor_divide(t - np.int64(self.origin_ns), np.int64(self._w))
+            # Runs of equal window index (samples are time-ordered, so runs are windows).
+            cuts = (np.flatnonzero(np.diff(k)) + 1).tolist()
+            starts = [0, *cuts]
+            runs = zip((int(k[i]) for i in starts), starts, [*cuts, n], strict=True)
+        for kk, lo, hi in runs:
             if self._open is not None and kk < self._open.k:
                 raise ValueError(
                     f"{self.finger}/{self.channel}: sample at {int(t[lo])} ns falls in a window "
