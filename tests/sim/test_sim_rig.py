@@ -231,6 +231,36 @@ def test_placements_stay_within_profile_ranges() -> None:
         assert sample_placement(obj, 5) == sample_placement(obj, 5)
 
 
+def _relative_draws(name: str, seed: int) -> tuple[float, float, float, float]:
+    """Where in its profile's ranges a placement fell: offset radius fraction, yaw, mass and
+    friction positions in [0, 1] (comparable across objects with different ranges)."""
+    obj = load_object(name)
+    r = obj.randomise
+    p = sample_placement(obj, seed)
+
+    def pos(v: float, lo_hi: tuple[float, float]) -> float:
+        lo, hi = lo_hi
+        return (v - lo) / (hi - lo) if hi > lo else 0.0
+
+    return (
+        round(math.hypot(*p.offset_xy_m) / r.offset_m, 9) if r.offset_m else 0.0,
+        round(pos(math.degrees(p.yaw_rad), r.yaw_deg), 9),
+        round(pos(p.mass_kg, r.mass_kg), 9),
+        round(pos(p.friction, r.friction), 9),
+    )
+
+
+def test_seed_draws_are_independent_per_object() -> None:
+    """Seed k must not draw the same offset/yaw/mass/friction positions for every object."""
+    names = list_profiles("objects")
+    for seed in (0, 1, 7, 100):
+        draws = [_relative_draws(n, seed) for n in names]
+        for i in range(4):  # each quantity on its own: no shared position across objects
+            assert len({d[i] for d in draws}) == len(names), (seed, i)
+    # and the seed still matters for one object
+    assert _relative_draws(names[0], 1) != _relative_draws(names[0], 2)
+
+
 # -------------------------------------------------------------------- absent / missing ---
 
 

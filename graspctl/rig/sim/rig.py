@@ -63,6 +63,7 @@ from graspctl.rig.sim.scene import (
     clear_placement,
     pregrasp_targets_rad,
     sample_placement,
+    trial_seed_sequence,
 )
 
 _NF = len(FINGERS)
@@ -102,7 +103,8 @@ class _Engine:
         self.dt_ns = int(round(m.opt.timestep * 1e9))
         self.steps = 0
         # Independent, seeded streams per sensor so that adding one never shifts another.
-        ss = np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 0xB107AC])
+        # Sensor noise per (object, seed) too, independent of the placement's stream.
+        ss = trial_seed_sequence(obj.name, seed, 0xB107AC)
         s_bt, s_fsr = ss.spawn(2)
         self.bt = BioTacBank(_NF, np.random.default_rng(s_bt), sim.pac_rate_hz, sim.noise)
         self.fsr_rng = np.random.default_rng(s_fsr)

@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -219,9 +220,22 @@ def palm_to_world(tilt_deg: tuple[float, float]) -> np.ndarray:
     return PALM_TO_WORLD @ rz @ ry
 
 
+def trial_seed_sequence(obj_name: str, seed: int, stream: int = 0) -> np.random.SeedSequence:
+    """The random stream of one (object, seed) trial.
+
+    The object's name is hashed into the entropy (crc32), so seed k draws an independent
+    placement for every object: with the seed alone, seed k put every object at the same offset,
+    yaw and mass/friction position, and "seeds 0-4" was five placements in all. ``stream``
+    separates independent uses (placement, sensor noise) of the same trial.
+    """
+    name_key = zlib.crc32(obj_name.encode("utf-8")) & 0xFFFFFFFF
+    return np.random.SeedSequence([int(seed) & 0xFFFFFFFF, name_key, int(stream)])
+
+
 def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
-    """Draw offset (uniform in a disc), yaw, mass and friction from the profile, from ``seed``."""
-    g = np.random.default_rng(seed)
+    """Draw offset (uniform in a disc), yaw, mass and friction from the profile, from ``seed``
+    and the object's name (:func:`trial_seed_sequence`: independent draws per object)."""
+    g = np.random.default_rng(trial_seed_sequence(obj.name, seed))
     r = obj.randomise
     rad = r.offset_m * math.sqrt(g.uniform())
     ang = g.uniform(-math.pi, math.pi)
