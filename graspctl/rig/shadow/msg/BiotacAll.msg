@@ -1,0 +1,2 @@
+Header header
+Biotac[5] tactiles
