@@ -6,7 +6,7 @@ Conventions (every module relies on them):
 - Angles are radians, lengths metres, forces newtons. Profiles may hold degrees (``*_deg``) and
   convert on load; frames never do.
 - Fingers are named and ordered as on the Shadow hand's tactile topic: ff, mf, rf, lf, th
-  (DESIGN.md section 3). Joints use Shadow's names: ``rh_FFJ1`` .. ``rh_FFJ4``, ``rh_THJ1`` ..
+  (docs/sensors.md). Joints use Shadow's names: ``rh_FFJ1`` .. ``rh_FFJ4``, ``rh_THJ1`` ..
   ``rh_THJ5``.
 - BioTac values are raw sensor counts exactly as the hardware reports them (12-bit, ~2048/2540
   idle); tare and normalisation happen in the control core.
@@ -28,7 +28,7 @@ N_ELECTRODES = 24
 """BioTac SP impedance electrodes (SynTouch product manual)."""
 
 SHADOW_ABSENT_PDC = -9784
-"""PDC value a Shadow hand reports for a disconnected BioTac (DESIGN.md section 3)."""
+"""PDC value a Shadow hand reports for a disconnected BioTac (docs/sensors.md, BioTac SP)."""
 
 
 def joint_name(finger: str, index: int) -> str:
@@ -136,7 +136,7 @@ class ArmCommand:
 
 @dataclass(frozen=True)
 class SimTruth:
-    """Simulator ground truth; the controller never sees it (DESIGN.md section 4)."""
+    """Simulator ground truth; the controller never sees it (docs/sensors.md, Ground truth)."""
 
     stamp_ns: int
     normal_force_n: Mapping[str, float]  # per fingertip (distal)

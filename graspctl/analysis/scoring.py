@@ -9,7 +9,7 @@ True slip episodes come from the truth channels, two ways, merged:
 - *contact slide*: a fingertip's integrated slip speed exceeds ``slide_m`` within one run of
   slip speed above the floor (per finger; episodes of all fingers are merged in time).
 
-The floor defaults to 2 mm/s: DESIGN.md 3b measured creep of 0.15-1.5 mm/s in held grasps,
+The floor defaults to 2 mm/s: held simulated grasps creep at 0.15-1.5 mm/s (docs/sensors.md),
 which any slip threshold must clear. Detections are the slip events (recorded by the trial,
 or computed offline). A true episode is *detected* if a slip event falls within
 [start - tolerance, end + tolerance]; an event matching no episode is a *false alarm*. The lead

@@ -1,6 +1,6 @@
 """Fit FSR counts -> newtons (pure: arrays in, fits out; no rig, no files).
 
-Three models (DESIGN.md section 3 explains why the first is poor at both ends):
+Three models (docs/sensors.md, "FSR pads", explains why the first is poor at both ends):
 
 ``linear_counts``
     ``F = a + b * c``: the paper's straight line in ADC counts.

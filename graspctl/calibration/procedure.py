@@ -348,7 +348,7 @@ def drift_warnings(
     """One line per finger whose baseline moved more than the limits since ``previous``.
 
     The limits are of the size of real drift: PDC moves ~10 counts with skin temperature, an
-    electrode by tens to hundreds of counts under contact (DESIGN.md section 3).
+    electrode by tens to hundreds of counts under contact (docs/sensors.md, "BioTac SP").
     """
     out: list[str] = []
     for f, b in new.items():

@@ -124,7 +124,7 @@ class OperatorGuide:
 
 
 class LiveLine:
-    """At most 10 refreshes a second (DESIGN.md: a rich frame costs ~8 ms)."""
+    """At most 10 refreshes a second (a rich frame costs ~8 ms; docs/architecture.md)."""
 
     def __init__(self, console: Console, quiet: bool) -> None:
         self.console = console

@@ -1,7 +1,7 @@
 """Live trial dashboard (rich).
 
 The control loop only swaps in the latest controller output (a reference assignment); rich's own
-refresh thread builds and draws the table at <= 10 Hz. So a ~8 ms frame (DESIGN.md section 5)
+refresh thread builds and draws the table at <= 10 Hz. So a ~8 ms frame (docs/architecture.md)
 never sits on the control tick.
 """
 

@@ -1,4 +1,4 @@
-"""The virtual joint J0 of a Shadow finger's coupled J1/J2 (paper eq. 1, DESIGN.md section 3).
+"""The virtual joint J0 of a Shadow finger's coupled J1/J2 (paper eq. 1, docs/method.md sec. 5).
 
 The middle (J2) and distal (J1) joints of each Shadow finger are coupled: they cannot be
 commanded apart and always satisfy J1 <= J2. The paper drives both through one virtual joint

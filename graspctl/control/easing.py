@@ -1,6 +1,6 @@
 """Wrap step size from the contact signal: the paper's Bezier easing (eq. 2) and range map (eq. 3).
 
-During the wrap (DESIGN.md section 2.4) each finger's virtual joint J0 advances by ``dtheta`` per
+During the wrap (docs/method.md section 5) each finger's virtual joint J0 advances by ``dtheta`` per
 control tick. ``dtheta`` falls as the fingertip's contact signal S grows, so a finger far from
 contact moves fast and slows down as it starts to press:
 

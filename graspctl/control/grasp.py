@@ -1,6 +1,6 @@
 """The grasp state machine: pre-grasp, tare, FSR contact, wrap, lift with slip compensation, hold.
 
-Paper Algorithms 1-2 and DESIGN.md section 2, as a pure, deterministic controller: it is built
+Paper Algorithms 1-2 as docs/method.md describes them, a pure, deterministic controller: it is built
 from the rig profile's ``control`` and ``hand`` sections (no I/O), steps on one
 :class:`Observation` per control tick, and returns the commands, its state and the events of that
 tick. It never receives anything about the object (zero-shot) and never reads a clock: time is the

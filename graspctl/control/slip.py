@@ -2,12 +2,12 @@
 
 The paper (section "Slippage Detection", Fig. "slope comparison") fits a linear regression to the
 BioTac signal over non-overlapping windows of 100 ms and calls it slip when the slope changes
-between consecutive windows. DESIGN.md section 2.6 adds: windows are defined BY TIMESTAMP, never
+between consecutive windows. docs/method.md section 7: windows are defined BY TIMESTAMP, never
 by sample count, because a 100 ms window holds 7-10 PDC samples but ~200 PAC samples.
 
 Window ``k`` covers ``[origin + k*w, origin + (k+1)*w)`` with ``w = window_ns(window_s)``.
 
-Numerics (DESIGN.md section 5): a cumulative-sum regression lost 5-8 % accuracy half an hour into
+Numerics (docs/method.md sec. 7): a cumulative-sum regression lost 5-8 % accuracy half an hour into
 a series through float cancellation. Here every window is centred on its own means, with time in
 seconds relative to the window start, so the error does not grow with the length of the series.
 

@@ -1,12 +1,12 @@
-"""Tare and normalisation of BioTac readings (paper "Initialization", DESIGN.md section 2.2).
+"""Tare and normalisation of BioTac readings (paper "Initialization", docs/method.md sec. 2-3).
 
 Tare: the baseline of each channel is the mean of N readings (N = ``tare.samples``, 50 in the
 paper) taken while the finger touches nothing.
 
 Normalisation, within a window of +-W counts (``tare.window_counts``, 200 in the paper) around the
 baseline. With ``u = sign * (x - baseline) / W`` and ``sign`` = +1 for PDC (its counts rise with
-pressure) and -1 for the electrodes (their counts fall as the skin presses on them, DESIGN.md
-section 3):
+pressure) and -1 for the electrodes (their counts fall as the skin presses on them,
+docs/sensors.md):
 
 - ``normalisation: signed`` (default): value ``S = clip(u, 0, 1)``; idle reads 0.
 - ``normalisation: minmax``: the paper's literal min-max over [baseline - W, baseline + W],
@@ -20,7 +20,7 @@ half as steep, so unloading below the baseline is seen too; slip thresholds are 
 
 Electrodes: the 24 per-electrode values are combined into one finger value as the mean of the
 ``tare.electrode_top_k`` largest (default 4). Contact is local: it moves a few electrodes by tens
-to hundreds of counts (DESIGN.md section 3), so the mean of all 24 dilutes it ~6x, while the
+to hundreds of counts (docs/sensors.md), so the mean of all 24 dilutes it ~6x, while the
 single largest is as noisy as one electrode (~5 counts sample to sample).
 
 PAC energy: one value per frame, the mean of ``(pac - pac_baseline)^2`` over the frame's PAC

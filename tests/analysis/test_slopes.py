@@ -66,7 +66,7 @@ def test_windows_with_too_few_samples_are_reported_not_fitted() -> None:
 
 
 def test_exact_an_hour_into_a_series() -> None:
-    """No cumulative-sum drift: the same ramp gives the same slope at t = 1 h (DESIGN 5)."""
+    """No cumulative-sum drift: the same ramp gives the same slope at t = 1 h (docs/method.md 7)."""
     base = 3600 * NS
     t = base + np.arange(0, 100_000_000, 1_000_000, dtype=np.int64)
     x = 2540.0 + 0.37 * (t - base) / NS

@@ -24,7 +24,7 @@ from graspctl.rig.sim.loadcell import LoadCellModel
 
 def test_nominal_pad_follows_the_interlink_divider_table() -> None:
     m = FsrPadModel.nominal(("ff",))
-    # Interlink FSR 400 guide, 10 kOhm divider at 5 V (DESIGN.md section 3).
+    # Interlink FSR 400 guide, 10 kOhm divider at 5 V (docs/sensors.md, FSR pads).
     for force, r_ohm, volts in (
         (0.2, 30e3, 1.3),
         (1.0, 6e3, 3.1),

@@ -101,7 +101,7 @@ def test_idle_channels_within_documented_ranges(rig_profile, bottle) -> None:  #
     with SimRig(rig_profile, bottle, seed=3) as rig:
         bt, fs, tr = _run(rig, 0.5)
     pdc = np.array([f.pdc for f in bt])
-    assert pdc.min() >= 2520 and pdc.max() <= 2556  # DESIGN.md 3: idle ~2533-2543
+    assert pdc.min() >= 2520 and pdc.max() <= 2556  # docs/sensors.md: idle ~2533-2543
     pac = np.concatenate([f.pac for f in bt])
     assert abs(pac.mean() - 2050) < 10 and pac.std() < 6
     for finger in FINGERS:

@@ -3,7 +3,7 @@
 No physics: just enough behaviour to drive the grasp controller through every phase with
 deterministic, seeded data. Other tests may reuse the frame factories.
 
-Numbers follow DESIGN.md section 3: PDC idle ~2540, PAC ~2048 at 2 kHz, electrodes ~2800-3700
+Numbers follow docs/sensors.md: PDC idle ~2540, PAC ~2048 at 2 kHz, electrodes ~2800-3700
 at rest and falling under contact, frames at 100 Hz.
 """
 

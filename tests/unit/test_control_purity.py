@@ -1,4 +1,4 @@
-"""The control core is pure (DESIGN.md section 4): no simulator, display, log, port or clock.
+"""The control core is pure (docs/architecture.md): no simulator, display, log, port or clock.
 
 Two checks: an AST scan of every module's own imports (catches ``time``, ``os`` and friends,
 which the interpreter itself may already have loaded), and a fresh interpreter importing every

@@ -109,7 +109,7 @@ def _exact_slope(t: np.ndarray, x: np.ndarray) -> float:
 
 
 def test_hour_long_series_stays_exact() -> None:
-    """1 h at 100 Hz with a large offset (DESIGN.md 5 saw 5-8 % error from cumulative sums)."""
+    """1 h at 100 Hz with a large offset (cumulative sums gave 5-8 % error, docs/method.md 7)."""
     rng = np.random.default_rng(7)
     n = 3600 * 100
     t = np.arange(n, dtype=np.int64) * 10 * MS + rng.integers(-2 * MS, 2 * MS, n)

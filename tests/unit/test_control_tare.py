@@ -1,4 +1,4 @@
-"""Tare and normalisation (DESIGN.md section 2.2) and the slip channel's input signal."""
+"""Tare and normalisation (docs/method.md section 3) and the slip channel's input signal."""
 
 from __future__ import annotations
 

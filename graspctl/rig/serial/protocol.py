@@ -15,7 +15,7 @@ The 22 bytes are COBS-encoded (23 bytes, no zero inside) and followed by one 0x0
 next 0x00.
 
 :class:`FrameParser` is incremental: feed it whatever bytes are waiting (never ``readline``:
-~5k lines/s through pyserial, DESIGN.md section 5) and it returns the complete valid frames and
+~5k lines/s through pyserial, docs/sensors.md) and it returns the complete valid frames and
 counts every fault.
 """
 

@@ -1,6 +1,6 @@
 """BioTac SP model: fingertip contact physics -> raw counts, vectorised over fingers and samples.
 
-Numbers (SynTouch BioTac SP product manual and public recordings; DESIGN.md sections 3, 3b):
+Numbers (SynTouch BioTac SP product manual and public recordings; docs/sensors.md):
 
 - **PDC** (static fluid pressure): 0-100 kPa at 36.5 Pa/count, idle ~2533-2543, rises with
   pressure, linear at low force and saturating near 2 N. Modelled as

@@ -1,6 +1,6 @@
 """Interlink FSR 400-series pads read through a voltage divider by a 10-bit ADC (pure numpy).
 
-The physics (DESIGN.md section 3, Interlink "FSR 400 Series Integration Guide"):
+The physics (docs/sensors.md, Interlink "FSR 400 Series Integration Guide"):
 
 - Resistance falls as a power law of force, and the exponent flattens at high force (the pad
   saturates). The guide's divider table, for a 10 kOhm resistor at 5 V, gives

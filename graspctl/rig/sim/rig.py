@@ -5,14 +5,14 @@
 ``t``; sensors sample at their own rates as time passes and their frames wait in buffers until
 read.
 
-How the sensors stay cheap (DESIGN.md 3b: ~250 us per Python contact call): MuJoCo's own
+How the sensors stay cheap (docs/sensors.md: ~250 us per Python contact call): MuJoCo's own
 ``contact`` sensors (C, computed inside ``mj_step``) report each fingertip's two strongest
 contacts (force in the contact frame, position, frame, relative velocity) and each FSR pad's net
 force; ``framepos``/``framequat`` sensors report the object and the distal phalanges. The Python
 step loop only copies the sensor row into a preallocated buffer; the buffered rows are turned into
 counts in vectorised batches (numpy over samples x fingers) at the end of each ``wait_until``.
 
-Sensor absent vs missing (DESIGN.md section 3, the hardware contract):
+Sensor absent vs missing (docs/sensors.md; the hardware contract in graspctl/rig/base.py):
 
 - ``absent=("mf",)``: that BioTac is *disconnected*. The rig reports what the Shadow driver
   publishes for it: frames with ``pdc = -9784`` (and zeros elsewhere). The rig does not raise:

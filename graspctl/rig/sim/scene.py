@@ -1,6 +1,6 @@
 """The simulated scene: trial placement from a seed, and the MJCF of hand, arm, table and object.
 
-Frames and kinematics (Shadow facts; DESIGN.md section 3):
+Frames and kinematics (Shadow facts; docs/sensors.md):
 
 - **Palm frame** as in Shadow's URDF: ``x`` across the palm towards the first finger and thumb,
   ``y`` out of the back of the hand (the palm faces ``-y``), ``z`` from the wrist towards the
@@ -22,7 +22,7 @@ Frames and kinematics (Shadow facts; DESIGN.md section 3):
 - **Servos**: position servos, full torque at a 15 deg lead (so the controller's
   ``max_lead_deg`` maps onto the servo's torque range), torque capped at ``servo_torque_nm``
   times a per-joint factor (the Shadow motor hand's strain-gauge torque control is of the order of
-  1-2.4 Nm; uncapped servos gave 75 N fingertip forces in the probe, DESIGN.md 3b).
+  1-2.4 Nm; uncapped servos gave 75 N fingertip forces in the probe, docs/sensors.md).
 - **Arm**: a Cartesian lift (three slide joints with stiff servos; the UR-10 is position-controlled
   and far stiffer than the contacts). The lift uses an integrated-velocity servo whose reference
   saturates at the target height, so a MOVE at a speed costs no Python per physics step. The hand is
