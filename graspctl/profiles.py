@@ -1,8 +1,15 @@
 """Rig and object profiles: YAML files -> frozen, validated dataclasses.
 
-Rig profiles (``profiles/rigs/*.yaml``) hold every controller constant (DESIGN.md section 2) and the
-rig's hardware facts. Object profiles (``profiles/objects/*.yaml``) describe test objects for the
-simulator and for labelling logs; **the controller never reads them** (zero-shot).
+Rig profiles (``profiles/rigs/*.yaml``) hold every controller constant (docs/method.md) and the
+rig's hardware facts; the controller's parameter types are the control core's own
+(:mod:`graspctl.control.params`, re-exported here). Object profiles (``profiles/objects/*.yaml``)
+describe test objects for the simulator and for labelling logs; **the controller never reads them**
+(zero-shot).
+
+Where profiles are found, first match wins: the folders given with ``--profiles DIR``
+(:func:`set_profile_dirs`), then those in ``$GRASPCTL_PROFILES`` (``os.pathsep``-separated), then
+the shipped ones. Each folder holds ``rigs/*.yaml`` and ``objects/*.yaml``. A name containing a
+``/`` or ending in ``.yaml`` is a path and read as it is.
 
 Angles in profiles are degrees (``*_deg``); the control core converts to radians.
 """
@@ -10,180 +17,59 @@ Angles in profiles are degrees (``*_deg``); the control core converts to radians
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from graspctl.config import from_data, read_yaml, rng, to_data
+from graspctl.config import (
+    NAME_PATTERN,
+    Problems,
+    from_data,
+    name_field,
+    read_yaml,
+    rng,
+    safe_name_problem,
+    show,
+    to_data,
+)
+from graspctl.control.params import (
+    SHADOW_JOINTS,
+    ContactParams,
+    ControlParams,
+    FingerJoints,
+    HandParams,
+    HoldParams,
+    JointLimitDeg,
+    LiftParams,
+    Normalisation,
+    SafetyParams,
+    SlipChannel,
+    SlipParams,
+    TareParams,
+    WrapParams,
+)
 from graspctl.errors import ProfileError
-from graspctl.frames import FINGERS
 
 SCHEMA_VERSION = 1
-PROFILES_DIR = Path(__file__).resolve().parent.parent / "profiles"
-"""Profiles shipped with the package (the repository's ``profiles/``)."""
+ENV_VAR = "GRASPCTL_PROFILES"
 
-SlipChannel = Literal["pdc", "electrodes", "pac_energy"]
-Normalisation = Literal["signed", "minmax"]
+
+def _shipped_dir() -> Path:
+    # Installed from a wheel, the profiles are package data in graspctl/_profiles (setup.py maps
+    # the package graspctl._profiles onto the repository's profiles/ folder); in a source
+    # checkout or an editable install they are the repository's own profiles/, next to graspctl/.
+    here = Path(__file__).resolve().parent
+    packaged = here / "_profiles"
+    return packaged if packaged.is_dir() else here.parent / "profiles"
+
+
+PROFILES_DIR = _shipped_dir()
+"""Profiles shipped with the package (the repository's ``profiles/``)."""
 
 
 # --------------------------------------------------------------------------------------- rig ---
-
-
-@dataclass(frozen=True)
-class TareParams:
-    samples: int = field(default=50, metadata=rng(5, 10000))
-    window_counts: float = field(default=200.0, metadata=rng(1, 4000))
-    normalisation: Normalisation = "signed"
-    """'signed': S = clip(sign*(x-baseline)/window, 0, 1); 'minmax': the paper's literal
-    min-max over [baseline-window, baseline+window] (idle reads 0.5)."""
-    max_spread_counts: float = field(default=25.0, metadata=rng(0, 4000))
-    """Refuse a tare whose PDC standard deviation exceeds this (finger moving or in contact)."""
-    max_offset_counts: float = field(default=60.0, metadata=rng(0, 4000))
-    """Refuse a tare whose PDC mean is this far from the rig's idle PDC (finger pressed)."""
-    idle_pdc_counts: float = field(default=2540.0, metadata=rng(0, 4095))
-    electrode_top_k: int = field(default=4, metadata=rng(1, 24))
-    """Electrodes: the finger's value is the mean of the k largest per-electrode values."""
-    timeout_s: float = field(default=5.0, metadata=rng(0.1, 600))
-    """Fault if a finger has not delivered ``samples`` BioTac frames within this time."""
-
-
-@dataclass(frozen=True)
-class ContactParams:
-    """FSR contact phase: flex each finger's base joint until its FSR reads contact."""
-
-    fsr_contact_force_n: float = field(default=0.3, metadata=rng(0.01, 50))
-    step_deg: float = field(default=0.5, metadata=rng(0.001, 10))
-    timeout_s: float = field(default=8.0, metadata=rng(0.1, 600))
-    stall_s: float = field(default=0.0, metadata=rng(0, 60))
-    """A contact joint held at the full ``safety.max_lead_deg`` lead this long is blocked by
-    the object with a part the FSR pad does not cover: it stops there (event ``contact_limit``,
-    reason ``stalled``) instead of pushing until the phase times out. 0 disables it."""
-
-
-@dataclass(frozen=True)
-class WrapParams:
-    """Coupled-joint wrap with Bezier easing (paper eqs. 1-3)."""
-
-    bezier_k1: float = field(default=3.0, metadata=rng(-10, 10))
-    bezier_k2: float = field(default=2.0, metadata=rng(-10, 10))
-    theta_min_deg: float = field(default=0.05, metadata=rng(0, 10))
-    theta_max_deg: float = field(default=1.0, metadata=rng(0, 10))
-    tau_termination: float = field(default=0.1, metadata=rng(0, 1))
-    channel: Literal["pdc", "electrodes"] = "pdc"
-    timeout_s: float = field(default=10.0, metadata=rng(0.1, 600))
-    squeeze_deg: float = field(default=0.0, metadata=rng(0, 45))
-    """On tip contact, lead the measured J0 by this much (bounded by safety.max_lead_deg):
-    with position servos the lead sets the grip force. 0 keeps the paper's stop-on-contact."""
-
-    def validate(self) -> tuple[str, str] | None:
-        if self.theta_min_deg > self.theta_max_deg:
-            return "theta_min_deg", "must not exceed theta_max_deg"
-        return None
-
-
-@dataclass(frozen=True)
-class SlipParams:
-    window_s: float = field(default=0.1, metadata=rng(0.005, 10))
-    channel: SlipChannel = "pdc"
-    threshold: float = field(default=0.5, metadata=rng(0, None))
-    """Change of slope between consecutive windows that counts as slip, in normalised-signal
-    units per second (S/s) for pdc/electrodes, and in counts^2/s for pac_energy."""
-    min_samples: int = field(default=3, metadata=rng(2, 100000))
-    clip_signal: bool = False
-    """Clip the pdc/electrode slip signal to [0, 1] like the contact signal S (the paper's
-    literal normalisation). Off by default: a grip pressing PDC more than ``window_counts`` above
-    its baseline then reads a flat 1, and a flat signal hides every slip."""
-
-
-@dataclass(frozen=True)
-class LiftParams:
-    height_m: float = field(default=0.12, metadata=rng(0.0, 1.0))
-    speed_mps: float = field(default=0.03, metadata=rng(0.001, 0.5))
-    compensation_gain_deg: float = field(default=2.0, metadata=rng(0, 45))
-    """Tightening step (deg of J0) per unit of |slope change| / threshold."""
-    compensation_max_step_deg: float = field(default=4.0, metadata=rng(0, 45))
-    pause_on_slip_s: float = field(default=0.0, metadata=rng(0, 10))
-    height_tolerance_m: float = field(default=0.001, metadata=rng(0, 0.1))
-    """The lift is done when the arm is within this of its target height."""
-    timeout_s: float = field(default=30.0, metadata=rng(0.1, 600))
-    """Fault if the arm has not reached the lift height within this time."""
-
-
-@dataclass(frozen=True)
-class HoldParams:
-    duration_s: float = field(default=10.0, metadata=rng(0, 3600))
-    min_fingers_in_contact: int = field(default=2, metadata=rng(1, 5))
-
-
-@dataclass(frozen=True)
-class SafetyParams:
-    force_ceiling_n: float = field(default=15.0, metadata=rng(0.1, 200))
-    """Per-finger ceiling on the FSR force; a finger at the ceiling stops tightening."""
-    pdc_ceiling_counts: float = field(default=1200.0, metadata=rng(1, 4095))
-    """Per-finger ceiling on PDC above its baseline."""
-    max_lead_deg: float = field(default=15.0, metadata=rng(0.1, 90))
-    """A closing target never leads the measured joint (J3, or J0 of the wrap) by more than this,
-    so a blocked finger cannot wind up an unbounded servo force."""
-
-
-@dataclass(frozen=True)
-class ControlParams:
-    tick_hz: float = field(default=100.0, metadata=rng(1, 2000))
-    pregrasp_thumb_base_deg: float = field(default=70.0, metadata=rng(-90, 90))
-    settle_s: float = field(default=0.5, metadata=rng(0, 60))
-    tare: TareParams = field(default_factory=TareParams)
-    contact: ContactParams = field(default_factory=ContactParams)
-    wrap: WrapParams = field(default_factory=WrapParams)
-    slip: SlipParams = field(default_factory=SlipParams)
-    lift: LiftParams = field(default_factory=LiftParams)
-    hold: HoldParams = field(default_factory=HoldParams)
-    safety: SafetyParams = field(default_factory=SafetyParams)
-
-
-@dataclass(frozen=True)
-class FingerJoints:
-    """Which Shadow joints play which role for one finger (fingers: J3 contact, J2/J1 wrap)."""
-
-    contact_joint: str
-    wrap_joints: tuple[str, ...]
-    """One joint, or two coupled (J2, J1) driven through J0 = J1 + J2 with J1 <= J2."""
-    pregrasp_deg: dict[str, float] = field(default_factory=dict)
-    tip_stop: bool = False
-    """Contact phase: also stop this digit's contact joint when its fingertip BioTac reads
-    contact (S >= ``wrap.tau_termination``) before its FSR pad does (event ``contact_limit``,
-    reason ``tip``). For a digit whose contact joint lies distal to its FSR pad (the sim thumb's
-    THJ2 moves the middle and distal phalanges, not the proximal one carrying the pad) the pad
-    can never report the contact that joint makes: without this the tip pushes the object at
-    full lead until the joint's limit (it toppled the wine glass)."""
-
-
-@dataclass(frozen=True)
-class JointLimitDeg:
-    lower_deg: float = field(metadata=rng(-180, 180))
-    upper_deg: float = field(metadata=rng(-180, 180))
-
-    def validate(self) -> tuple[str, str] | None:
-        if self.lower_deg >= self.upper_deg:
-            return "upper_deg", "must be greater than lower_deg"
-        return None
-
-
-@dataclass(frozen=True)
-class HandParams:
-    fingers: dict[str, FingerJoints]
-    joint_limits: dict[str, JointLimitDeg]
-
-    def validate(self) -> tuple[str, str] | None:
-        for f in self.fingers:
-            if f not in FINGERS:
-                return f"fingers.{f}", f"unknown finger; use: {', '.join(FINGERS)}"
-        for f, fj in self.fingers.items():
-            for j in (fj.contact_joint, *fj.wrap_joints, *fj.pregrasp_deg):
-                if j not in self.joint_limits:
-                    return f"fingers.{f}", f"joint {j} has no entry in joint_limits"
-            if not 1 <= len(fj.wrap_joints) <= 2:
-                return f"fingers.{f}.wrap_joints", "give one joint, or two coupled (J2, J1)"
-        return None
 
 
 @dataclass(frozen=True)
@@ -209,20 +95,73 @@ class SerialParams:
 
 
 @dataclass(frozen=True)
+class RosParams:
+    """Real rig: the Shadow hand's ROS 1 side (docs/real-rig.md)."""
+
+    tactile_topic: str = "/rh/tactile"
+    joint_states_topic: str = "/joint_states"
+    trajectory_state_topic: str = "/rh_trajectory_controller/state"
+    """Published while Shadow's trajectory controller runs; it overwrites direct commands."""
+    stream_timeout_s: float = field(default=0.1, metadata=rng(0.005, 10))
+    """Fault when no tactile (or joint) message arrived for this long."""
+    connect_timeout_s: float = field(default=5.0, metadata=rng(0.1, 120))
+    electrodes: int = field(default=24, metadata=rng(19, 24))
+    """Electrodes per BioTac: 24 on the BioTac SP, 19 on the older BioTac."""
+    pac_rate_hz: float = field(default=2000.0, metadata=rng(100, 20000))
+
+
+@dataclass(frozen=True)
+class UrParams:
+    """Real rig: the UR arm (RTDE for state, URScript for motion; docs/real-rig.md)."""
+
+    host: str = "192.168.1.102"
+    rtde_port: int = field(default=30004, metadata=rng(1, 65535))
+    script_port: int = field(default=30002, metadata=rng(1, 65535))
+    rtde_frequency_hz: float = field(default=125.0, metadata=rng(1, 500))
+    acceleration_mps2: float = field(default=0.5, metadata=rng(0.01, 5))
+    stop_deceleration_mps2: float = field(default=2.0, metadata=rng(0.01, 10))
+    watchdog_hz: float = field(default=10.0, metadata=rng(1, 500))
+    """The robot stops by itself when graspctl has not kicked its watchdog for 1/this s."""
+    max_speed_mps: float = field(default=0.25, metadata=rng(0.001, 1))
+    connect_timeout_s: float = field(default=3.0, metadata=rng(0.1, 60))
+
+
+@dataclass(frozen=True)
 class RigProfile:
     schema_version: int
-    name: str
+    name: str = field(metadata=name_field())
+    """Becomes part of file and folder names (logs, calibration): see ``config.NAME_PATTERN``."""
     backend: Literal["sim", "shadow"]
     description: str
     control: ControlParams
     hand: HandParams
     sim: SimParams = field(default_factory=SimParams)
     serial: SerialParams = field(default_factory=SerialParams)
+    ros: RosParams = field(default_factory=RosParams)
+    ur: UrParams = field(default_factory=UrParams)
 
-    def validate(self) -> tuple[str, str] | None:
+    def validate(self) -> Problems:
+        problems: list[tuple[str, str]] = []
         if self.schema_version != SCHEMA_VERSION:
-            return "schema_version", f"{self.schema_version} is not supported; use {SCHEMA_VERSION}"
-        return None
+            problems.append(
+                ("schema_version", f"{self.schema_version} is not supported; use {SCHEMA_VERSION}")
+            )
+        need, have = self.control.hold.min_fingers_in_contact, len(self.hand.fingers)
+        if need > have:
+            problems.append(
+                (
+                    "control.hold.min_fingers_in_contact",
+                    f"{need} exceeds the {have} finger(s) in hand.fingers",
+                )
+            )
+        if self.control.lift.compensation_gain_deg > 0 and self.control.slip.threshold <= 0:
+            problems.append(
+                (
+                    "control.slip.threshold",
+                    "must be above 0 while lift.compensation_gain_deg is (the step divides by it)",
+                )
+            )
+        return problems
 
 
 # ------------------------------------------------------------------------------------ object ---
@@ -241,7 +180,7 @@ class ObjectShape:
     stem_height_m: float | None = field(default=None, metadata=rng(0.001, 0.5))
     base_radius_m: float | None = field(default=None, metadata=rng(0.001, 0.2))
 
-    def validate(self) -> tuple[str, str] | None:
+    def validate(self) -> Problems:
         need = {
             "cylinder": ("radius_m", "height_m"),
             "sphere": ("radius_m",),
@@ -255,10 +194,9 @@ class ObjectShape:
                 "base_radius_m",
             ),
         }[self.kind]
-        for name in need:
-            if getattr(self, name) is None:
-                return name, f"required for kind {self.kind}"
-        return None
+        return [
+            (name, f"required for kind {self.kind}") for name in need if getattr(self, name) is None
+        ]
 
     def height_extent_m(self) -> float:
         """Total height of the object when standing on the table."""
@@ -291,18 +229,19 @@ class Randomisation:
     """Max horizontal placement offset from nominal (uniform in a disc)."""
     yaw_deg: tuple[float, float] = field(default=(-180.0, 180.0), metadata=rng(-360, 360))
 
-    def validate(self) -> tuple[str, str] | None:
-        for name in ("mass_kg", "friction", "yaw_deg"):
-            lo, hi = getattr(self, name)
-            if lo > hi:
-                return name, "give [low, high] with low <= high"
-        return None
+    def validate(self) -> Problems:
+        return [
+            (name, "give [low, high] with low <= high")
+            for name in ("mass_kg", "friction", "yaw_deg")
+            if getattr(self, name)[0] > getattr(self, name)[1]
+        ]
 
 
 @dataclass(frozen=True)
 class ObjectProfile:
     schema_version: int
-    name: str
+    name: str = field(metadata=name_field())
+    """Becomes part of file names (logs, renders): see ``config.NAME_PATTERN``."""
     label: str
     shape: ObjectShape
     mass_kg: float = field(metadata=rng(0.001, 20))
@@ -312,16 +251,23 @@ class ObjectProfile:
     material: Literal["hard", "soft"] = "hard"
     notes: str = ""
 
-    def validate(self) -> tuple[str, str] | None:
+    def validate(self) -> Problems:
+        problems: list[tuple[str, str]] = []
         if self.schema_version != SCHEMA_VERSION:
-            return "schema_version", f"{self.schema_version} is not supported; use {SCHEMA_VERSION}"
+            problems.append(
+                ("schema_version", f"{self.schema_version} is not supported; use {SCHEMA_VERSION}")
+            )
         lo, hi = self.randomise.mass_kg
         if not lo <= self.mass_kg <= hi:
-            return "mass_kg", f"{self.mass_kg} lies outside randomise.mass_kg [{lo}, {hi}]"
+            problems.append(
+                ("mass_kg", f"{self.mass_kg} lies outside randomise.mass_kg [{lo}, {hi}]")
+            )
         lo, hi = self.randomise.friction
         if not lo <= self.friction <= hi:
-            return "friction", f"{self.friction} lies outside randomise.friction [{lo}, {hi}]"
-        return None
+            problems.append(
+                ("friction", f"{self.friction} lies outside randomise.friction [{lo}, {hi}]")
+            )
+        return problems
 
 
 # ----------------------------------------------------------------------------------- loading ---
@@ -330,23 +276,106 @@ class ObjectProfile:
 ProfileKind = Literal["rigs", "objects"]
 
 
-def _resolve(kind: ProfileKind, name_or_path: str, base: Path | None) -> Path:
-    root = (base or PROFILES_DIR) / kind
-    p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml") or p.parent != Path("."):
-        return p
-    candidate = root / f"{name_or_path}.yaml"
-    if not candidate.exists():
-        known = ", ".join(list_profiles(kind, base)) or "none"
-        raise ProfileError(
-            str(candidate), None, f"no {kind[:-1]} profile {name_or_path!r}; known: {known}"
-        )
-    return candidate
+@dataclass(frozen=True)
+class ProfileDir:
+    """A folder searched for profiles, and what named it."""
+
+    path: Path
+    origin: str
+    """``--profiles``, ``$GRASPCTL_PROFILES`` or ``shipped``."""
+
+
+@dataclass(frozen=True)
+class FoundProfile:
+    kind: ProfileKind
+    name: str
+    path: Path
+    origin: str
+
+
+_option_dirs: tuple[Path, ...] = ()
+
+
+def set_profile_dirs(dirs: Sequence[Path | str]) -> None:
+    """Search these folders first (the CLI's ``--profiles DIR`` option calls this).
+
+    Each must exist; a folder that is not there is a one-line ProfileError, never silently
+    skipped (the user would get the shipped profile of the same name without noticing)."""
+    global _option_dirs
+    checked: list[Path] = []
+    for d in dirs:
+        p = Path(d).expanduser()
+        if not _is_dir(p):
+            raise ProfileError(str(d), None, "--profiles: not a folder")
+        checked.append(p)
+    _option_dirs = tuple(checked)
+
+
+def profile_dirs(base: Path | None = None) -> list[ProfileDir]:
+    """The folders searched, in order: ``--profiles``, ``$GRASPCTL_PROFILES``, shipped.
+
+    ``base`` replaces them all (tests, and callers that pin one folder)."""
+    if base is not None:
+        return [ProfileDir(Path(base), "base")]
+    out = [ProfileDir(p, "--profiles") for p in _option_dirs]
+    for part in os.environ.get(ENV_VAR, "").split(os.pathsep):
+        if not part.strip():
+            continue
+        p = Path(part).expanduser()
+        if not _is_dir(p):
+            raise ProfileError(f"${ENV_VAR}", None, f"{show(part)} is not a folder")
+        out.append(ProfileDir(p, f"${ENV_VAR}"))
+    out.append(ProfileDir(PROFILES_DIR, "shipped"))
+    return out
+
+
+def _is_dir(p: Path) -> bool:
+    try:
+        return p.is_dir()
+    except (OSError, ValueError):  # a NUL byte, a name too long
+        return False
+
+
+def find_profiles(kind: ProfileKind, base: Path | None = None) -> list[FoundProfile]:
+    """Every profile of ``kind`` by name, sorted; a name found in several folders is the first's.
+
+    Files whose stem is not a valid name (see ``config.NAME_PATTERN``) are left out: they can
+    still be loaded by path."""
+    found: dict[str, FoundProfile] = {}
+    for d in profile_dirs(base):
+        folder = d.path / kind
+        if not _is_dir(folder):
+            continue
+        for p in sorted(folder.glob("*.yaml")):
+            if p.stem not in found and NAME_PATTERN.fullmatch(p.stem) and ".." not in p.stem:
+                found[p.stem] = FoundProfile(kind, p.stem, p, d.origin)
+    return [found[n] for n in sorted(found)]
 
 
 def list_profiles(kind: ProfileKind, base: Path | None = None) -> list[str]:
-    root = (base or PROFILES_DIR) / kind
-    return sorted(p.stem for p in root.glob("*.yaml"))
+    return [f.name for f in find_profiles(kind, base)]
+
+
+def is_path(name_or_path: str) -> bool:
+    """A profile argument naming a file (has a separator or a YAML suffix), not a name."""
+    return "/" in name_or_path or os.sep in name_or_path or name_or_path.endswith((".yaml", ".yml"))
+
+
+def _resolve(kind: ProfileKind, name_or_path: str, base: Path | None) -> Path:
+    if is_path(name_or_path):
+        return Path(name_or_path)
+    what = kind[:-1]
+    problem = safe_name_problem(name_or_path)
+    if problem:
+        raise ProfileError(f"{what} profile", None, f"{problem}; or give a path to a .yaml file")
+    for f in find_profiles(kind, base):
+        if f.name == name_or_path:
+            return f.path
+    known = ", ".join(list_profiles(kind, base)) or "none"
+    where = ", ".join(str(d.path / kind) for d in profile_dirs(base))
+    raise ProfileError(
+        name_or_path, None, f"no {what} profile {name_or_path!r} in {where}; known: {known}"
+    )
 
 
 def load_rig(name_or_path: str = "sim", base: Path | None = None) -> RigProfile:
@@ -359,6 +388,16 @@ def load_object(name_or_path: str, base: Path | None = None) -> ObjectProfile:
     return from_data(ObjectProfile, read_yaml(path), str(path))
 
 
+def load_profile_file(path: Path) -> RigProfile | ObjectProfile:
+    """Read one file as a rig profile (under a ``rigs/`` folder, or a mapping with ``backend``)
+    or else as an object profile; the file is read once."""
+    data = read_yaml(path)
+    is_rig = path.parent.name == "rigs" or (isinstance(data, dict) and "backend" in data)
+    if is_rig:
+        return from_data(RigProfile, data, str(path))
+    return from_data(ObjectProfile, data, str(path))
+
+
 def profile_to_data(profile: RigProfile | ObjectProfile) -> dict[str, object]:
     data = to_data(profile)
     assert isinstance(data, dict)
@@ -367,3 +406,46 @@ def profile_to_data(profile: RigProfile | ObjectProfile) -> dict[str, object]:
 
 def deg(x: float) -> float:
     return math.radians(x)
+
+
+__all__ = [
+    "ENV_VAR",
+    "PROFILES_DIR",
+    "SCHEMA_VERSION",
+    "SHADOW_JOINTS",
+    "Compliance",
+    "ContactParams",
+    "ControlParams",
+    "FingerJoints",
+    "FoundProfile",
+    "HandParams",
+    "HoldParams",
+    "JointLimitDeg",
+    "LiftParams",
+    "Normalisation",
+    "ObjectProfile",
+    "ObjectShape",
+    "ProfileDir",
+    "ProfileKind",
+    "Randomisation",
+    "RigProfile",
+    "RosParams",
+    "SafetyParams",
+    "SerialParams",
+    "SimParams",
+    "SlipChannel",
+    "SlipParams",
+    "TareParams",
+    "UrParams",
+    "WrapParams",
+    "deg",
+    "find_profiles",
+    "is_path",
+    "list_profiles",
+    "load_object",
+    "load_profile_file",
+    "load_rig",
+    "profile_dirs",
+    "profile_to_data",
+    "set_profile_dirs",
+]

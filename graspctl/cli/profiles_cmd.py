@@ -1,4 +1,8 @@
-"""`graspctl profiles`: list, show and validate rig and object profiles."""
+"""`graspctl profiles`: list, show and validate rig and object profiles.
+
+Profiles are searched in ``--profiles DIR`` (the global option, :func:`use_profiles_option`),
+then ``$GRASPCTL_PROFILES``, then the shipped ones (see :mod:`graspctl.profiles`).
+"""
 
 from __future__ import annotations
 
@@ -6,18 +10,21 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-import yaml
-from rich.console import Console
-from rich.table import Table
 
 from graspctl.cli.common import guarded
 from graspctl.errors import GraspctlError, ProfileError
 from graspctl.profiles import (
-    PROFILES_DIR,
+    FoundProfile,
+    ObjectProfile,
+    find_profiles,
+    is_path,
     list_profiles,
     load_object,
+    load_profile_file,
     load_rig,
+    profile_dirs,
     profile_to_data,
+    set_profile_dirs,
 )
 
 profiles_app = typer.Typer(
@@ -30,21 +37,59 @@ def register(app: typer.Typer) -> None:
     app.add_typer(profiles_app, name="profiles")
 
 
+def use_profiles_option(dirs: list[Path] | None) -> None:
+    """Apply the global ``--profiles DIR`` option (repeatable): those folders are searched first.
+
+    For the CLI's callback; a folder that does not exist is a one-line ProfileError."""
+    set_profile_dirs(dirs or [])
+
+
+def error_lines(err: GraspctlError) -> list[str]:
+    """One ``FILE: field: problem`` line per problem of ``err``."""
+    return str(err).splitlines()
+
+
 @profiles_app.command("list")
 @guarded
 def list_cmd() -> None:
-    """List the rig and object profiles that ship with graspctl."""
+    """List the rig and object profiles found (yours first, then the shipped ones)."""
+    from rich.console import Console
+    from rich.table import Table
+
     console = Console()
-    table = Table(title=f"profiles in {PROFILES_DIR}")
+    dirs = ", ".join(f"{d.path} ({d.origin})" for d in profile_dirs())
+    table = Table(title=f"profiles in {dirs}")
     table.add_column("kind")
     table.add_column("name")
+    table.add_column("from")
     table.add_column("description")
-    for name in list_profiles("rigs"):
-        table.add_row("rig", name, load_rig(name).description)
-    for name in list_profiles("objects"):
-        obj = load_object(name)
-        table.add_row("object", name, f"{obj.label} ({obj.shape.kind}, {obj.mass_kg:g} kg)")
+    invalid = 0
+    found: list[FoundProfile] = [*find_profiles("rigs"), *find_profiles("objects")]
+    for f in found:
+        try:
+            profile = (load_rig if f.kind == "rigs" else load_object)(str(f.path))
+        except GraspctlError as e:
+            invalid += 1
+            first = error_lines(e)[0]
+            table.add_row(f.kind[:-1], f.name, f.origin, f"[red]invalid[/red]: {_escape(first)}")
+            continue
+        if isinstance(profile, ObjectProfile):
+            what = f"{profile.label} ({profile.shape.kind}, {profile.mass_kg:g} kg)"
+        else:
+            what = profile.description
+        table.add_row(f.kind[:-1], f.name, f.origin, _escape(what))
     console.print(table)
+    if invalid:
+        typer.echo(
+            f"{invalid} profile(s) invalid; `graspctl profiles validate` lists every problem",
+            err=True,
+        )
+
+
+def _escape(text: str) -> str:
+    from rich.markup import escape
+
+    return escape(" ".join(text.split()))
 
 
 @profiles_app.command("show")
@@ -54,12 +99,16 @@ def show_cmd(
     kind: Annotated[str, typer.Option(help="rig or object; default: whichever has the name.")] = "",
 ) -> None:
     """Print a profile as loaded (with every default filled in)."""
+    import yaml
+
     if kind not in ("", "rig", "object"):
         raise ProfileError("--kind", None, f"{kind!r} is not allowed; use rig or object")
     if kind == "rig" or (not kind and name in list_profiles("rigs")):
         data = profile_to_data(load_rig(name))
-    else:
+    elif kind == "object" or not is_path(name):
         data = profile_to_data(load_object(name))
+    else:  # a file of either kind
+        data = profile_to_data(load_profile_file(Path(name)))
     typer.echo(yaml.safe_dump(data, sort_keys=False))
 
 
@@ -68,42 +117,27 @@ def show_cmd(
 def validate_cmd(
     paths: Annotated[
         list[Path] | None,
-        typer.Argument(help="Profile files to check; default: every shipped profile."),
+        typer.Argument(help="Profile files to check; default: every profile found."),
     ] = None,
 ) -> None:
-    """Check profiles; each problem is printed as one line naming file, field and what is allowed.
+    """Check profiles; every problem is printed as one line naming file, field and what is allowed.
 
-    A file under a `rigs/` folder is checked as a rig profile, anything else as an object profile.
+    A file under a `rigs/` folder, or one with a `backend` key, is checked as a rig profile,
+    anything else as an object profile. Exit 2 if any file has a problem.
     """
-    targets: list[tuple[str, str]] = []
-    if paths:
-        for p in paths:
-            kind = "rig" if p.parent.name == "rigs" or _looks_like_rig(p) else "object"
-            targets.append((kind, str(p)))
-    else:
-        targets += [
-            ("rig", str(PROFILES_DIR / "rigs" / f"{n}.yaml")) for n in list_profiles("rigs")
-        ]
-        targets += [
-            ("object", str(PROFILES_DIR / "objects" / f"{n}.yaml"))
-            for n in list_profiles("objects")
-        ]
+    targets = list(paths or [])
+    if not targets:
+        targets = [f.path for f in (*find_profiles("rigs"), *find_profiles("objects"))]
     bad = 0
-    for kind, path in targets:
+    for path in targets:
         try:
-            (load_rig if kind == "rig" else load_object)(path)
+            profile = load_profile_file(path)
         except GraspctlError as e:
             bad += 1
-            typer.echo(f"error: {e}", err=True)
+            for line in error_lines(e):
+                typer.echo(f"error: {line}", err=True)
         else:
+            kind = "object" if isinstance(profile, ObjectProfile) else "rig"
             typer.echo(f"ok: {path} ({kind})")
     if bad:
         raise typer.Exit(code=2)
-
-
-def _looks_like_rig(path: Path) -> bool:
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
-        return False
-    return isinstance(data, dict) and "backend" in data

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from graspctl.profiles import FingerJoints, HandParams
+from graspctl.control.params import FingerJoints, HandParams
 
 FloatArray = npt.NDArray[np.float64]
 HALF_PI = math.pi / 2

@@ -20,7 +20,7 @@ from typing import overload
 import numpy as np
 import numpy.typing as npt
 
-from graspctl.profiles import WrapParams
+from graspctl.control.params import WrapParams
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -38,9 +38,9 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
+from graspctl.control.params import TareParams
 from graspctl.errors import SensorAbsentError
 from graspctl.frames import N_ELECTRODES, BioTacFrame
-from graspctl.profiles import TareParams
 
 Channel = Literal["pdc", "electrodes", "pac_energy"]
 FloatArray = npt.NDArray[np.float64]

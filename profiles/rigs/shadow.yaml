@@ -1,5 +1,6 @@
-# Simulated reference rig (MuJoCo): Shadow-kinematics hand, BioTac SP, FSR pads, lifting arm.
-# Every controller constant of DESIGN.md section 2 lives here; code holds no literals for them.
+# Reference real rig: Shadow Dexterous Hand + BioTac SP, FSR pads on an Arduino Nano, UR-10 arm.
+# Every controller constant (docs/method.md) is set here; a key left out takes its one default in
+# graspctl/control/params.py. `graspctl profiles validate` checks a file and lists every problem.
 schema_version: 1
 name: shadow
 backend: shadow
@@ -34,7 +35,8 @@ hand:
     # (The sim rig uses THJ5 as the thumb's contact joint; not yet tried on the real hand.)
     th: {contact_joint: rh_THJ2, wrap_joints: [rh_THJ1], tip_stop: true,
          pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
-  # Shadow Dexterous Hand joint ranges (Shadow documentation; DESIGN.md section 3).
+  # Shadow Dexterous Hand joint ranges (Shadow documentation; docs/sensors.md). Every one of the
+  # 21 joints needs its limits, also those no finger drives: the controller clamps every target.
   joint_limits:
     rh_FFJ1: {lower_deg: 0.0, upper_deg: 90.0}
     rh_FFJ2: {lower_deg: 0.0, upper_deg: 90.0}

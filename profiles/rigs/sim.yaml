@@ -1,5 +1,6 @@
 # Simulated reference rig (MuJoCo): Shadow-kinematics hand, BioTac SP, FSR pads, lifting arm.
-# Every controller constant of DESIGN.md section 2 lives here; code holds no literals for them.
+# Every controller constant (docs/method.md) is set here; a key left out takes its one default in
+# graspctl/control/params.py. `graspctl profiles validate` checks a file and lists every problem.
 schema_version: 1
 name: sim
 backend: sim
@@ -28,6 +29,10 @@ control:
          timeout_s: 30.0}
   hold: {duration_s: 10.0, min_fingers_in_contact: 2}
   safety: {force_ceiling_n: 15.0, pdc_ceiling_counts: 1200.0, max_lead_deg: 15.0}
+  # Failures recognised from touch alone (empty fist, no contact, not lifted) and re-grasps from
+  # the pre-grasp pose; retries: 0 is the paper's behaviour (failures only logged).
+  recovery: {retries: 2, curl_fraction: 0.6, lift_check_m: 0.02, load_kept_fraction: 0.5,
+             release_s: 1.0}
 hand:
   fingers:
     ff: {contact_joint: rh_FFJ3, wrap_joints: [rh_FFJ2, rh_FFJ1]}
@@ -44,7 +49,8 @@ hand:
     # toppled the wine glass and pressed the tomato at 8 N in an earlier THJ5 try.
     th: {contact_joint: rh_THJ5, wrap_joints: [rh_THJ1], tip_stop: true,
          pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
-  # Shadow Dexterous Hand joint ranges (Shadow documentation; DESIGN.md section 3).
+  # Shadow Dexterous Hand joint ranges (Shadow documentation; docs/sensors.md). Every one of the
+  # 21 joints needs its limits, also those no finger drives: the controller clamps every target.
   joint_limits:
     rh_FFJ1: {lower_deg: 0.0, upper_deg: 90.0}
     rh_FFJ2: {lower_deg: 0.0, upper_deg: 90.0}

@@ -23,14 +23,17 @@ def test_validate_all_shipped_profiles() -> None:
     assert r.output.count("ok:") >= 12
 
 
-def test_validate_broken_file_is_one_line(tmp_path: Path) -> None:
+def test_validate_broken_file_is_one_line_per_problem(tmp_path: Path) -> None:
     p = tmp_path / "obj.yaml"
     p.write_text("schema_version: 1\nname: x\nlabel: y\nshape: {kind: cone}\n")
     r = runner.invoke(app, ["profiles", "validate", str(p)])
     assert r.exit_code == 2
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert lines == [f"error: {p}: shape.kind: 'cone' is not allowed; use one of: "
-                     "cylinder, sphere, box, ellipsoid, stemmed_glass"]  # fmt: skip
+                     "cylinder, sphere, box, ellipsoid, stemmed_glass"] + [
+        f"error: {p}: {key}: missing (required)"
+        for key in ("mass_kg", "friction", "compliance", "randomise")
+    ]  # fmt: skip
     assert "Traceback" not in r.output
 
 

@@ -1,0 +1,273 @@
+"""The control core's own parameter types: what a rig profile's ``control`` and ``hand`` hold.
+
+Frozen dataclasses with the one default of every constant (a profile that leaves a key out, and a
+log analysed without a profile, both get these) and the range each number may take. They are
+plain data: building them from a file is :func:`graspctl.config.from_data`'s job (called by
+``graspctl.profiles``), so the core stays free of YAML and files. Angles are degrees (``*_deg``);
+the controller converts to radians. The method behind each constant: docs/method.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from graspctl.config import Problems, rng
+from graspctl.frames import FINGERS, joint_name
+
+SlipChannel = Literal["pdc", "electrodes", "pac_energy"]
+Normalisation = Literal["signed", "minmax"]
+
+
+def digit_joints(finger: str) -> tuple[str, ...]:
+    """Shadow joint names of one digit, base first (fingers J4..J1, thumb J5..J1)."""
+    return tuple(
+        joint_name(finger, i) for i in ((5, 4, 3, 2, 1) if finger == "th" else (4, 3, 2, 1))
+    )
+
+
+SHADOW_JOINTS: tuple[str, ...] = tuple(j for f in FINGERS for j in digit_joints(f))
+"""Every joint of the Shadow Dexterous Hand (21). The simulator builds all of them and the
+controller clamps every target to its limits, so a rig profile must give the limits of each."""
+
+
+@dataclass(frozen=True)
+class TareParams:
+    samples: int = field(default=50, metadata=rng(5, 10000))
+    window_counts: float = field(default=200.0, metadata=rng(1, 4000))
+    normalisation: Normalisation = "signed"
+    """'signed': S = clip(sign*(x-baseline)/window, 0, 1); 'minmax': the paper's literal
+    min-max over [baseline-window, baseline+window] (idle reads 0.5)."""
+    max_spread_counts: float = field(default=25.0, metadata=rng(0, 4000))
+    """Refuse a tare whose PDC standard deviation exceeds this (finger moving or in contact)."""
+    max_offset_counts: float = field(default=60.0, metadata=rng(0, 4000))
+    """Refuse a tare whose PDC mean is this far from the rig's idle PDC (finger pressed)."""
+    idle_pdc_counts: float = field(default=2540.0, metadata=rng(0, 4095))
+    electrode_top_k: int = field(default=4, metadata=rng(1, 24))
+    """Electrodes: the finger's value is the mean of the k largest per-electrode values."""
+    timeout_s: float = field(default=5.0, metadata=rng(0.1, 600))
+    """Fault if a finger has not delivered ``samples`` BioTac frames within this time."""
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """FSR contact phase: flex each finger's base joint until its FSR reads contact."""
+
+    fsr_contact_force_n: float = field(default=0.3, metadata=rng(0.01, 50))
+    step_deg: float = field(default=0.5, metadata=rng(0.001, 10))
+    timeout_s: float = field(default=8.0, metadata=rng(0.1, 600))
+    stall_s: float = field(default=0.0, metadata=rng(0, 60))
+    """A contact joint held at the full ``safety.max_lead_deg`` lead this long is blocked by
+    the object with a part the FSR pad does not cover: it stops there (event ``contact_limit``,
+    reason ``stalled``) instead of pushing until the phase times out. 0 disables it."""
+
+
+@dataclass(frozen=True)
+class WrapParams:
+    """Coupled-joint wrap with Bezier easing (paper eqs. 1-3)."""
+
+    bezier_k1: float = field(default=3.0, metadata=rng(-10, 10))
+    bezier_k2: float = field(default=2.0, metadata=rng(-10, 10))
+    theta_min_deg: float = field(default=0.05, metadata=rng(0, 10))
+    theta_max_deg: float = field(default=1.0, metadata=rng(0, 10))
+    tau_termination: float = field(default=0.1, metadata=rng(0, 1))
+    channel: Literal["pdc", "electrodes"] = "pdc"
+    timeout_s: float = field(default=10.0, metadata=rng(0.1, 600))
+    squeeze_deg: float = field(default=0.0, metadata=rng(0, 45))
+    """On tip contact, lead the measured J0 by this much (bounded by safety.max_lead_deg):
+    with position servos the lead sets the grip force. 0 keeps the paper's stop-on-contact."""
+
+    def validate(self) -> Problems:
+        if self.theta_min_deg > self.theta_max_deg:
+            return "theta_min_deg", "must not exceed theta_max_deg"
+        return None
+
+
+@dataclass(frozen=True)
+class SlipParams:
+    window_s: float = field(default=0.1, metadata=rng(0.005, 10))
+    channel: SlipChannel = "pdc"
+    threshold: float = field(default=1.0, metadata=rng(0, 1e9))
+    """Change of slope between consecutive windows that counts as slip, in normalised-signal
+    units per second (S/s) for pdc/electrodes, and in counts^2/s for pac_energy. 1.0 S/s: stable
+    10 s holds of the simulated bottle (seeds 0-2, 5 fingers, 445 window pairs, unclipped PDC)
+    gave |slope change| p99 0.21-0.30 and max 0.45; 1.0 clears that noise floor twice over.
+    Re-measure on a real rig with ``graspctl analyze``."""
+    min_samples: int = field(default=3, metadata=rng(2, 100000))
+    clip_signal: bool = False
+    """Clip the pdc/electrode slip signal to [0, 1] like the contact signal S (the paper's
+    literal normalisation). Off by default: a grip pressing PDC more than ``window_counts`` above
+    its baseline then reads a flat 1, and a flat signal hides every slip."""
+
+
+@dataclass(frozen=True)
+class LiftParams:
+    height_m: float = field(default=0.12, metadata=rng(0.0, 1.0))
+    speed_mps: float = field(default=0.03, metadata=rng(0.001, 0.5))
+    compensation_gain_deg: float = field(default=2.0, metadata=rng(0, 45))
+    """Tightening step (deg of J0) per unit of |slope change| / threshold."""
+    compensation_max_step_deg: float = field(default=4.0, metadata=rng(0, 45))
+    pause_on_slip_s: float = field(default=0.0, metadata=rng(0, 10))
+    height_tolerance_m: float = field(default=0.001, metadata=rng(0, 0.1))
+    """The lift is done when the arm is within this of its target height."""
+    timeout_s: float = field(default=30.0, metadata=rng(0.1, 600))
+    """Fault if the arm has not reached the lift height within this time."""
+
+
+@dataclass(frozen=True)
+class HoldParams:
+    duration_s: float = field(default=10.0, metadata=rng(0, 3600))
+    min_fingers_in_contact: int = field(default=2, metadata=rng(1, 5))
+
+
+@dataclass(frozen=True)
+class RecoveryParams:
+    """Failures recognised from touch alone, and re-grasps (see graspctl.control.grasp)."""
+
+    retries: int = field(default=0, metadata=rng(0, 10))
+    """Re-grasps from the pre-grasp pose after a recognised failure; 0 is the paper's behaviour
+    (failures are logged as events, never acted on)."""
+    curl_fraction: float = field(default=0.6, metadata=rng(0, 1))
+    """A fingertip contact is unconfirmed (fingertips on each other or the palm: an empty fist)
+    when its contact joint went to its limit without base-pad contact and its J0 had passed
+    this fraction of its range when the tip touched."""
+    lift_check_m: float = field(default=0.02, metadata=rng(0, 1))
+    """Once the arm has risen this far the grasp must still be felt (else "not lifted")."""
+    load_kept_fraction: float = field(default=0.5, metadata=rng(0, 1))
+    """... as at least min_fingers_in_contact fingers in contact and the summed PDC load at
+    least this fraction of its value at the lift start."""
+    release_s: float = field(default=1.0, metadata=rng(0, 60))
+    """Time in the opened pose (arm back at its start height) before the next attempt."""
+
+
+@dataclass(frozen=True)
+class SafetyParams:
+    force_ceiling_n: float = field(default=15.0, metadata=rng(0.1, 200))
+    """Per-finger ceiling on the FSR force; a finger at the ceiling stops tightening."""
+    pdc_ceiling_counts: float = field(default=1200.0, metadata=rng(1, 4095))
+    """Per-finger ceiling on PDC above its baseline."""
+    max_lead_deg: float = field(default=15.0, metadata=rng(0.1, 90))
+    """A closing target never leads the measured joint (J3, or J0 of the wrap) by more than this,
+    so a blocked finger cannot wind up an unbounded servo force."""
+
+
+@dataclass(frozen=True)
+class ControlParams:
+    tick_hz: float = field(default=100.0, metadata=rng(1, 2000))
+    pregrasp_thumb_base_deg: float = field(default=70.0, metadata=rng(-90, 90))
+    settle_s: float = field(default=0.5, metadata=rng(0, 60))
+    tare: TareParams = field(default_factory=TareParams)
+    contact: ContactParams = field(default_factory=ContactParams)
+    wrap: WrapParams = field(default_factory=WrapParams)
+    slip: SlipParams = field(default_factory=SlipParams)
+    lift: LiftParams = field(default_factory=LiftParams)
+    hold: HoldParams = field(default_factory=HoldParams)
+    safety: SafetyParams = field(default_factory=SafetyParams)
+    recovery: RecoveryParams = field(default_factory=RecoveryParams)
+
+
+@dataclass(frozen=True)
+class FingerJoints:
+    """Which Shadow joints play which role for one finger (fingers: J3 contact, J2/J1 wrap)."""
+
+    contact_joint: str
+    wrap_joints: tuple[str, ...]
+    """One joint, or two coupled (J2, J1) driven through J0 = J1 + J2 with J1 <= J2."""
+    pregrasp_deg: dict[str, float] = field(default_factory=dict, metadata=rng(-180, 180))
+    tip_stop: bool = False
+    """Contact phase: also stop this digit's contact joint when its fingertip BioTac reads
+    contact (S >= ``wrap.tau_termination``) before its FSR pad does (event ``contact_limit``,
+    reason ``tip``). For a digit whose contact joint lies distal to its FSR pad (the sim thumb's
+    THJ2 moves the middle and distal phalanges, not the proximal one carrying the pad) the pad
+    can never report the contact that joint makes: without this the tip pushes the object at
+    full lead until the joint's limit (it toppled the wine glass)."""
+
+    def validate(self) -> Problems:
+        problems: list[tuple[str, str]] = []
+        if not 1 <= len(self.wrap_joints) <= 2:
+            problems.append(("wrap_joints", "give one joint, or two coupled (J2, J1)"))
+        if len(set(self.wrap_joints)) != len(self.wrap_joints):
+            problems.append(("wrap_joints", "the two coupled joints must differ"))
+        if self.contact_joint in self.wrap_joints:
+            problems.append(("contact_joint", "must not also be a wrap joint"))
+        return problems
+
+
+@dataclass(frozen=True)
+class JointLimitDeg:
+    lower_deg: float = field(metadata=rng(-180, 180))
+    upper_deg: float = field(metadata=rng(-180, 180))
+
+    def validate(self) -> Problems:
+        if self.lower_deg >= self.upper_deg:
+            return "upper_deg", "must be greater than lower_deg"
+        return None
+
+
+@dataclass(frozen=True)
+class HandParams:
+    fingers: dict[str, FingerJoints]
+    joint_limits: dict[str, JointLimitDeg]
+
+    def validate(self) -> Problems:
+        problems: list[tuple[str, str]] = []
+        if not self.fingers:
+            problems.append(("fingers", f"give at least one finger of: {', '.join(FINGERS)}"))
+        for name in self.joint_limits:
+            if name not in SHADOW_JOINTS:
+                problems.append(
+                    (f"joint_limits.{name}", "not a Shadow hand joint (rh_FFJ1..rh_THJ5)")
+                )
+        missing = [j for j in SHADOW_JOINTS if j not in self.joint_limits]
+        if missing:
+            problems.append(
+                (
+                    "joint_limits",
+                    f"missing {', '.join(missing)}: every joint of the hand needs its limits "
+                    "(the controller clamps every target to them)",
+                )
+            )
+        for f, fj in self.fingers.items():
+            if f not in FINGERS:
+                problems.append((f"fingers.{f}", f"unknown finger; use: {', '.join(FINGERS)}"))
+            for role, joints in (
+                ("contact_joint", (fj.contact_joint,)),
+                ("wrap_joints", fj.wrap_joints),
+                ("pregrasp_deg", tuple(fj.pregrasp_deg)),
+            ):
+                for j in joints:
+                    if j not in self.joint_limits:
+                        problems.append(
+                            (f"fingers.{f}.{role}", f"joint {j} has no entry in joint_limits")
+                        )
+            for j, v in fj.pregrasp_deg.items():
+                lim = self.joint_limits.get(j)
+                if lim is not None and not lim.lower_deg <= v <= lim.upper_deg:
+                    problems.append(
+                        (
+                            f"fingers.{f}.pregrasp_deg.{j}",
+                            f"{v:g} lies outside the joint's limits "
+                            f"[{lim.lower_deg:g}, {lim.upper_deg:g}]",
+                        )
+                    )
+        return problems
+
+
+__all__ = [
+    "SHADOW_JOINTS",
+    "ContactParams",
+    "ControlParams",
+    "FingerJoints",
+    "HandParams",
+    "HoldParams",
+    "RecoveryParams",
+    "JointLimitDeg",
+    "LiftParams",
+    "Normalisation",
+    "SafetyParams",
+    "SlipChannel",
+    "SlipParams",
+    "TareParams",
+    "WrapParams",
+    "digit_joints",
+]
