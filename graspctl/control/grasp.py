@@ -12,6 +12,28 @@ Phases::
                   \\ fault        \\ too few contacts: DONE (FAILED_TO_CLOSE)
     abort()/fault() or an absent sensor, at any time: DONE (ABORTED / FAULT), arm STOP
 
+Failures recognised from touch alone (``control.recovery``), each logged as a ``grasp_failure``
+event with its own ``check``:
+
+- ``limit_without_pad`` (an event per finger): a contact joint reached its limit (or timed out)
+  without its base pad reading contact; that finger's later fingertip contact then needs backing;
+- ``empty_fist``: after the wrap enough fingertips read contact, but fewer than
+  ``hold.min_fingers_in_contact`` are confirmed by a base pad, a blocked contact joint, or a tip
+  that touched before the finger had curled ``curl_fraction`` of its J0 range (the rest are tips
+  on the palm or on each other);
+- ``no_contact``: too few fingers in contact after the wrap;
+- ``not_lifted``: once the arm has risen ``lift_check_m``, fewer fingers are in contact or the
+  summed PDC load has fallen below ``load_kept_fraction`` of its lift-start value (the object
+  stayed on the table).
+
+With attempts left (``retries``) the controller goes to RELEASE (hand opened to the pre-grasp
+pose, arm back down to its start height, ``release_s``) and starts again at CONTACT, keeping the
+tare baseline; ``ControllerState.attempt`` counts the attempts. With none left it carries on as
+the paper does (``retries: 0`` never acts on a failure, it only logs it)::
+
+    CONTACT -> WRAP -(empty fist / no contact)-> RELEASE -> CONTACT ...
+                      LIFT -(not lifted)-------> RELEASE -> CONTACT ...
+
 Position servos and force. Every closing target (a finger's contact joint, and the J0 of its
 wrap joints) is kept within ``safety.max_lead_deg`` of the *measured* angle. A finger blocked by
 the object therefore cannot wind up an unbounded target (and force): with position servos the
@@ -39,6 +61,7 @@ from typing import Any
 
 from graspctl.control.coupling import WrapJoint
 from graspctl.control.easing import wrap_step_rad
+from graspctl.control.params import ControlParams, HandParams
 from graspctl.control.slip import SlipDetector, SlipEvent
 from graspctl.control.tare import (
     HandBaseline,
@@ -59,7 +82,6 @@ from graspctl.frames import (
     HandCommand,
     JointState,
 )
-from graspctl.profiles import ControlParams, HandParams
 
 _EPS = 1e-9  # rad: "at the limit" tolerance for float targets
 
@@ -71,6 +93,7 @@ class Phase(StrEnum):
     WRAP = "wrap"
     LIFT = "lift"
     HOLD = "hold"
+    RELEASE = "release"  # a recognised failure: open, arm back down, then the next attempt
     DONE = "done"
 
 
@@ -141,6 +164,8 @@ class ControllerState:
     reason: str | None = None
     """Why the trial ended as it did (fault / abort / verdict), for the log."""
     lift_started_ns: int | None = None
+    attempt: int = 1
+    """1 for the first grasp; each re-grasp after a recognised failure adds one."""
 
     def to_dict(self, include_baseline: bool = True) -> dict[str, Any]:
         """Plain, JSON-able form for logging (NaN -> None, enums -> their values)."""
@@ -158,6 +183,7 @@ class ControllerState:
             "targets_rad": dict(self.targets_rad),
             "reason": self.reason,
             "lift_started_ns": self.lift_started_ns,
+            "attempt": self.attempt,
         }
 
 
@@ -222,6 +248,16 @@ class _Finger:
     tare_frames: list[BioTacFrame] = field(default_factory=list)
     stall_since_ns: int | None = None
     tip_stopped: bool = False
+    pad_seen: bool = False  # its FSR read contact during this attempt's contact/wrap
+    limit_no_pad: bool = False  # contact joint ended at its limit without pad contact
+    tip_j0_fraction: float | None = None  # J0 (fraction of its range) when the tip touched
+
+    def reset_attempt(self) -> None:
+        """Forget one attempt's contact history (a re-grasp starts from the pre-grasp pose)."""
+        self.contact_time_ns = self.tip_time_ns = self.stall_since_ns = None
+        self.detector = None
+        self.tip_stopped = self.pad_seen = self.limit_no_pad = False
+        self.tip_j0_fraction = None
 
 
 class _Fault(Exception):
@@ -260,6 +296,8 @@ class GraspController:
         self._pause_until: int | None = None
         self._stamp = 0
         self._obs: Observation | None = None
+        self._attempt = 1
+        self._lift_check: tuple[float, float] | None = None  # (arm height, PDC load) at lift
 
     # ------------------------------------------------------------------------ public API ---
 
@@ -318,7 +356,12 @@ class GraspController:
             self._ev(events, "phase", None, previous=self._phase.value, phase=phase.value)
         self._phase = phase
         self._phase_started = self._stamp
-        if phase is Phase.PREGRASP:
+        if phase is Phase.RELEASE:
+            self._arm_target = self._arm_start if self._arm_start is not None else 0.0
+            for fi in self._fingers.values():
+                fi.status = FingerStatus.IDLE
+                fi.detector = None
+        if phase in (Phase.PREGRASP, Phase.RELEASE):
             pose: dict[str, float] = {}
             for fj in self.hand.fingers.values():
                 pose.update({j: math.radians(v) for j, v in fj.pregrasp_deg.items()})
@@ -345,6 +388,8 @@ class GraspController:
                     self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + squeeze))
         elif phase is Phase.LIFT:
             self._lift_start_ns = self._stamp
+            h0 = self._obs.arm.height_m if self._obs is not None else self._arm_target
+            self._lift_check = (h0, self._pdc_load())
             start = self._arm_target
             self._arm_target = start + self.control.lift.height_m
             sp = self.control.slip
@@ -384,6 +429,11 @@ class GraspController:
                     fi.status = FingerStatus.ABSENT
                     raise _Fault(f"FSR {f}: no reading in the FSR forces (sensor absent)", f)
                 fi.fsr_force_n = float(obs.fsr.force_n[f])
+                if (
+                    self._phase in (Phase.CONTACT, Phase.WRAP)
+                    and fi.fsr_force_n >= self.control.contact.fsr_contact_force_n
+                ):
+                    fi.pad_seen = True
         pos = obs.joints.position_rad
         for f, fi in self._fingers.items():
             for j in (fi.contact_joint, *fi.wrap.names):
@@ -415,7 +465,9 @@ class GraspController:
                 self._lift(obs, events)
             else:
                 self._hold(events)
-        if self._phase not in (Phase.PREGRASP, Phase.TARE):
+        elif self._phase is Phase.RELEASE:
+            self._release(obs, events)
+        if self._phase not in (Phase.PREGRASP, Phase.TARE, Phase.RELEASE):
             self._enforce_lead(obs.joints.position_rad)
 
     # --- phases ---
@@ -492,6 +544,7 @@ class GraspController:
             elif self._targets[j] >= hi - _EPS:
                 fi.status = FingerStatus.CONTACT_LIMIT
                 self._ev(events, "contact_limit", f, joint_deg=math.degrees(hi), reason="limit")
+                self._limit_without_pad(fi, events)
         moving = [fi for fi in self._fingers.values() if fi.status is FingerStatus.MOVING]
         if moving and self._elapsed_s() >= cp.timeout_s:
             for fi in moving:
@@ -503,6 +556,7 @@ class GraspController:
                     joint_deg=math.degrees(self._targets[fi.contact_joint]),
                     reason="timeout",
                 )
+                self._limit_without_pad(fi, events)
             moving = []
         if not moving:
             self._enter(Phase.WRAP, events)
@@ -529,6 +583,7 @@ class GraspController:
             if fi.s >= wp.tau_termination:
                 fi.status = FingerStatus.TIP_CONTACT
                 fi.tip_time_ns = self._stamp
+                fi.tip_j0_fraction = fi.j0_measured / fi.wrap.j0_max_rad
                 if wp.squeeze_deg > 0:
                     squeeze = min(math.radians(wp.squeeze_deg), self._lead)
                     fi.j0_target = fi.wrap.clamp(max(fi.j0_target, fi.j0_measured + squeeze))
@@ -561,6 +616,25 @@ class GraspController:
             return
         n = self._n_in_contact()
         need = self.control.hold.min_fingers_in_contact
+        confirmed = [fi.name for fi in self._fingers.values() if self._confirmed(fi)]
+        if n >= need and len(confirmed) < need:
+            # Enough tips read contact, but the pads and the joints do not back them: the
+            # fingers curled onto the palm or each other (an empty fist).
+            unconfirmed = [
+                fi.name
+                for fi in self._fingers.values()
+                if self._in_contact(fi) and fi.name not in confirmed
+            ]
+            why = (
+                f"empty fist: {len(confirmed)} confirmed contact(s), {need} needed "
+                f"(unconfirmed tips: {', '.join(unconfirmed)})"
+            )
+            if self._failure("empty_fist", why, events):
+                return
+        elif n < need and self._failure(
+            "no_contact", f"{n} finger(s) in contact after the wrap, {need} needed", events
+        ):
+            return
         if n < need:
             self._finish(
                 Outcome.FAILED_TO_CLOSE,
@@ -572,6 +646,22 @@ class GraspController:
 
     def _lift(self, obs: Observation, events: list[ControlEvent]) -> None:
         lp = self.control.lift
+        if self._lift_check is not None:
+            h0, load0 = self._lift_check
+            if obs.arm.height_m - h0 >= self.control.recovery.lift_check_m:
+                self._lift_check = None
+                n = self._n_in_contact()
+                need = self.control.hold.min_fingers_in_contact
+                load = self._pdc_load()
+                kept = self.control.recovery.load_kept_fraction
+                if n < need or load < kept * load0:
+                    why = (
+                        f"not lifted: {n} finger(s) in contact, PDC load {load:.0f} of "
+                        f"{load0:.0f} counts at the lift start after "
+                        f"{100 * (obs.arm.height_m - h0):.1f} cm"
+                    )
+                    if self._failure("not_lifted", why, events):
+                        return
         if obs.arm.height_m >= self._arm_target - lp.height_tolerance_m:
             self._enter(Phase.HOLD, events)
         elif self._elapsed_s() >= lp.timeout_s:
@@ -656,6 +746,66 @@ class GraspController:
             j0_target_deg=math.degrees(fi.j0_target),
         )
 
+    # --- failures recognised from touch, and re-grasps ---
+
+    def _limit_without_pad(self, fi: _Finger, events: list[ControlEvent]) -> None:
+        """A contact joint at its limit (or timed out) with no base-pad contact: logged; it
+        leaves any later fingertip contact of that finger to be confirmed (:meth:`_confirmed`)."""
+        if fi.pad_seen:
+            return
+        fi.limit_no_pad = True
+        self._ev(events, "limit_without_pad", fi.name, attempt=self._attempt)
+
+    def _confirmed(self, fi: _Finger) -> bool:
+        """A contact the finger's other senses back: its base pad read contact, or its contact
+        joint stopped short of its limit (blocked: joint effort at the full lead, or its tip met
+        something first), or its tip touched before J0 had curled ``curl_fraction`` of its
+        range. What is left is a fingertip touching the palm or another finger."""
+        if not self._in_contact(fi):
+            return False
+        if fi.pad_seen or not fi.limit_no_pad:
+            return True
+        frac = fi.tip_j0_fraction
+        return frac is not None and frac < self.control.recovery.curl_fraction
+
+    def _pdc_load(self) -> float:
+        """Summed PDC above baseline of the fingers in contact: the grip the hand feels."""
+        return sum(
+            max(0.0, fi.pdc_above or 0.0) for fi in self._fingers.values() if self._in_contact(fi)
+        )
+
+    def _failure(self, check: str, why: str, events: list[ControlEvent]) -> bool:
+        """Log a recognised failure; start a re-grasp if one is left (True), else carry on as
+        the paper does (False)."""
+        retries = self.control.recovery.retries
+        retry = self._attempt <= retries
+        self._ev(
+            events,
+            "grasp_failure",
+            None,
+            check=check,
+            reason=why,
+            attempt=self._attempt,
+            action="retry" if retry else "none",
+        )
+        if retry:
+            self._enter(Phase.RELEASE, events)
+        return retry
+
+    def _release(self, obs: Observation, events: list[ControlEvent]) -> None:
+        """Hand open in the pre-grasp pose, arm back at its start height; then the next attempt
+        (the tare baseline is kept: the hand has been in contact since it was taken)."""
+        back = abs(obs.arm.height_m - self._arm_target) <= self.control.lift.height_tolerance_m
+        if back and self._elapsed_s() >= self.control.recovery.release_s:
+            self._attempt += 1
+            for fi in self._fingers.values():
+                fi.reset_attempt()
+            self._lift_start_ns = None
+            self._lift_check = None
+            self._pause_until = None
+            self._ev(events, "retry", None, attempt=self._attempt)
+            self._enter(Phase.CONTACT, events)
+
     # --- helpers ---
 
     def _in_contact(self, fi: _Finger) -> bool:
@@ -698,7 +848,7 @@ class GraspController:
         self._check_targets()
         hand = HandCommand(self._stamp, dict(self._targets))
         lp = self.control.lift
-        if self._phase is Phase.LIFT and not (
+        if (self._phase is Phase.LIFT or self._phase is Phase.RELEASE) and not (
             self._pause_until is not None and self._stamp < self._pause_until
         ):
             arm = ArmCommand(self._stamp, ArmMode.MOVE, self._arm_target, lp.speed_mps)
@@ -751,4 +901,5 @@ class GraspController:
             targets_rad=dict(self._targets),
             reason=self._reason,
             lift_started_ns=self._lift_start_ns,
+            attempt=self._attempt,
         )

@@ -458,3 +458,87 @@ def test_idle_pdc_reads_no_contact_after_tare() -> None:
     assert all(fs.s < 0.05 for fs in out.state.fingers.values())
     assert abs(out.state.baseline["ff"].pdc_mean - IDLE_PDC) < 3  # type: ignore[index]
     assert np.all(np.isfinite(out.state.baseline["ff"].electrodes_mean))  # type: ignore[index]
+
+
+# ------------------------------------------------------ failures from touch, re-grasps ---
+
+
+def with_retries(retries: int, **changes: object) -> ControlParams:
+    c = fast_control(**changes)
+    return dataclasses.replace(c, recovery=dataclasses.replace(c.recovery, retries=retries))
+
+
+def empty_fist_scripts() -> dict[str, FingerScript]:
+    """No object: the fingers flex J3 to its limit (no pad contact) and curl until their tips
+    meet the palm at J0 = 150 deg; the thumb touches nothing."""
+    s = {f: FingerScript(tip_block_deg=150) for f in ("ff", "mf", "rf", "lf")}
+    s["th"] = FingerScript()
+    return s
+
+
+def test_empty_fist_is_recognised_and_regrasped_a_bounded_number_of_times() -> None:
+    ctrl = GraspController(with_retries(1), HAND)
+    outs = run(ctrl, FakePlant(HAND, empty_fist_scripts()))
+    limits = events(outs, "limit_without_pad")
+    assert {e.finger for e in limits} == {"ff", "mf", "rf", "lf", "th"}
+    fails = events(outs, "grasp_failure")
+    # Both attempts are recognised; only the first (of 1 retry) acts on it.
+    assert [(e.detail["check"], e.detail["action"]) for e in fails] == [
+        ("empty_fist", "retry"),
+        ("empty_fist", "none"),
+    ]
+    assert "unconfirmed tips: ff, mf, rf, lf" in str(fails[0].detail["reason"])
+    phases = [e.detail["phase"] for e in events(outs, "phase")]
+    assert phases[:6] == ["tare", "contact", "wrap", "release", "contact", "wrap"]
+    assert [e.detail["attempt"] for e in events(outs, "retry")] == [2]
+    # The release opened the hand (pre-grasp pose) before the second attempt.
+    rel = next(i for i, o in enumerate(outs) if o.state.phase is Phase.RELEASE)
+    hand = outs[rel].hand
+    assert hand is not None and hand.targets_rad["rh_FFJ3"] == 0.0
+    assert outs[-1].state.attempt == 2
+
+
+def test_retries_zero_logs_the_failure_and_keeps_the_papers_behaviour() -> None:
+    outs = run(GraspController(with_retries(0), HAND), FakePlant(HAND, empty_fist_scripts()))
+    fails = events(outs, "grasp_failure")
+    assert [(e.detail["check"], e.detail["action"]) for e in fails] == [("empty_fist", "none")]
+    phases = [e.detail["phase"] for e in events(outs, "phase")]
+    assert "release" not in phases and "lift" in phases  # the paper lifts the empty fist
+    assert outs[-1].state.attempt == 1
+
+
+def test_a_real_grasp_raises_no_failure() -> None:
+    """The good grasp (pads on three fingers and the thumb, the little finger missing)."""
+    outs = run(GraspController(with_retries(2), HAND), FakePlant(HAND, good_scripts()))
+    assert [e.finger for e in events(outs, "limit_without_pad")] == ["lf"]
+    assert events(outs, "grasp_failure") == []
+    assert outs[-1].state.outcome is Outcome.SUCCESS and outs[-1].state.attempt == 1
+
+
+def test_object_not_coming_up_with_the_arm_is_recognised_and_regrasped() -> None:
+    """Every contact fades as the arm rises from 1 cm: the object stayed on the table."""
+    fade = {"slip_at_height_m": 0.01, "slip_counts_per_s": 4000.0, "slip_duration_s": 1.0}
+    scripts = good_scripts(
+        ff=FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade),  # type: ignore[arg-type]
+        mf=FingerScript(fsr_block_deg=40, tip_block_deg=50, **fade),  # type: ignore[arg-type]
+        rf=FingerScript(fsr_block_deg=50, tip_block_deg=70, **fade),  # type: ignore[arg-type]
+        th=FingerScript(fsr_block_deg=10, tip_block_deg=40, **fade),  # type: ignore[arg-type]
+    )
+    c = with_retries(1)
+    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.04))
+    ctrl = GraspController(c, HAND)
+    outs = run(ctrl, FakePlant(HAND, scripts))
+    fails = events(outs, "grasp_failure")
+    assert [(e.detail["check"], e.detail["action"]) for e in fails] == [
+        ("not_lifted", "retry"),
+        ("not_lifted", "none"),
+    ]
+    # Recognised once the arm had risen lift_check_m, not before.
+    first = next(o for o in outs if any(e.kind == "grasp_failure" for e in o.events))
+    i = outs.index(first)
+    assert outs[i].state.arm_target_m == pytest.approx(0.0)  # release: arm back to its start
+    phases = [e.detail["phase"] for e in events(outs, "phase")]
+    assert phases[:7] == ["tare", "contact", "wrap", "lift", "release", "contact", "wrap"]
+    # The arm went down again before the second attempt.
+    downs = [o.arm for o in outs if o.arm is not None and o.arm.mode is ArmMode.MOVE]
+    assert any(a.target_height_m == pytest.approx(0.0) for a in downs)
