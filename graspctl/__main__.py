@@ -1,3 +1,3 @@
-from graspctl.cli import app
+from graspctl.cli import main
 
-app(prog_name="graspctl")
+main()

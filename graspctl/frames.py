@@ -17,9 +17,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
-import numpy as np
-import numpy.typing as npt
+if TYPE_CHECKING:  # numpy only for the types: profiles and the CLI import this module, and
+    # `graspctl --help` must not pay numpy's import (frames carry arrays made elsewhere).
+    import numpy as np
+    import numpy.typing as npt
 
 FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "lf", "th")
 """Finger order of the Shadow tactile topic (/rh/tactile)."""
@@ -36,8 +39,9 @@ def joint_name(finger: str, index: int) -> str:
     return f"rh_{finger.upper()}J{index}"
 
 
-IntArray = npt.NDArray[np.int32]
-FloatArray = npt.NDArray[np.float64]
+if TYPE_CHECKING:
+    IntArray = npt.NDArray[np.int32]
+    FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +64,8 @@ class BioTacFrame:
     pac_rate_hz: float
 
     def pac_stamps_ns(self) -> npt.NDArray[np.int64]:
+        import numpy as np
+
         i = np.arange(self.pac.shape[0], dtype=np.float64)
         return self.pac_start_ns + np.round(i * 1e9 / self.pac_rate_hz).astype(np.int64)
 

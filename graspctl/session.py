@@ -2,27 +2,28 @@
 
 The CLI (and batch runs, benchmarks, tests) describe a trial with a :class:`TrialSetup`;
 :func:`open_trial` builds and connects everything, and closes the rig and the log on the way out
-whatever happens.
+whatever happens. The rig comes from :mod:`graspctl.rig.factory` (or an injected ``rig_factory``,
+e.g. the fake rig in tests); what is shown while the trial runs is the caller's business (the CLI
+passes its dashboard to :meth:`OpenTrial.run`).
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from rich.console import Console
-
 import graspctl
-from graspctl.calibration.store import FsrCalibration, ensure_sim_calibration, load_fsr_calibration
-from graspctl.cli.dashboard import TrialDashboard
+from graspctl.calibration.procedure import PadProgress
+from graspctl.calibration.store import FsrCalibration, load_fsr_calibration
 from graspctl.control.grasp import GraspController
-from graspctl.errors import RigError
+from graspctl.paths import calibration_dir
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
 from graspctl.recording import NullRecorder
 from graspctl.rig.base import Rig
+from graspctl.rig.factory import RigBuilder, RigOptions, build_rig, fsr_calibration_path
 from graspctl.trial import Display, Recorder, TrialResult, VerdictRule, run_trial
 
 
@@ -32,22 +33,24 @@ class TrialSetup:
     object_name: str = "bottle"
     seed: int = 0
     log_path: Path | None = None
-    calibration_dir: Path = Path("calibration")
+    calibration_dir: Path | None = None
+    """Folder holding the rig's ``fsr.yaml``; ``None``: the rig's folder in the user data
+    directory (:mod:`graspctl.paths`)."""
     realtime: bool = False
     absent: tuple[str, ...] = ()
     """Fingers whose BioTac the simulator reports as disconnected (fault-injection)."""
     max_duration_s: float | None = None
+    arm_host: str | None = None
+    """Real rig: the UR controller's address (default: the profile's)."""
+    fsr_port: str | None = None
+    """Real rig: the FSR Arduino's serial port or pyserial URL (default: the profile's)."""
+    rig_profile: RigProfile | None = None
+    """A rig profile built in code (e.g. a parameter sweep's); replaces loading ``rig_name``."""
 
-
-def build_rig(rig: RigProfile, obj: ObjectProfile, seed: int, absent: tuple[str, ...]) -> Rig:
-    if rig.backend == "sim":
-        from graspctl.rig.sim import SimRig
-
-        return SimRig(rig, obj, seed=seed, absent=absent)
-    raise RigError(
-        f"rig {rig.name!r}: backend {rig.backend!r} needs the ROS bridge to the Shadow hand and "
-        "the UR RTDE link (extras 'ros', 'ur'), which this build does not include yet"
-    )
+    def rig_options(self) -> RigOptions:
+        return RigOptions(
+            seed=self.seed, absent=self.absent, arm_host=self.arm_host, fsr_port=self.fsr_port
+        )
 
 
 class OpenTrial:
@@ -70,9 +73,9 @@ class OpenTrial:
         self.recorder = recorder
         self.result: TrialResult | None = None
 
-    def dashboard(self, console: Console) -> TrialDashboard:
-        title = f"{self.rig_profile.name} | {self.obj.name} | seed {self.setup.seed}"
-        return TrialDashboard(self.rig_profile.hand, title, console=console)
+    @property
+    def title(self) -> str:
+        return f"{self.rig_profile.name} | {self.obj.name} | seed {self.setup.seed}"
 
     def max_duration_s(self) -> float:
         if self.setup.max_duration_s is not None:
@@ -112,16 +115,21 @@ class OpenTrial:
 
 
 @contextmanager
-def open_trial(setup: TrialSetup, console: Console | None = None) -> Iterator[OpenTrial]:
-    rig_profile = load_rig(setup.rig_name)
+def open_trial(
+    setup: TrialSetup,
+    *,
+    on_calibration_progress: Callable[[PadProgress], None] | None = None,
+    rig_factory: RigBuilder = build_rig,
+) -> Iterator[OpenTrial]:
+    """Load the profiles, build and connect the rig, open the log; close both on the way out.
+
+    ``on_calibration_progress`` sees the simulated-pad calibration when a first trial has to
+    make it (several seconds); ``rig_factory`` replaces the backend factory (tests)."""
+    rig_profile = setup.rig_profile or load_rig(setup.rig_name)
     obj = load_object(setup.object_name)
-    rig = build_rig(rig_profile, obj, setup.seed, setup.absent)  # no I/O yet
-    if rig_profile.backend == "sim":
-        calib_path = ensure_sim_calibration(
-            setup.calibration_dir, rig_profile, rig_profile.sim.pad_seed, console
-        )
-    else:
-        calib_path = setup.calibration_dir / "fsr.yaml"
+    rig = rig_factory(rig_profile, obj, setup.rig_options())  # no I/O yet
+    calib_dir = calibration_dir(rig_profile.name, setup.calibration_dir)
+    calib_path = fsr_calibration_path(rig_profile, calib_dir, on_calibration_progress)
     calibration = load_fsr_calibration(calib_path)
     with ExitStack() as stack:
         rig.connect()

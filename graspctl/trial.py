@@ -28,7 +28,7 @@ from graspctl.control.grasp import (
     Outcome,
     Phase,
 )
-from graspctl.errors import GraspctlError, RigError, SensorAbsentError
+from graspctl.errors import GraspctlError, RigError
 from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth
 from graspctl.rig.base import Rig
 
@@ -149,6 +149,13 @@ def run_trial(
     out: ControlOutput | None = None
     reason = ""
     last_pdc: dict[str, int] = {}
+    last_now = t0
+
+    def now_or_last() -> int:
+        # After a transport fault the rig's clock may be gone too; the log keeps its last time.
+        with contextlib.suppress(GraspctlError):
+            return clock.now_ns()
+        return last_now
 
     def apply(o: ControlOutput) -> None:
         if o.hand is not None:
@@ -163,7 +170,7 @@ def run_trial(
 
     try:
         while True:
-            now = clock.now_ns()
+            now = last_now = clock.now_ns()
             if stop.is_set():
                 out = controller.abort(now, "interrupted by the operator (SIGINT/SIGTERM)")
                 reason = "interrupted"
@@ -217,14 +224,11 @@ def run_trial(
                 target = wall0 + (next_t - t0) / 1e9
                 _sleep_until(target, wall_clock)
                 lateness.append((wall_clock() - target) * 1e3)
-    except SensorAbsentError as e:
-        out = _fault(rig, controller, recorder, str(e))
-        reason = str(e)
-    except RigError as e:
-        out = _fault(rig, controller, recorder, str(e))
+    except RigError as e:  # SensorAbsentError included
+        out = _fault(rig, controller, recorder, str(e), now_or_last())
         reason = str(e)
     except KeyboardInterrupt:
-        out = controller.abort(clock.now_ns(), "interrupted")
+        out = controller.abort(now_or_last(), "interrupted")
         reason = "interrupted"
         _safe_stop(rig)
         apply(out)
@@ -233,20 +237,21 @@ def run_trial(
 
     assert out is not None
     if rig.truth is not None:
-        for t in rig.truth.read_truth():
-            recorder.truth(t)
-            last_truth = t
+        with contextlib.suppress(GraspctlError):
+            for t in rig.truth.read_truth():
+                recorder.truth(t)
+                last_truth = t
     ctrl_outcome = out.state.outcome
     outcome, source, why = _verdict(ctrl_outcome, last_truth, verdict)
     why = why or out.state.reason or ""
     if out.state.phase != last_phase and out.state.phase is not None:
-        phases.append((out.state.phase.value, (clock.now_ns() - t0) / 1e9))
+        phases.append((out.state.phase.value, (now_or_last() - t0) / 1e9))
     return TrialResult(
         outcome=outcome,
         controller_outcome=ctrl_outcome,
         verdict_source=source,
         reason=reason or why,
-        sim_duration_s=(clock.now_ns() - t0) / 1e9,
+        sim_duration_s=(now_or_last() - t0) / 1e9,
         wall_s=wall_clock() - wall0,
         ticks=ticks,
         phases=phases,
@@ -275,9 +280,10 @@ def _safe_stop(rig: Rig) -> None:
             action()
 
 
-def _fault(rig: Rig, controller: GraspController, recorder: Recorder, why: str) -> ControlOutput:
+def _fault(
+    rig: Rig, controller: GraspController, recorder: Recorder, why: str, now: int
+) -> ControlOutput:
     _safe_stop(rig)
-    now = rig.clock.now_ns()
     out = controller.fault(now, why)
     recorder.controller_state(out.state.stamp_ns, out.state)
     for ev in out.events:

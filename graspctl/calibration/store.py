@@ -408,58 +408,6 @@ def read_previous_tare(out_dir: Path | str = DEFAULT_DIR) -> Mapping[str, TareBa
         return None
 
 
-# ---------------------------------------------------------------- simulated rig's file ---
-
-
-def sim_rig_identity(rig_name: str, seed: int) -> str:
-    """The ``rig`` field of a calibration made on the simulated press for this rig and seed."""
-    return f"{rig_name} (sim seed {seed})"
-
-
-def _matches(path: Path, identity: str, pads: tuple[str, ...]) -> bool:
-    if not path.exists():
-        return False
-    try:
-        data = load_fsr_file(path)
-    except ProfileError:
-        return False
-    return data.rig == identity and all(p in data.pads for p in pads)
-
-
-def ensure_sim_calibration(
-    calibration_dir: Path | str, rig_profile: Any, seed: int, console: Any = None
-) -> Path:
-    """The FSR calibration of the simulated hand's pads (``seed`` = the rig's ``sim.pad_seed``),
-    made if missing.
-
-    ``calibration_dir/fsr.yaml`` is used when it was made on the simulated press for this rig
-    and seed (``graspctl calibrate-fsr --seed N``); otherwise a cached one under
-    ``calibration_dir/sim/pads-N/fsr.yaml`` is used or made (a 5-pad press run, about a second).
-    The pads of the simulated hand and of the press come from the same seed, so it fits.
-    """
-    from graspctl.calibration.procedure import PressPlan, calibrate_fsr
-    from graspctl.calibration.sim_press import SimPress
-    from graspctl.frames import FINGERS
-
-    base = Path(calibration_dir)
-    identity = sim_rig_identity(str(getattr(rig_profile, "name", "sim")), seed)
-    top = base / FSR_FILE
-    if _matches(top, identity, FINGERS):
-        return top
-    cache_dir = base / "sim" / f"pads-{seed}"
-    cached = cache_dir / FSR_FILE
-    if _matches(cached, identity, FINGERS):
-        return cached
-    if console is not None:
-        console.print(f"calibrating the simulated FSR pads (pad seed {seed}) -> {cached}")
-    press = SimPress(FINGERS, seed=seed)
-    with press:
-        run = calibrate_fsr(press, press, press, guide=press, plan=PressPlan(max_force_n=20.0))
-    data = build_fsr_file(run, rig=identity, reference="sim press, HX711 load cell 80 Hz")
-    write_fsr_calibration(data, cache_dir, merge=False)
-    return cached
-
-
 __all__ = [
     "FSR_FILE",
     "TARE_FILE",
@@ -471,8 +419,6 @@ __all__ = [
     "build_fsr_file",
     "build_tare_file",
     "describe_fsr_change",
-    "ensure_sim_calibration",
-    "sim_rig_identity",
     "load_fsr_calibration",
     "load_fsr_file",
     "load_tare",

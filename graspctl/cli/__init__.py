@@ -7,8 +7,10 @@ Each command module exposes ``register(app)``. User mistakes and rig failures ar
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 
+import click
 import typer
 
 app = typer.Typer(
@@ -42,5 +44,26 @@ for _name in _COMMAND_MODULES:
     _mod.register(app)
 
 
-def main() -> None:  # pragma: no cover - console entry alternative
-    sys.exit(app())
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main() -> None:
+    """The console entry point: the app, with Ctrl-C and SIGTERM anywhere (start-up, a
+    calibration, an import) ending in one line and exit 130, never a traceback. Commands that
+    must stop cleanly (a trial) install their own handlers while they run."""
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        code = app(prog_name="graspctl", standalone_mode=False)
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
+    except click.exceptions.Abort:
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
+    except click.exceptions.ClickException as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except click.exceptions.Exit as e:
+        sys.exit(e.exit_code)
+    sys.exit(code if isinstance(code, int) else 0)

@@ -8,36 +8,26 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from graspctl.calibration.fit import PadFit
-from graspctl.calibration.procedure import (
-    FsrCalibrationRun,
-    PadGuide,
-    PadProgress,
-    PadSeries,
-    PressPlan,
-    calibrate_fsr,
-    tare,
-)
-from graspctl.calibration.sim_press import MAX_PRESS_FORCE_N, PressProfile, SimPress
-from graspctl.calibration.store import (
-    build_fsr_file,
-    build_tare_file,
-    read_previous_tare,
-    sim_rig_identity,
-    write_fsr_calibration,
-    write_tare,
-)
 from graspctl.cli.common import guarded
-from graspctl.errors import CalibrationError, GraspctlError, RigError
+from graspctl.errors import CalibrationError, GraspctlError
 from graspctl.frames import FINGERS
-from graspctl.rig.base import FsrPads, ReferenceForce, RigClock, TactileSensors
+
+if TYPE_CHECKING:  # the calibration maths (scipy) loads when a command runs, not for --help
+    from graspctl.calibration.fit import PadFit
+    from graspctl.calibration.procedure import (
+        FsrCalibrationRun,
+        PadGuide,
+        PadProgress,
+        PadSeries,
+    )
+    from graspctl.rig.base import FsrPads, ReferenceForce, RigClock
+
 
 
 def register(app: typer.Typer) -> None:
@@ -90,6 +80,8 @@ def check_writable(out: Path) -> None:
 def save_series(path: Path, series: dict[str, PadSeries]) -> Path | None:
     if not series:
         return None
+    import numpy as np
+
     arrays: dict[str, Any] = {}
     for pad, s in series.items():
         arrays[f"{pad}_stamps_ns"] = s.stamps_ns
@@ -200,12 +192,20 @@ def calibrate_fsr_cmd(
     ] = 43_781.5,
     max_force: Annotated[
         float,
-        typer.Option(help=f"Press up to this force, N (the paper: 50; max {MAX_PRESS_FORCE_N:g})."),
+        typer.Option(help="Press up to this force, N (the paper: 50, also the maximum)."),
     ] = 20.0,
     pads: Annotated[
         str | None, typer.Option(help="Pads to calibrate, e.g. ff,mf (default all).")
     ] = None,
-    out: Annotated[Path, typer.Option(help="Calibration folder.")] = Path("calibration"),
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            "--calibration",
+            help="Calibration folder; default: the rig's folder in the user data directory "
+            "(see graspctl info).",
+        ),
+    ] = None,
     seed: Annotated[
         int,
         typer.Option(
@@ -219,6 +219,8 @@ def calibrate_fsr_cmd(
     yes: Annotated[bool, typer.Option("--yes", "-y", help="No prompts.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No live display.")] = False,
 ) -> None:
+    from graspctl.rig.sim.press import MAX_PRESS_FORCE_N
+
     console = Console()
     pad_names = parse_pads(pads)
     if not 0 < max_force <= MAX_PRESS_FORCE_N:
@@ -229,6 +231,10 @@ def calibrate_fsr_cmd(
         raise CalibrationError(f"--ramp-s {ramp_s:g}: use 0.2 to 120 s")
     if gauge is not None and port is None:
         raise CalibrationError("--gauge needs --port: the simulated press has its own load cell")
+    from graspctl.calibration.procedure import PressPlan, calibrate_fsr
+    from graspctl.paths import calibration_dir
+
+    out = calibration_dir(rig_name, out)
     check_writable(out)
     plan = PressPlan(max_force_n=max_force)
     partial: dict[str, PadSeries] = {}
@@ -240,6 +246,9 @@ def calibrate_fsr_cmd(
     guide: PadGuide
     with contextlib.ExitStack() as stack:
         if port is None:
+            from graspctl.rig.sim.backend import SIM_PRESS_REFERENCE, sim_rig_identity
+            from graspctl.rig.sim.press import PressProfile, SimPress
+
             press = SimPress(
                 pad_names,
                 seed=seed,
@@ -249,7 +258,7 @@ def calibrate_fsr_cmd(
             stack.enter_context(press)
             fsr, reference, clock, guide = press, press, press, press
             rig_id = sim_rig_identity(rig_name, seed)
-            ref_id = "sim press, HX711 load cell 80 Hz"
+            ref_id = SIM_PRESS_REFERENCE
         else:
             from graspctl.rig.serial import ArduinoFsrRig, HostClock, SerialForceGauge
 
@@ -292,6 +301,8 @@ def calibrate_fsr_cmd(
 def _report_run(
     console: Console, run: FsrCalibrationRun, out: Path, rig_id: str, ref_id: str
 ) -> None:
+    from graspctl.calibration.store import build_fsr_file, write_fsr_calibration
+
     console.print(fit_table(run.fits))
     for pad, fit in run.fits.items():
         lo, hi = fit.valid_force_n
@@ -315,40 +326,19 @@ def _report_run(
 # -------------------------------------------------------------------------------- tare ---
 
 
-@contextlib.contextmanager
-def open_tactile(
-    rig_name: str, seed: int, absent: tuple[str, ...] = ()
-) -> Iterator[tuple[TactileSensors, RigClock, str]]:
-    """The fingertip sensors and clock of rig ``rig_name``, connected, for a tare.
-
-    ``sim``: the simulated rig (hand in its pre-grasp pose, nothing touching). Other backends are
-    not part of this build yet.
-    """
-    from graspctl.profiles import load_object, load_rig
-
-    profile = load_rig(rig_name)
-    if profile.backend != "sim":
-        raise RigError(
-            f"rig {profile.name!r}: tare on backend {profile.backend!r} needs the Shadow ROS "
-            "bridge, which this build does not include yet"
-        )
-    try:
-        from graspctl.rig.sim import SimRig  # type: ignore[attr-defined]
-    except ImportError as e:
-        raise RigError(f"the simulated rig is not available: {e}") from None
-    rig = SimRig(profile, load_object("bottle"), seed=seed, absent=absent)
-    rig.connect()
-    try:
-        yield rig.tactile, rig.clock, f"{profile.name} (sim seed {seed})"
-    finally:
-        rig.close()
-
-
 @guarded
 def tare_cmd(
     rig_name: Annotated[str, typer.Option("--rig", help="Rig profile (default: sim).")] = "sim",
     seed: Annotated[int, typer.Option(min=0, help="Simulator seed.")] = 0,
-    out: Annotated[Path, typer.Option(help="Calibration folder.")] = Path("calibration"),
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            "--calibration",
+            help="Calibration folder; default: the rig's folder in the user data directory "
+            "(see graspctl info).",
+        ),
+    ] = None,
     samples: Annotated[
         int | None, typer.Option(help="Readings per channel (default: the profile's tare.samples).")
     ] = None,
@@ -359,19 +349,32 @@ def tare_cmd(
 ) -> None:
     import dataclasses
 
+    import numpy as np
+
+    from graspctl.calibration.procedure import tare
+    from graspctl.calibration.store import build_tare_file, read_previous_tare, write_tare
+    from graspctl.paths import calibration_dir
     from graspctl.profiles import load_rig
+    from graspctl.rig.factory import RigOptions, build_tactile
 
     console = Console()
-    params = load_rig(rig_name).control.tare
+    profile = load_rig(rig_name)
+    params = profile.control.tare
     if samples is not None:
         if not 5 <= samples <= 10_000:
             raise CalibrationError(f"--samples {samples}: use 5 to 10000")
         params = dataclasses.replace(params, samples=samples)
+    out = calibration_dir(profile.name, out)
     check_writable(out)
     previous = read_previous_tare(out)
     gone = tuple(f.strip() for f in absent.split(",") if f.strip()) if absent else ()
-    with open_tactile(rig_name, seed, gone) as (tactile, clock, rig_id):
-        result = tare(tactile, clock, params, previous=previous)
+    rig = build_tactile(profile, RigOptions(seed=seed, absent=gone))
+    rig.connect()
+    try:
+        result = tare(rig.tactile, rig.clock, params, previous=previous)
+    finally:
+        rig.close()
+    rig_id = rig.name
     t = Table(title=f"BioTac tare ({params.samples} readings per channel)")
     for col in ("finger", "PDC mean", "PDC std", "electrodes mean (min-max)", "TDC mean"):
         t.add_column(col)

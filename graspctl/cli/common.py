@@ -17,8 +17,10 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def fail(err: GraspctlError) -> typer.Exit:
-    """Print ``err`` as one line on stderr; return the Exit to raise."""
-    typer.echo(f"error: {err}", err=True)
+    """Print ``err`` as one line on stderr (one per problem for a file with several); return the
+    Exit to raise."""
+    for line in str(err).splitlines() or [""]:
+        typer.echo(f"error: {line}", err=True)
     return typer.Exit(code=getattr(err, "exit_code", 2))
 
 
@@ -52,3 +54,45 @@ def stop_on_signals() -> Iterator[threading.Event]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+class CalibrationProgress:
+    """Shows a first trial's simulated-pad calibration as it runs (it takes several seconds).
+
+    Nothing is printed unless a calibration actually starts: the callback opens the status line
+    on its first call. ``with CalibrationProgress(console) as progress: open_trial(...,
+    on_calibration_progress=progress)``.
+    """
+
+    def __init__(self, console: Any, enabled: bool = True) -> None:
+        self.console = console
+        self.enabled = enabled
+        self._status: Any = None
+        self._pads_done = 0
+
+    def __enter__(self) -> CalibrationProgress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def stop(self) -> None:
+        if self._status is not None:
+            self._status.stop()
+            self._status = None
+
+    def __call__(self, p: Any) -> None:
+        if not self.enabled:
+            return
+        if self._status is None and p.phase not in ("done", "rejected"):
+            self.console.print(
+                "calibrating the simulated FSR pads on the simulated press (first run only)"
+            )
+            self._status = self.console.status("")
+            self._status.start()
+        if p.phase == "done":
+            self._pads_done += 1
+        if self._status is not None:
+            self._status.update(
+                f"pad {p.pad.upper()} ({self._pads_done}/5 done): {p.phase}, {p.force_n:5.1f} N"
+            )

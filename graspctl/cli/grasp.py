@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from graspctl.cli.common import guarded, stop_on_signals
+from graspctl.cli.common import CalibrationProgress, guarded, stop_on_signals
 
 # Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
 _EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
@@ -49,12 +49,25 @@ def grasp_cmd(
     ] = 0,
     out: Annotated[
         Path | None,
-        typer.Option("--out", help="Log file; default runs/<time>_<object>.mcap."),
+        typer.Option(
+            "--out", help="Log file; default ./runs/<YYYYmmdd-HHMMSS>_<object>_s<seed>.mcap."
+        ),
     ] = None,
     calibration: Annotated[
-        Path,
-        typer.Option(help="Calibration folder holding fsr.yaml (from graspctl calibrate-fsr)."),
-    ] = Path("calibration"),
+        Path | None,
+        typer.Option(
+            help="Calibration folder holding fsr.yaml (from graspctl calibrate-fsr); default: "
+            "the rig's folder in the user data directory (see graspctl info)."
+        ),
+    ] = None,
+    arm_host: Annotated[
+        str | None,
+        typer.Option(help="Real rig: the UR controller's address (default: the rig profile's)."),
+    ] = None,
+    fsr_port: Annotated[
+        str | None,
+        typer.Option(help="Real rig: the FSR Arduino's serial port or pyserial URL."),
+    ] = None,
     realtime: Annotated[
         bool, typer.Option("--realtime", help="Pace the simulator at wall-clock speed.")
     ] = False,
@@ -64,11 +77,12 @@ def grasp_cmd(
     ] = False,
     no_log: Annotated[bool, typer.Option("--no-log", help="Do not write an MCAP log.")] = False,
 ) -> None:
+    from graspctl.paths import RUNS_DIR
     from graspctl.session import TrialSetup, open_trial
 
     if out is None and not no_log:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        out = Path("runs") / f"{stamp}_{Path(object_name).stem}_s{seed}.mcap"
+        out = RUNS_DIR / f"{stamp}_{Path(object_name).stem}_s{seed}.mcap"
     setup = TrialSetup(
         rig_name=rig_name,
         object_name=object_name,
@@ -76,11 +90,24 @@ def grasp_cmd(
         log_path=None if no_log else out,
         calibration_dir=calibration,
         realtime=realtime,
+        arm_host=arm_host,
+        fsr_port=fsr_port,
     )
     console = Console(stderr=True)
     show = not quiet and not as_json
-    with stop_on_signals() as stop, open_trial(setup, console=console if show else None) as trial:
-        dash = trial.dashboard(console) if show else None
+    # Signals: until the trial loop runs, Ctrl-C/SIGTERM interrupt (one line, exit 130); during
+    # it they set `stop`, so the loop stops the arm and closes the log itself.
+    with (
+        CalibrationProgress(console, enabled=not quiet) as progress,
+        open_trial(setup, on_calibration_progress=progress) as trial,
+        stop_on_signals() as stop,
+    ):
+        progress.stop()
+        dash = None
+        if show:
+            from graspctl.cli.dashboard import TrialDashboard
+
+            dash = TrialDashboard(trial.rig_profile.hand, trial.title, console=console)
         with dash if dash is not None else nullcontext():
             result = trial.run(stop=stop, display=dash)
             if dash is not None:

@@ -13,12 +13,15 @@ the backend can tare, a ``build_tactile``), add its name to ``_BACKENDS`` and to
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 from graspctl.errors import RigError
 
 if TYPE_CHECKING:
+    from graspctl.calibration.procedure import PadProgress
     from graspctl.profiles import ObjectProfile, RigProfile
     from graspctl.rig.base import Rig, TactileRig
 
@@ -95,3 +98,29 @@ def build_tactile(profile: RigProfile, options: RigOptions) -> TactileRig:
     if builder is None:
         raise RigError(f"rig {profile.name!r}: backend {profile.backend!r} cannot tare")
     return builder(profile, options)
+
+
+FSR_FILE = "fsr.yaml"
+
+
+def fsr_calibration_path(
+    profile: RigProfile,
+    calibration_dir: Path,
+    on_progress: Callable[[PadProgress], None] | None = None,
+) -> Path:
+    """The FSR calibration file a trial on ``profile`` uses.
+
+    A backend that can make its own (the simulator calibrates its simulated pads on a simulated
+    press) offers ``fsr_calibration``; a real rig's is the one ``graspctl calibrate-fsr`` wrote.
+    """
+    make = getattr(_module(profile), "fsr_calibration", None)
+    if make is not None:
+        path: Path = make(profile, calibration_dir, on_progress)
+        return path
+    path = calibration_dir / FSR_FILE
+    if not path.is_file():
+        raise RigError(
+            f"{path}: no FSR calibration for rig {profile.name!r}; make one with "
+            f"`graspctl calibrate-fsr --rig {profile.name} --port PORT`"
+        )
+    return path

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from graspctl.calibration.sim_press import PressProfile
 from graspctl.calibration.store import load_fsr_calibration, load_tare
 from graspctl.cli import app
 from graspctl.rig.serial.emulator import FirmwareEmulator
 from graspctl.rig.sim.fsr_model import FsrPadModel
 from graspctl.rig.sim.loadcell import LoadCellModel
+from graspctl.rig.sim.press import PressProfile
 
 runner = CliRunner()
 

@@ -13,11 +13,11 @@ from graspctl.calibration.fit import (
     fit_pad,
 )
 from graspctl.calibration.procedure import PressPlan, calibrate_fsr, pair_series
-from graspctl.calibration.sim_press import PressProfile, SimPress
 from graspctl.errors import CalibrationError
 from graspctl.frames import FINGERS, ForceSample, FsrFrame
 from graspctl.rig.sim.fsr_model import FsrPadModel
 from graspctl.rig.sim.loadcell import LoadCellModel
+from graspctl.rig.sim.press import PressProfile, SimPress
 
 # ----------------------------------------------------------------------------- models ---
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -9,12 +10,10 @@ import pytest
 import yaml
 
 from graspctl.calibration.procedure import PressPlan, calibrate_fsr, tare
-from graspctl.calibration.sim_press import PressProfile, SimPress
 from graspctl.calibration.store import (
     FSR_FILE,
     build_fsr_file,
     build_tare_file,
-    ensure_sim_calibration,
     load_fsr_calibration,
     load_tare,
     read_previous_tare,
@@ -24,6 +23,8 @@ from graspctl.calibration.store import (
 from graspctl.errors import CalibrationError, ProfileError, RigError, SensorAbsentError
 from graspctl.frames import FINGERS, SHADOW_ABSENT_PDC, BioTacFrame, FsrFrame
 from graspctl.profiles import TareParams, load_rig
+from graspctl.rig.sim.backend import fsr_calibration
+from graspctl.rig.sim.press import PressProfile, SimPress
 
 FAST = PressProfile(rest_s=0.5, ramp_up_s=1.5, hold_s=0.2, ramp_down_s=1.5)
 
@@ -100,13 +101,19 @@ def test_unwritable_folder_is_one_line(tmp_path: Path, run_ff_mf) -> None:  # ty
         write_fsr_calibration(build_fsr_file(run_ff_mf, rig="r", reference="x"), blocker / "sub")
 
 
-def test_ensure_sim_calibration_makes_then_reuses(tmp_path: Path) -> None:
-    rig = load_rig("sim")
-    p = ensure_sim_calibration(tmp_path, rig, 5)
+def test_sim_backend_calibration_makes_then_reuses(tmp_path: Path) -> None:
+    rig = dataclasses.replace(
+        load_rig("sim"), sim=dataclasses.replace(load_rig("sim").sim, pad_seed=5)
+    )
+    seen: list[str] = []
+    p = fsr_calibration(rig, tmp_path, lambda prog: seen.append(prog.phase))
     assert p == tmp_path / "sim" / "pads-5" / FSR_FILE
     assert load_fsr_calibration(p).pads == FINGERS
+    assert seen.count("done") == len(FINGERS)  # progress reported while it was made
     mtime = p.stat().st_mtime_ns
-    assert ensure_sim_calibration(tmp_path, rig, 5) == p and p.stat().st_mtime_ns == mtime
+    seen.clear()
+    assert fsr_calibration(rig, tmp_path, lambda prog: seen.append(prog.phase)) == p
+    assert p.stat().st_mtime_ns == mtime and seen == []
 
 
 # ------------------------------------------------------------------------------- tare ---
