@@ -1,20 +1,35 @@
-"""`graspctl batch`: many simulated trials, one success table (the paper's Table I, simulated)."""
+"""`graspctl batch`: many simulated trials, one success table (the paper's Table I, simulated).
+
+Trials run in worker processes (``--workers``, default every core available) or as Ray tasks
+on a cluster (``--ray``); ``--set`` sweeps profile fields; ``--out-dir`` keeps a log and a
+result line per trial plus ``summary.json``/``summary.md``, and ``--resume`` continues it. The
+machinery is :mod:`graspctl.batch`; this module is options, progress and printing.
+"""
 
 from __future__ import annotations
 
 import json
-from collections import Counter
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
-from rich.progress import Progress
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 from graspctl.cli.common import guarded, stop_on_signals
 from graspctl.errors import ProfileError
 from graspctl.profiles import list_profiles
+
+if TYPE_CHECKING:
+    from graspctl.profiles import RigProfile
 
 
 def register(app: typer.Typer) -> None:
@@ -37,7 +52,30 @@ def _parse_seeds(spec: str) -> list[int]:
         ) from None
     if not seeds or min(seeds) < 0:
         raise ProfileError("--seeds", None, f"{spec!r}: give seeds >= 0, e.g. 0-9 or 1,4,7")
-    return seeds
+    return list(dict.fromkeys(seeds))
+
+
+def _load_rig(rig_name: str) -> RigProfile:
+    from graspctl.profiles import load_rig
+
+    rig = load_rig(rig_name)
+    if rig.backend != "sim":
+        raise ProfileError(
+            rig_name, "backend", f"{rig.backend!r}: batch runs simulated rigs only (backend sim)"
+        )
+    return rig
+
+
+def _objects(spec: str) -> list[str]:
+    from graspctl.profiles import load_object
+
+    names = list_profiles("objects") if spec == "all" else [o.strip() for o in spec.split(",")]
+    names = [n for n in dict.fromkeys(names) if n]
+    if not names:
+        raise ProfileError("--objects", None, f"{spec!r}: name at least one object, or 'all'")
+    for n in names:
+        load_object(n)  # a misspelt object fails now, with the known ones, not in a worker
+    return names
 
 
 @guarded
@@ -49,70 +87,140 @@ def batch_cmd(
     rig_name: Annotated[
         str, typer.Option("--rig", help="Rig profile (simulated rigs only).")
     ] = "sim",
-    out_dir: Annotated[
-        Path | None, typer.Option("--out-dir", help="Write one MCAP log per trial here.")
+    sets: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="Sweep a rig profile field: FIELD=V1,V2,... (repeatable; the product of all "
+            "values is run), e.g. --set control.slip.threshold=0.8,1.0,1.2",
+        ),
     ] = None,
-    calibration: Annotated[Path, typer.Option(help="Calibration folder.")] = Path("calibration"),
+    out_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--out-dir",
+            help="Keep one MCAP log per trial, results.jsonl, summary.json and summary.md here.",
+        ),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Skip the trials already in --out-dir's results.")
+    ] = False,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            min=1, help="Trials run at once, in separate processes; default: the cores available."
+        ),
+    ] = None,
+    ray_address: Annotated[
+        str | None,
+        typer.Option(
+            "--ray",
+            help="Run each trial as a Ray task: 'auto' (RAY_ADDRESS or this machine's cluster, "
+            "else a local one), 'local', or a cluster address (HOST:6379, ray://HOST:10001). "
+            "Needs the 'ray' extra.",
+        ),
+    ] = None,
+    max_duration: Annotated[
+        float | None,
+        typer.Option(
+            "--max-duration",
+            min=0.01,
+            help="Cap each trial at this many simulated seconds (it then ends 'aborted').",
+        ),
+    ] = None,
+    calibration: Annotated[
+        Path | None,
+        typer.Option(
+            help="Calibration folder; default: the rig's folder in the user data directory."
+        ),
+    ] = None,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print per-trial results as JSON.")
     ] = False,
 ) -> None:
-    """Run simulated trials over objects x seeds and print the success table.
+    """Run simulated trials over objects x seeds (x --set values) and print the success table.
 
-    Ctrl-C stops after the current trial's clean abort; the table covers the trials run so far.
+    Ctrl-C stops every running trial cleanly (exit 130); the results and the table cover the
+    trials that finished, and --resume runs the rest.
     """
-    from graspctl.session import TrialSetup, open_trial
+    from graspctl.batch.plan import plan_trials, sweep_settings
+    from graspctl.batch.run import BatchOptions, available_cores, run_batch
 
-    names = (
-        list_profiles("objects") if objects == "all" else [o.strip() for o in objects.split(",")]
-    )
     seed_list = _parse_seeds(seeds)
+    rig = _load_rig(rig_name)
+    settings = sweep_settings(rig, sets or [])
+    names = _objects(objects)
+    specs = plan_trials(rig_name, names, seed_list, settings, max_duration)
+    options = BatchOptions(
+        out_dir=out_dir,
+        resume=resume,
+        calibration_dir=calibration,
+        workers=workers or available_cores(),
+        ray_address=ray_address,
+    )
     console = Console(stderr=True)
-    rows: list[dict[str, object]] = []
-    with stop_on_signals() as stop, Progress(console=console, transient=True) as progress:
-        task = progress.add_task("trials", total=len(names) * len(seed_list))
-        for name in names:
-            for seed in seed_list:
-                if stop.is_set():
-                    break
-                log = out_dir / f"{Path(name).stem}_s{seed}.mcap" if out_dir else None
-                setup = TrialSetup(
-                    rig_name=rig_name,
-                    object_name=name,
-                    seed=seed,
-                    log_path=log,
-                    calibration_dir=calibration,
-                )
-                with open_trial(setup) as trial:
-                    res = trial.run(stop=stop)
-                rows.append({"object": name, "seed": seed, "log": str(log) if log else None}
-                            | res.summary())  # fmt: skip
-                progress.update(task, advance=1, description=f"{name} s{seed}: {res.outcome.value}")
-    if stop.is_set():
-        console.print(f"interrupted: the table covers the {len(rows)} trials run so far")
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("eta"),
+        TimeRemainingColumn(),
+    )
+    with stop_on_signals() as stop, Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("trials", total=len(specs))
+
+        def started(to_run: int, skipped: int) -> None:
+            if skipped:
+                console.print(f"resume: {skipped} of {len(specs)} trials already done")
+            bar.update(task, total=to_run)
+
+        def finished(row: dict[str, Any]) -> None:
+            label = f"{Path(str(row['object'])).stem} s{row['seed']}: {row['outcome']}"
+            bar.update(task, advance=1, description=label)
+
+        run = run_batch(specs, rig, options, stop, on_result=finished, on_start=started)
+    for w in run.warnings:
+        console.print(f"warning: {w}")
+    if run.interrupted:
+        console.print(f"interrupted: the table covers the {len(run.rows)} trials finished")
+    if out_dir is not None:
+        console.print(f"results: {out_dir / 'results.jsonl'}, summary: {out_dir / 'summary.md'}")
     if as_json:
+        rows = [
+            r | {"log": str(out_dir / r["log"]) if out_dir and r.get("log") else None}
+            for r in run.rows
+        ]
         typer.echo(json.dumps(rows))
-        if stop.is_set():
-            raise typer.Exit(code=130)
-        return
-    table = Table(title=f"{len(rows)} simulated trials")
-    outcomes = ["success", "dropped", "failed_to_close", "fault", "aborted"]
-    table.add_column("object")
-    table.add_column("success %", justify="right")
-    for o in outcomes:
-        table.add_column(o, justify="right")
-    per: dict[str, Counter[str]] = {}
-    for r in rows:
-        per.setdefault(str(r["object"]), Counter())[str(r["outcome"])] += 1
-    total: Counter[str] = Counter()
-    for name, c in per.items():
-        total.update(c)
-        n = sum(c.values())
-        table.add_row(name, f"{100 * c['success'] / n:.0f}", *(str(c[o]) for o in outcomes))
-    n = sum(total.values())
-    if n:
-        table.add_row("all", f"{100 * total['success'] / n:.1f}", *(str(total[o]) for o in outcomes),
-                      style="bold")  # fmt: skip
-    Console().print(table)
-    if stop.is_set():
+    else:
+        _print_tables(run.rows)
+    if run.interrupted:
         raise typer.Exit(code=130)
+
+
+def _print_tables(rows: list[dict[str, Any]]) -> None:
+    from graspctl.batch.results import OUTCOMES, summarise
+
+    summary = summarise(rows)
+    tables = summary.get("settings") or [{"label": None, **summary}]
+    out = Console()
+    for t in tables:
+        title = f"{t['overall']['trials']} simulated trials"
+        table = Table(title=f"{title}: {t['label']}" if t["label"] else title)
+        for col in ("object", "success %", "95% CI", "paper %", *OUTCOMES):
+            table.add_column(col, justify="left" if col == "object" else "right")
+
+        def cells(b: dict[str, Any]) -> list[str]:
+            ci = b["ci95"]
+            return [
+                f"{100 * b['success_rate']:.0f}" if b["success_rate"] is not None else "-",
+                f"{100 * ci[0]:.0f}-{100 * ci[1]:.0f}" if ci else "-",
+                f"{100 * b['paper_rate']:.0f}" if b["paper_rate"] is not None else "-",
+                *(str(b["outcomes"].get(o, 0)) for o in OUTCOMES),
+            ]
+
+        for name, b in t["objects"].items():
+            table.add_row(name, *cells(b))
+        if t["overall"]["trials"]:
+            table.add_row("all", *cells(t["overall"]), style="bold")
+        out.print(table)
