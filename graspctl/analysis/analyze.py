@@ -2,6 +2,12 @@
 
 What ``graspctl analyze`` runs. Reading is one pass over the log's chunks for every channel
 the analysis needs (:meth:`GraspctlLog.preload`); everything after is numpy on whole series.
+
+The slip channel, window, threshold and minimum samples in force are the log's own profile's
+(``control.slip``) unless an option overrides them; each analysis says which
+(``channel_source``, ``threshold_source``). Every finger's channel is checked for a signal to
+detect on (:mod:`graspctl.analysis.signal_check`), so an absent, empty or flat channel is a
+warning and a flag, never a silent "0 slip events".
 """
 
 from __future__ import annotations
@@ -15,22 +21,24 @@ from typing import Any
 import numpy as np
 
 from graspctl.analysis.material import SlopeRate, slope_rate
-from graspctl.analysis.params import LogParams, log_params
+from graspctl.analysis.params import SLIP_CHANNELS, LogParams, log_params
 from graspctl.analysis.phases import PhaseSummary, summarise
 from graspctl.analysis.replay import ReplayResult, replay_slip
 from graspctl.analysis.scoring import Score, score
-from graspctl.analysis.slopes import CHANNELS, FingerSlopes, channel_signal, finger_slopes
+from graspctl.analysis.signal_check import SignalCheck, absent, check_signal, definition, units
+from graspctl.analysis.slopes import FingerSlopes, channel_signal, finger_slopes
 from graspctl.control.tare import HandBaseline, TareBaseline, compute_baseline
 from graspctl.errors import RecordingError
+from graspctl.frames import SHADOW_ABSENT_PDC
 from graspctl.recording import schemas as S
-from graspctl.recording.reader import GraspctlLog, open_log
+from graspctl.recording.reader import ArmSeries, FsrSeries, GraspctlLog, TruthSeries, open_log
 
 NS = 1_000_000_000
 
 
 @dataclass(frozen=True)
 class AnalyzeOptions:
-    channels: tuple[str, ...] = ("pdc",)
+    channels: tuple[str, ...] | None = None  # None: the log's profile's control.slip.channel
     window_s: float | None = None  # None: the log's profile
     threshold: float | None = None
     min_samples: int | None = None
@@ -39,7 +47,7 @@ class AnalyzeOptions:
     slide_m: float = 0.002
     speed_floor_mps: float = 0.002
     tolerance_s: float = 0.2
-    keep_signals: bool = False  # keep the per-finger signals (for plots)
+    keep_signals: bool = False  # keep the per-finger signals and series (for plots)
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +69,29 @@ class LogAnalysis:
     slope_rate_median: float
     signals: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     duration_s: float = 0.0
+    channels: tuple[str, ...] = ("pdc",)
+    channel_source: str = "profile"  # "profile" | "option" | "default" (log without a profile)
+    threshold_source: str = "profile"
+    checks: tuple[SignalCheck, ...] = ()
+    start_ns: int = 0
+    bad_chunks: int | None = None
+    """Corrupt chunks the reader skipped (None: this reader does not count them)."""
+    definitions: dict[str, str] = field(default_factory=dict)
+    """Per channel: what its signal axis means (signal_check.definition)."""
+    arm: ArmSeries | None = None  # kept with keep_signals, for plots
+    fsr: FsrSeries | None = None
+    truth: TruthSeries | None = None
+
+    @property
+    def signal_ok(self) -> bool:
+        """Every finger's slip channel carries a signal (see signal_check)."""
+        return bool(self.checks) and all(c.ok for c in self.checks)
+
+    def signal_problems(self) -> list[SignalCheck]:
+        return [c for c in self.checks if not c.ok]
+
+    def check(self, finger: str, channel: str) -> SignalCheck | None:
+        return next((c for c in self.checks if c.finger == finger and c.channel == channel), None)
 
     @property
     def verdict(self) -> str | None:
@@ -92,21 +123,37 @@ class LogAnalysis:
                     if self.span_ns[0] <= e.window_start_ns < self.span_ns[1]
                 ],
             }
+            c = self.check(f, ch)
+            d["signal"] = c.status if c else None
             if windows:
                 d["start_ns"] = w.start_ns.tolist()
                 d["n"] = w.n.tolist()
                 d["slope"] = [None if not math.isfinite(v) else v for v in w.slope.tolist()]
             sl.setdefault(f, {})[ch] = d
+        for c in self.checks:  # fingers/channels that could not be analysed at all
+            if c.finger is not None and (c.finger, c.channel) not in self.slopes:
+                sl.setdefault(c.finger, {})[c.channel] = {"signal": c.status, "events": []}
         return {
             "path": str(self.path),
             "object": self.object_label,
             "verdict": self.verdict,
             "truncated": self.truncated,
+            "bad_chunks_skipped": self.bad_chunks,
             "warnings": list(self.warnings),
             "duration_s": self.duration_s,
+            "channels": list(self.channels),
+            "channel_source": self.channel_source,
+            "units": {
+                ch: dict(zip(("signal", "slope"), units(ch), strict=True))
+                | {"definition": self.definitions.get(ch)}
+                for ch in self.channels
+            },  # fmt: skip
             "window_s": self.window_s,
             "threshold": self.threshold,
+            "threshold_source": self.threshold_source,
             "min_samples": self.min_samples,
+            "signal_ok": self.signal_ok,
+            "signal_problems": [c.to_dict() for c in self.signal_problems()],
             "origin_ns": self.origin_ns,
             "detection_span_ns": list(self.span_ns),
             "slopes": sl,
@@ -173,9 +220,9 @@ def _baseline(log: GraspctlLog, p: LogParams, warnings: list[str]) -> HandBaseli
 
 def analyze_log(path: Path | str, opts: AnalyzeOptions | None = None) -> LogAnalysis:
     opts = opts or AnalyzeOptions()
-    for ch in opts.channels:
-        if ch not in CHANNELS:
-            raise RecordingError(f"unknown channel {ch!r}; use one of {', '.join(CHANNELS)}")
+    for ch in opts.channels or ():
+        if ch not in SLIP_CHANNELS:
+            raise RecordingError(f"unknown channel {ch!r}; use one of {', '.join(SLIP_CHANNELS)}")
     with open_log(path) as log:
         return _analyze(log, opts)
 
@@ -189,6 +236,18 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     window_s = opts.window_s if opts.window_s is not None else sp.window_s
     threshold = opts.threshold if opts.threshold is not None else sp.threshold
     min_samples = opts.min_samples if opts.min_samples is not None else sp.min_samples
+    from_log = "profile" if p.from_profile else "default"
+    channels = opts.channels or (str(sp.channel),)
+    channel_source = "option" if opts.channels else from_log
+    threshold_source = "option" if opts.threshold is not None else from_log
+    if opts.threshold is None:
+        # The profile's threshold is in its own channel's units; pac_energy's are counts^2/s.
+        for ch in channels:
+            if units(ch) != units(str(sp.channel)):
+                warnings.append(
+                    f"{log.path}: threshold {threshold:g} {units(str(sp.channel))[1]} is the "
+                    f"profile's for {sp.channel}; {ch} is in {units(ch)[1]}: give --threshold"
+                )
     fingers = log.biotac_fingers()
     log.preload(
         [S.biotac_topic(f) for f in fingers]
@@ -210,6 +269,9 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     hold = next((e for e in events if e.kind == "phase" and e.detail.get("phase") == "hold"), None)
     rate_span = (origin, hold.stamp_ns if hold is not None else span[1]) if lift else None
     baseline = _baseline(log, p, warnings)
+    checks: list[SignalCheck] = []
+    if not fingers:
+        checks.extend(absent(None, ch, "the log has no BioTac topic") for ch in channels)
     slopes: dict[tuple[str, str], FingerSlopes] = {}
     signals: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
     pdc_peaks: dict[str, float] = {}
@@ -217,25 +279,32 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     all_rates: list[np.ndarray] = []
     for f in fingers:
         if f not in baseline:
+            why = "no tare baseline (sensor absent on every frame?)"
+            checks.extend(absent(f, ch, why) for ch in channels)
             continue
         s = log.biotac(f)
-        ok = s.pdc != -9784
+        ok = s.pdc != SHADOW_ABSENT_PDC
         if ok.any():
             pdc_peaks[f] = float(s.pdc[ok].max() - baseline[f].pdc_mean)
-        for ch in opts.channels:
+        for ch in channels:
+            why = _absent_channel(s.pdc, s.electrodes, s.pac, ch)
+            if why:
+                checks.append(absent(f, ch, why))
+                continue
             try:
                 t, x = channel_signal(s, baseline[f], ch, p.tare, p.slip.clip_signal)
             except ValueError as e:
-                warnings.append(f"{log.path}: {f}/{ch}: {e}")
+                checks.append(absent(f, ch, str(e)))
                 continue
             fs = finger_slopes(
                 t, x, finger=f, channel=ch, window_s=window_s, threshold=threshold,
                 min_samples=min_samples, origin_ns=origin,
             )  # fmt: skip
             slopes[(f, ch)] = fs
+            checks.append(check_signal(t, x, fs, span, t0))
             if opts.keep_signals:
                 signals[(f, ch)] = (t, x)
-            if ch == opts.channels[0] and ch != "pac_energy" and rate_span is not None:
+            if ch == channels[0] and ch != "pac_energy" and rate_span is not None:
                 r, d = slope_rate(fs, t, x, p.wrap.tau_termination, rate_span)
                 rates[f] = r
                 all_rates.append(d)
@@ -276,6 +345,7 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
             det, truth, arm, slide_m=opts.slide_m, speed_floor_mps=opts.speed_floor_mps,
             tolerance_s=opts.tolerance_s,
         )  # fmt: skip
+    warnings.extend(c.warning(str(log.path)) for c in checks if not c.ok)
     med = np.concatenate(all_rates) if all_rates else np.zeros(0)
     label = meta.get("object")
     if isinstance(label, dict):
@@ -298,7 +368,34 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
         slope_rate_median=float(np.median(med)) if med.size else float("nan"),
         signals=signals,
         duration_s=(t1 - t0) / NS,
+        channels=channels,
+        channel_source=channel_source,
+        threshold_source=threshold_source,
+        checks=tuple(checks),
+        definitions={ch: definition(ch, p.tare, p.slip.clip_signal) for ch in channels},
+        start_ns=t0,
+        bad_chunks=_bad_chunks(log),
+        arm=arm if opts.keep_signals else None,
+        fsr=fsr if opts.keep_signals else None,
+        truth=truth if opts.keep_signals else None,
     )
+
+
+def _absent_channel(pdc: np.ndarray, electrodes: np.ndarray, pac: np.ndarray, ch: str) -> str:
+    """Why ``ch`` is not in this finger's recording at all ('' if it is)."""
+    if pdc.size and not np.any(pdc != SHADOW_ABSENT_PDC):
+        return f"every frame reports the absent PDC ({SHADOW_ABSENT_PDC})"
+    if ch == "electrodes" and (electrodes.ndim < 2 or electrodes.shape[1] == 0):
+        return "the recording has no electrode values"
+    if ch == "pac_energy" and pac.size == 0:
+        return "the recording has no PAC samples"
+    return ""
+
+
+def _bad_chunks(log: GraspctlLog) -> int | None:
+    """Corrupt chunks the reader skipped, where the reader counts them."""
+    n = getattr(log, "bad_chunks", None)
+    return int(n) if isinstance(n, int) else None
 
 
 def analyze_logs(paths: Sequence[Path], opts: AnalyzeOptions | None = None) -> list[LogAnalysis]:

@@ -1,17 +1,16 @@
-"""Rich tables and matplotlib plots of analyses (matplotlib is optional: imported lazily)."""
+"""Rich tables of analyses (the plots are :mod:`graspctl.analysis.plot`)."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
-import numpy as np
 from rich.console import Console, Group
 from rich.table import Table
+from rich.text import Text
 
 from graspctl.analysis.analyze import LogAnalysis
-from graspctl.errors import GraspctlError
+from graspctl.analysis.signal_check import units
 from graspctl.frames import FINGERS
 
 NS = 1_000_000_000
@@ -32,8 +31,12 @@ def single(a: LogAnalysis) -> Group:
     head.add_row("object", a.object_label or "-")
     head.add_row("verdict", a.verdict or "-")
     head.add_row("duration", f"{a.duration_s:.2f} s" + ("  (TRUNCATED)" if a.truncated else ""))
-    head.add_row("slip window", f"{a.window_s * 1e3:g} ms, threshold {a.threshold:g}, "
-                 f"min {a.min_samples} samples")  # fmt: skip
+    slope_unit = units(a.channels[0])[1]
+    head.add_row("slip channel", f"{', '.join(a.channels)} ({_source(a.channel_source)})")
+    head.add_row("slip window", f"{a.window_s * 1e3:g} ms, threshold {a.threshold:g} "
+                 f"{slope_unit} ({_source(a.threshold_source)}), min {a.min_samples} samples")  # fmt: skip
+    if a.bad_chunks:
+        head.add_row("bad chunks", f"{a.bad_chunks} skipped")
     ph = Table(title="phases (s from log start)")
     for c in ("phase", "start", "end", "duration"):
         ph.add_column(c)
@@ -46,7 +49,7 @@ def single(a: LogAnalysis) -> Group:
               "slip events", "too-few windows", "slope rate S/s^2"):  # fmt: skip
         ft.add_column(c)
     for f in fingers:
-        ch = a.slopes.get((f, next(iter(a.slopes))[1])) if a.slopes else None
+        ch = a.slopes.get((f, a.channels[0]))
         n_ev = sum(
             1
             for (ff, _c), fs in a.slopes.items()
@@ -54,6 +57,10 @@ def single(a: LogAnalysis) -> Group:
             for e in fs.events
             if a.span_ns[0] <= e.window_start_ns < a.span_ns[1]
         )
+        bad = [c for c in a.checks if c.finger == f and not c.ok]
+        events_cell: str | Text = str(n_ev)
+        if bad:  # no count on a channel without signal: it would read as "no slip"
+            events_cell = Text(", ".join(f"{c.status} {c.channel}" for c in bad), style="bold red")
         r = a.slope_rates.get(f)
         ft.add_row(
             f,
@@ -61,7 +68,7 @@ def single(a: LogAnalysis) -> Group:
             _s(a.phases.tip_contact_ns.get(f), t0),
             _num(a.phases.peak_fsr_n.get(f), ".2f"),
             _num(a.phases.peak_pdc_above_baseline.get(f), ".0f"),
-            str(n_ev),
+            events_cell,
             str(ch.n_too_few) if ch else "-",
             _num(r.median_rate if r else None),
         )
@@ -72,6 +79,17 @@ def single(a: LogAnalysis) -> Group:
         ev.add_row(_s(e.stamp_ns, t0), e.finger, e.channel, _s(e.window_start_ns, t0),
                    _num(e.slope_prev), _num(e.slope), _num(e.delta))  # fmt: skip
     parts: list[object] = [head, ph, ft, ev]
+    if not a.signal_ok:
+        parts.append(
+            Text(
+                "NO USABLE SLIP SIGNAL on "
+                + ", ".join(
+                    f"{c.finger or '-'}/{c.channel} ({c.status})" for c in a.signal_problems()
+                )  # fmt: skip
+                + ": slip events there are not a result (details in the warnings below)",
+                style="bold red",
+            )
+        )
     if a.replay is not None:
         rp = a.replay
         line = (
@@ -93,14 +111,14 @@ def single(a: LogAnalysis) -> Group:
                    _num(sc.lead_time_s, ".2f"))  # fmt: skip
         parts.append(st)
     for w in a.warnings:
-        parts.append(f"[yellow]warning:[/yellow] {w}")
+        parts.append(Text.assemble(("warning: ", "yellow"), w))
     return Group(*parts)  # type: ignore[arg-type]
 
 
 def summary(analyses: Sequence[LogAnalysis]) -> Table:
     """One row per log (several logs at once)."""
     t = Table(title=f"{len(analyses)} logs")
-    for c in ("log", "object", "verdict", "dur s", "slip ev", "replay", "recall",
+    for c in ("log", "object", "verdict", "dur s", "slip ev", "signal", "replay", "recall",
               "false al.", "lead s", "slope rate S/s^2", "trunc"):  # fmt: skip
         t.add_column(c)
     for a in analyses:
@@ -108,11 +126,22 @@ def summary(analyses: Sequence[LogAnalysis]) -> Table:
         rep = "-" if a.replay is None or not a.replay.ran else ("ok" if a.replay.agrees else "DIFF")
         t.add_row(
             a.path.name, a.object_label or "-", a.verdict or "-", f"{a.duration_s:.1f}",
-            str(len(a.slip_events())), rep, _num(sc.recall if sc else None, ".2f"),
+            str(len(a.slip_events())),
+            "ok" if a.signal_ok else Text(
+                ",".join(sorted({c.status for c in a.signal_problems()})), style="bold red"),
+            rep, _num(sc.recall if sc else None, ".2f"),
             str(sc.false_alarms) if sc else "-", _num(sc.lead_time_s if sc else None, ".2f"),
             _num(a.slope_rate_median), "yes" if a.truncated else "",
         )  # fmt: skip
     return t
+
+
+def _source(src: str) -> str:
+    return {
+        "profile": "the log's profile",
+        "option": "option",
+        "default": "default: no profile",
+    }.get(src, src)
 
 
 def print_tables(analyses: Sequence[LogAnalysis], console: Console | None = None) -> None:
@@ -123,51 +152,4 @@ def print_tables(analyses: Sequence[LogAnalysis], console: Console | None = None
         console.print(summary(analyses))
         for a in analyses:
             for w in a.warnings:
-                console.print(f"[yellow]warning:[/yellow] {w}")
-
-
-def plot(a: LogAnalysis, path: Path, arm: tuple[np.ndarray, np.ndarray] | None,
-         fsr: tuple[np.ndarray, tuple[str, ...], np.ndarray] | None) -> None:  # fmt: skip
-    """BioTac signal, FSR force and arm height over time, slip windows shaded (paper-style)."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise GraspctlError("--plot needs matplotlib: pip install 'graspctl[plot]'") from None
-    t0 = a.phases.phases[0].start_ns if a.phases.phases else a.origin_ns
-    fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-    ax = axes[0]
-    for (f, ch), (t, x) in a.signals.items():
-        ax.plot((t - t0) / NS, x, lw=0.8, label=f"{f} {ch}")
-    for fs in a.slopes.values():
-        for e in fs.events:
-            if a.span_ns[0] <= e.window_start_ns < a.span_ns[1]:
-                for axx in axes:
-                    axx.axvspan((e.window_start_ns - t0) / NS, (e.stamp_ns - t0) / NS,
-                                color="red", alpha=0.15, lw=0)  # fmt: skip
-    ax.set_ylabel("BioTac (normalised)")
-    ax.legend(fontsize=7, ncol=5, loc="upper left")
-    if fsr is not None:
-        ft, names, force = fsr
-        for j, f in enumerate(names):
-            axes[1].plot((ft - t0) / NS, force[:, j], lw=0.8, label=f)
-        axes[1].legend(fontsize=7, ncol=5, loc="upper left")
-    axes[1].set_ylabel("FSR force (N)")
-    if arm is not None:
-        axes[2].plot((arm[0] - t0) / NS, arm[1] * 100, color="k", lw=1)
-    axes[2].set_ylabel("arm height (cm)")
-    axes[2].set_xlabel("time (s)")
-    for p in a.phases.phases:
-        for axx in axes:
-            axx.axvline((p.start_ns - t0) / NS, color="grey", lw=0.5, ls=":")
-        axes[2].text((p.start_ns - t0) / NS, 0, p.phase, fontsize=7, rotation=90, va="bottom")
-    fig.suptitle(f"{a.path.name}  ({a.object_label or '?'}, {a.verdict or '?'})")
-    fig.tight_layout()
-    try:
-        fig.savefig(path, dpi=110)
-    except OSError as e:
-        raise GraspctlError(f"{path}: cannot write the plot: {e.strerror or e}") from None
-    finally:
-        plt.close(fig)
+                console.print(Text.assemble(("warning: ", "yellow"), w))

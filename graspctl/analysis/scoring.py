@@ -86,11 +86,11 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def relative_position(truth: TruthSeries, arm: ArmSeries | None) -> np.ndarray:
     """Object height relative to the hand: object height minus arm height, at truth stamps."""
-    h = truth.object_height_m
+    h = np.asarray(truth.object_height_m, dtype=np.float64)
     if arm is None or len(arm.stamp_ns) == 0:
         return h.copy()
-    a = np.interp(truth.object_stamp_ns, arm.stamp_ns, arm.height_m)
-    return h - a
+    rel: np.ndarray = h - np.interp(truth.object_stamp_ns, arm.stamp_ns, arm.height_m)
+    return rel
 
 
 def true_episodes(

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graspctl.control.params import TareParams
 from graspctl.control.slip import SlipEvent, SlopeWindows, slip_events, window_slopes
 from graspctl.control.tare import ELECTRODE_SIGN, PDC_SIGN, TareBaseline, normalise
 from graspctl.frames import SHADOW_ABSENT_PDC
-from graspctl.profiles import TareParams
 from graspctl.recording.reader import BioTacSeries
 
 CHANNELS = ("pdc", "electrodes", "pac_energy")

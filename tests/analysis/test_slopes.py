@@ -10,8 +10,8 @@ import pytest
 from graspctl.analysis.analyze import AnalyzeOptions, analyze_log
 from graspctl.analysis.material import slope_rate
 from graspctl.analysis.slopes import channel_signal, finger_slopes
+from graspctl.control.params import TareParams
 from graspctl.control.tare import HandBaseline, channel_value
-from graspctl.profiles import TareParams
 from graspctl.recording.reader import open_log
 
 NS = 1_000_000_000

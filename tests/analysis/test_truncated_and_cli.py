@@ -106,7 +106,9 @@ def test_cli_analyze_tables_json_and_summary(log4: Path, tmp_path: Path) -> None
     r = runner.invoke(app, ["analyze", str(log4), "--json", "--window", "0.05",
                             "--channel", "pdc", "--channel", "electrodes"])  # fmt: skip
     assert r.exit_code == 0, r.output
-    d = json.loads(r.output)
+    doc = json.loads(r.stdout)
+    assert doc["format"] == "graspctl.analyze/1" and len(doc["logs"]) == 1
+    d = doc["logs"][0]
     assert d["window_s"] == 0.05 and set(d["slopes"]["ff"]) == {"pdc", "electrodes"}
     assert d["replay"]["agrees"] and d["verdict"] == "success"
     other = tmp_path / "b.mcap"
@@ -115,7 +117,9 @@ def test_cli_analyze_tables_json_and_summary(log4: Path, tmp_path: Path) -> None
     assert r.exit_code == 0, r.output
     assert "2 logs" in r.output and "warning" in r.output
     r = runner.invoke(app, ["analyze", str(log4), str(other), "--json"])
-    assert len(json.loads(r.stdout)) == 2
+    logs = json.loads(r.stdout)["logs"]  # the same shape as for one log
+    assert [x["path"] for x in logs] == [str(log4), str(other)]
+    assert logs[1]["truncated"] and not logs[0]["truncated"]
 
 
 def test_cli_recover_and_plot(log4: Path, tmp_path: Path) -> None:
