@@ -9,6 +9,8 @@ from __future__ import annotations
 import importlib
 import signal
 import sys
+from pathlib import Path
+from typing import Annotated
 
 import click
 import typer
@@ -32,7 +34,31 @@ _COMMAND_MODULES = (
     "graspctl.cli.calibrate",
     "graspctl.cli.analyze",
     "graspctl.cli.sim",
+    "graspctl.cli.info",
 )
+
+
+@app.callback()
+def _global_options(
+    profiles: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--profiles",
+            help="A folder of your own profiles (rigs/*.yaml, objects/*.yaml), searched before "
+            "$GRASPCTL_PROFILES and the shipped ones; repeatable.",
+        ),
+    ] = None,
+) -> None:
+    if profiles:
+        from graspctl.cli.common import fail
+        from graspctl.errors import GraspctlError
+        from graspctl.profiles import set_profile_dirs
+
+        try:
+            set_profile_dirs(profiles)
+        except GraspctlError as e:
+            raise fail(e) from None
+
 
 for _name in _COMMAND_MODULES:
     try:
