@@ -1,8 +1,9 @@
-"""The control core is pure (docs/architecture.md): no simulator, display, log, port or clock.
+"""The control core is pure (docs/architecture.md): no simulator, display, log, port, clock or YAML.
 
 Two checks: an AST scan of every module's own imports (catches ``time``, ``os`` and friends,
 which the interpreter itself may already have loaded), and a fresh interpreter importing every
-module, which must not pull in mujoco, rich, mcap or serial, even indirectly.
+module, which must not pull in mujoco, rich, mcap, serial or PyYAML, even indirectly (the core's
+parameter types are its own, in ``control/params.py``; reading profiles is ``graspctl.profiles``').
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 import graspctl.control
 
 CONTROL_DIR = Path(graspctl.control.__file__).parent
-HEAVY = ("mujoco", "rich", "mcap", "serial")
+HEAVY = ("mujoco", "rich", "mcap", "serial", "yaml")
 """Never loaded, not even indirectly."""
 DIRECT = (
     *HEAVY,
@@ -36,13 +37,15 @@ DIRECT = (
     "graspctl.recording",
     "graspctl.cli",
     "graspctl.trial",
+    "graspctl.profiles",
+    "graspctl.yamlfile",
 )
 """Never imported by a control module itself (clock, files, randomness, I/O layers)."""
 
 
 def _modules() -> list[str]:
     names = [m.name for m in pkgutil.iter_modules([str(CONTROL_DIR)])]
-    assert {"tare", "easing", "coupling", "slip", "grasp"} <= set(names)
+    assert {"tare", "easing", "coupling", "slip", "grasp", "params"} <= set(names)
     return [f"graspctl.control.{n}" for n in sorted(names)]
 
 
@@ -80,3 +83,12 @@ def test_no_heavy_module_loaded_in_fresh_interpreter() -> None:
     loaded = json.loads(res.stdout)
     bad = [m for m in loaded if m.split(".")[0] in HEAVY]
     assert not bad, f"control core pulls in {bad}"
+
+
+def test_fresh_interpreter_check_would_see_yaml() -> None:
+    """The check above can fail: a module that does load PyYAML is reported by the same code."""
+    code = "import json, sys\nimport graspctl.yamlfile\nprint(json.dumps(sorted(sys.modules)))\n"
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert "yaml" in json.loads(res.stdout)
