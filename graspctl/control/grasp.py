@@ -396,7 +396,13 @@ class GraspController:
             for fi in self._fingers.values():
                 if self._in_contact(fi):
                     fi.detector = SlipDetector(
-                        fi.name, sp.channel, sp.window_s, sp.threshold, sp.min_samples, self._stamp
+                        fi.name,
+                        sp.channel,
+                        sp.window_s,
+                        sp.threshold,
+                        sp.min_samples,
+                        self._stamp,
+                        sp.direction,
                     )
             # Which fingers are watched from here on: what a log replay needs to redo this.
             watched = [fi.name for fi in self._fingers.values() if fi.detector is not None]

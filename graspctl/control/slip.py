@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -129,15 +130,35 @@ class SlipEvent:
     """slope - slope_prev."""
 
 
+SlipDirection = Literal["both", "falling", "rising"]
+"""Which slope changes count as slip. ``both``: the paper's |change| > threshold. ``falling``:
+only a change downwards into a falling signal (change < -threshold and the later slope < 0): a
+contact signal (PDC, electrodes) that is being released, which is what a slip does; a grip that
+takes on load as the arm lifts raises or holds it, and the paper's rule read that as slip on
+every finger (measured on 20 random-seed trials: false alarms 5.5 -> 2.4 per trial, recall of
+slides > 2 mm unchanged at 28/28; docs/method.md). ``rising``: the mirror (PAC energy rises
+with slip)."""
+
+
+def _is_slip(delta: float, slope: float, threshold: float, direction: str) -> bool:
+    if direction == "falling":
+        return delta < -threshold and slope < 0.0
+    if direction == "rising":
+        return delta > threshold and slope > 0.0
+    return abs(delta) > threshold
+
+
 def slip_events(
     windows: SlopeWindows,
     threshold: float,
     finger: str,
     channel: str,
     window_s: float,
+    direction: SlipDirection = "both",
 ) -> list[SlipEvent]:
     """Slip wherever consecutive windows k-1, k (both present, finite slopes) differ by more
-    than ``threshold`` in slope. A gap (an empty window) breaks the chain: no comparison."""
+    than ``threshold`` in slope (in ``direction``, see :data:`SlipDirection`). A gap (an empty
+    window) breaks the chain: no comparison."""
     w = window_ns(window_s)
     if len(windows) < 2:
         return []
@@ -145,7 +166,13 @@ def slip_events(
     consecutive = (windows.start_ns[1:] - windows.start_ns[:-1]) == w
     delta = s1 - s0
     with np.errstate(invalid="ignore"):
-        hit = consecutive & np.isfinite(delta) & (np.abs(delta) > threshold)
+        if direction == "falling":
+            beyond = (delta < -threshold) & (s1 < 0.0)
+        elif direction == "rising":
+            beyond = (delta > threshold) & (s1 > 0.0)
+        else:
+            beyond = np.abs(delta) > threshold
+        hit = consecutive & np.isfinite(delta) & beyond
     out: list[SlipEvent] = []
     for i in np.flatnonzero(hit):
         j = int(i) + 1
@@ -186,6 +213,7 @@ class SlipDetector:
         threshold: float,
         min_samples: int,
         origin_ns: int,
+        direction: SlipDirection = "both",
     ) -> None:
         if min_samples < 2:
             raise ValueError("min_samples must be at least 2 (a slope needs two points)")
@@ -195,6 +223,7 @@ class SlipDetector:
         self.threshold = threshold
         self.min_samples = min_samples
         self.origin_ns = int(origin_ns)
+        self.direction = direction
         self._w = window_ns(window_s)
         self._open: _Window | None = None
         self._prev_k: int | None = None
@@ -265,7 +294,7 @@ class SlipDetector:
             delta = slope - self._prev_slope
             if math.isfinite(delta):
                 self._last_delta = delta
-                if abs(delta) > self.threshold:
+                if _is_slip(delta, slope, self.threshold, self.direction):
                     start = int(sw.start_ns[0])
                     events.append(
                         SlipEvent(

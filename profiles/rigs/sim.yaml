@@ -23,7 +23,10 @@ control:
   # threshold (S/s, unclipped PDC signal): stable 10 s holds of the simulated bottle (seeds 0-2,
   # 5 fingers, 445 window pairs) gave |slope change| p99 0.21-0.30, max 0.45; 1.0 clears that
   # noise floor twice over. Re-measure on a real rig with `graspctl analyze`.
-  slip: {window_s: 0.1, channel: pdc, threshold: 1.0, min_samples: 3, clip_signal: false}
+  # direction falling: only a signal being released is slip (loading at the lift onset is not);
+  # 20 random-seed trials: 5.5 -> 2.4 false alarms per trial, recall of > 2 mm slides 28/28.
+  slip: {window_s: 0.1, channel: pdc, threshold: 1.0, min_samples: 3, clip_signal: false,
+         direction: falling}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}

@@ -193,3 +193,38 @@ def test_window_ns_and_bad_args() -> None:
         window_slopes(np.array([1, 2]), np.array([1.0, 2.0]), 0.1, 1)
     w = window_slopes(np.array([], dtype=np.int64), np.array([]), 0.1, 3)
     assert len(w) == 0 and slip_events(w, 0.1, "ff", "pdc", 0.1) == []
+
+
+# -------------------------------------------------------------- direction-aware slip ---
+
+
+def _ramp_then(kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """100 Hz signal: flat 0.5 s, then 0.3 s of loading (rising 3 S/s) or release (falling)."""
+    t = np.arange(80, dtype=np.int64) * 10_000_000
+    x = np.full(80, 1.0)
+    sign = 1.0 if kind == "load" else -1.0
+    ramp = t >= 500_000_000
+    x[ramp] += sign * 3.0 * (t[ramp] - 500_000_000) * 1e-9
+    return t, x
+
+
+@pytest.mark.parametrize("direction", ["both", "falling", "rising"])
+def test_direction_online_matches_offline(direction: str) -> None:
+    for kind in ("load", "release"):
+        t, x = _ramp_then(kind)
+        offline = slip_events(window_slopes(t, x, 0.1, 3), 1.0, "ff", "pdc", 0.1, direction)  # type: ignore[arg-type]
+        det = SlipDetector("ff", "pdc", 0.1, 1.0, 3, 0, direction)  # type: ignore[arg-type]
+        online = [e for i in range(t.shape[0]) for e in det.push(t[i : i + 1], x[i : i + 1])]
+        online += det.flush()
+        assert online == offline
+
+
+def test_falling_separates_release_from_loading() -> None:
+    def n_events(kind: str, direction: str) -> int:
+        t, x = _ramp_then(kind)
+        return len(slip_events(window_slopes(t, x, 0.1, 3), 1.0, "ff", "pdc", 0.1, direction))  # type: ignore[arg-type]
+
+    assert n_events("load", "both") >= 1  # the paper's rule alarms on loading
+    assert n_events("load", "falling") == 0
+    assert n_events("release", "falling") >= 1  # a release (slip) still alarms
+    assert n_events("release", "rising") == 0
