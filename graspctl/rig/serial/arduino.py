@@ -132,8 +132,16 @@ class ArduinoFsrRig(Connection):
     # --------------------------------------------------------------------------- reading ---
 
     def _stamp(self, s: Sample, arrival_ns: int) -> int:
-        if self._dev_us_last is not None and s.t_us < self._dev_us_last - (1 << 31):
-            self._dev_us_wraps += 1
+        last = self._dev_us_last
+        if last is not None and s.t_us < last:
+            if s.t_us < last - (1 << 31):
+                self._dev_us_wraps += 1  # micros() wrapped (every 71.6 min)
+            else:
+                # The device restarted (micros() from ~0): its old offset would stamp every
+                # new sample 1 ns after the last old one until the creep caught up (~100 s per
+                # second of device uptime lost). Start the mapping afresh from this arrival.
+                self._dev_us_wraps = 0
+                self._offset_ns = None
         self._dev_us_last = s.t_us
         dev_ns = (s.t_us + (self._dev_us_wraps << 32)) * 1000
         seen = arrival_ns - dev_ns

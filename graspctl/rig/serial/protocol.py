@@ -163,7 +163,7 @@ class ParserStats:
     """Sequence numbers never received intact (lost on the line, or dropped as corrupt)."""
     gaps: int = 0
     resyncs: int = 0
-    """The sequence jumped backwards (device reset, or a duplicate)."""
+    """The sequence jumped backwards, or the device clock did (device reset, or a duplicate)."""
     overruns: int = 0
     sync_bytes: int = 0
     """The partial frame before the first delimiter after connecting: expected, not a fault."""
@@ -188,6 +188,7 @@ class FrameParser:
         self._buf = b""
         self._synced = False
         self._last_seq: int | None = None
+        self._last_t_us = 0
         self.stats = ParserStats()
 
     def feed(self, data: bytes | bytearray) -> list[Sample]:
@@ -234,12 +235,16 @@ class FrameParser:
             last = self._last_seq
             if last is not None and seq != (last + 1) & 0xFFFF:
                 gap = (seq - last - 1) & 0xFFFF
-                if gap < 0x8000:
+                # A reset restarts micros() as well as seq: after > 32.8 s of uptime the seq
+                # jump alone reads as a forward gap of up to 65535 "dropped" frames.
+                clock_back = (t_us - self._last_t_us) & 0xFFFFFFFF >= 0x80000000
+                if gap < 0x8000 and not clock_back:
                     st.gaps += 1
                     st.dropped += gap
                 else:
                     st.resyncs += 1
             self._last_seq = seq
+            self._last_t_us = t_us
             if flags & FLAG_OVERRUN:
                 st.overruns += 1
             st.frames += 1
