@@ -20,6 +20,18 @@ def register(app: typer.Typer) -> None:
             "(Debian/Ubuntu: libegl1 + libegl-mesa0, or libosmesa6); MUJOCO_GL picks one."
         ),
     )(render_cmd)
+    sim_app = typer.Typer(help="The simulated rig as a service.", no_args_is_help=True)
+    sim_app.command(
+        "serve",
+        help=(
+            "Run the simulated rig in real time behind the real rig's wires (--ros): Shadow's "
+            "ROS 1 topics on the master in ROS_MASTER_URI, the FSR Arduino's byte stream, a UR "
+            "controller's RTDE/script/dashboard ports on --host, so that `graspctl grasp --rig "
+            "shadow --arm-host HOST` runs unchanged against it (docs/real-rig.md). Needs ROS 1 "
+            "(.ci/install-ros). Ends on Ctrl-C or after --duration."
+        ),
+    )(serve_cmd)
+    app.add_typer(sim_app, name="sim")
 
 
 def _parse_times(text: str) -> list[float]:
@@ -101,3 +113,92 @@ def _check_cameras(rig: object, cams: list[str]) -> None:
     bad = [c for c in cams if c not in names]
     if bad:
         raise RigError(f"unknown camera {bad[0]!r}; use: {', '.join(sorted(names))}")
+
+
+@guarded
+def serve_cmd(
+    ros: Annotated[
+        bool, typer.Option("--ros", help="Serve over ROS 1 + RTDE (the only mode).")
+    ] = False,
+    object_name: Annotated[str, typer.Option("--object", "-o", help="Object profile.")] = "bottle",
+    seed: Annotated[int, typer.Option(min=0, help="Simulator seed.")] = 0,
+    host: Annotated[
+        str, typer.Option(help="Loopback address for the UR ports and the FSR stream.")
+    ] = "127.0.0.1",
+    rig_name: Annotated[
+        str, typer.Option("--rig", help="Rig profile simulated (a sim backend).")
+    ] = "sim",
+    serves: Annotated[
+        str,
+        typer.Option(help="The real rig profile whose calibration folder gets the pads' fsr.yaml."),
+    ] = "shadow",
+    duration: Annotated[
+        float | None, typer.Option(min=0.1, help="Stop after this many seconds.")
+    ] = None,
+    absent: Annotated[
+        str, typer.Option(help="Fingers whose BioTac reads disconnected, comma-separated.")
+    ] = "",
+    stop_tactile_after: Annotated[
+        float | None,
+        typer.Option(help="Fault injection: /rh/tactile stops after this many seconds."),
+    ] = None,
+    protective_stop_at: Annotated[
+        float | None,
+        typer.Option(help="Fault injection: the arm protective-stops at this lift height (m)."),
+    ] = None,
+) -> None:
+    import ipaddress
+    import json
+    import shutil
+    import signal
+
+    from graspctl.errors import ProfileError, RigError
+    from graspctl.profiles import load_object, load_rig
+
+    if not ros:
+        raise ProfileError("--ros", None, "the stand-in serves ROS 1 + RTDE only; pass --ros")
+    try:
+        if not ipaddress.ip_address(host).is_loopback:
+            raise ProfileError(
+                "--host", None, f"{host}: the stand-in serves loopback addresses only"
+            )
+    except ValueError:
+        raise ProfileError("--host", None, f"{host}: give a loopback IP, e.g. 127.0.0.1") from None
+    rig_p = load_rig(rig_name)
+    if rig_p.backend != "sim":
+        raise RigError(f"rig {rig_p.name!r} is not simulated: serve needs the sim backend")
+    obj = load_object(object_name)
+    try:
+        import rospy  # noqa: F401
+    except ModuleNotFoundError:
+        raise RigError(
+            "sim serve --ros needs ROS 1's rospy: run .ci/install-ros (docs/real-rig.md)"
+        ) from None
+    from graspctl.paths import calibration_dir
+    from graspctl.rig.factory import fsr_calibration_path
+    from graspctl.rig.shadow.ros_link import master_reachable, resolve_master_uri
+    from graspctl.standin.server import Standin, StandinOptions
+
+    uri = resolve_master_uri(None)
+    if not master_reachable(uri):
+        raise RigError(
+            f"ROS master at {uri} is not reachable: start `rosmaster --core -p PORT` first"
+        )
+    # The stand-in's pads are the simulated ones: the served rig's FSR calibration must be theirs.
+    target = calibration_dir(serves) / "fsr.yaml"
+    if not target.exists():
+        made = fsr_calibration_path(rig_p, calibration_dir(rig_name))
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(made, target)
+        typer.echo(f"stand-in: wrote the simulated pads' calibration to {target}", err=True)
+    fingers = tuple(f.strip() for f in absent.split(",") if f.strip())
+    opts = StandinOptions(host=host, duration_s=duration, stop_tactile_after_s=stop_tactile_after,
+                          protective_stop_at_m=protective_stop_at, absent=fingers, seed=seed)  # fmt: skip
+    standin = Standin(rig_p, obj, opts)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: standin.stop_event.set())
+    standin.on_ready = lambda: typer.echo(
+        f"stand-in: ready: {obj.name} seed {seed} on {uri}, UR at {host}; Ctrl-C ends", err=True
+    )
+    out = standin.run()
+    typer.echo(json.dumps(out))
