@@ -117,7 +117,12 @@ def figure(a: LogAnalysis) -> Any:
         ts = (w.start_ns - t0) / NS
         tw = w.window_ns / NS
         ax.step(ts, w.slope, where="post", lw=0.7, color="0.45", label=f"slope ({slope_unit})")
-        ax.plot(ts + tw, fs.delta, ".", ms=2.5, color=colours.get(f),
+        # Slip is only watched from the lift on (the controller's rule): changes before it are
+        # drawn grey, not as near misses.
+        watched = (w.start_ns >= a.span_ns[0]) & (w.start_ns < a.span_ns[1])
+        ax.plot(ts[~watched] + tw, fs.delta[~watched], ".", ms=2.5, color="0.7",
+                label=f"slope change, not watched ({slope_unit})")  # fmt: skip
+        ax.plot(ts[watched] + tw, fs.delta[watched], ".", ms=2.5, color=colours.get(f),
                 label=f"slope change ({slope_unit})")  # fmt: skip
         ax.axhline(a.threshold, color="red", lw=0.8, ls="--",
                    label=f"+/- threshold {a.threshold:g} {slope_unit}")  # fmt: skip

@@ -93,3 +93,34 @@ def test_plot_png_and_svg(slip_log: Path, tmp_path: Path, ext: str) -> None:
     assert r.exit_code == 0, r.output
     head = out.read_bytes()[:200]
     assert head.startswith(b"\x89PNG") if ext == "png" else b"<svg" in out.read_bytes()[:2000]
+
+
+def test_the_plot_has_a_panel_per_finger_with_its_events_and_phases_on_every_panel(
+    drop_log: Path,
+) -> None:
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+
+    from graspctl.analysis.analyze import analyze_log
+    from graspctl.analysis.plot import figure
+
+    a = analyze_log(drop_log, AnalyzeOptions(keep_signals=True))
+    fig = figure(a)
+    try:
+        axes = [ax for ax in fig.axes if ax.get_ylabel() and "slip mm/s" not in ax.get_ylabel()]
+        fingers = sorted({f for f, _c in a.slopes})
+        titles = [ax.get_title(loc="left") for ax in axes]
+        for f in fingers:  # events are counted per finger, in that finger's own panel
+            n = sum(1 for e in a.slip_events() if e.finger == f)
+            assert f"{f}: {n} slip event(s)" in titles
+        names = [p.phase for p in a.phases.phases]
+        for ax in axes:
+            labels = {t.get_text().strip() for t in ax.texts}
+            assert set(names) <= labels, ax.get_ylabel()
+        legend = [t.get_text() for t in axes[1].get_legend().get_texts()]
+        assert any("threshold 0.5 S/s" in x for x in legend)
+        assert "slip event (window)" in legend and any("truth" in x for x in legend)
+        assert "PDC_tare" in axes[0].get_title(loc="left")  # what "normalised" means
+        assert any("object height" in t.get_text() for t in axes[-1].get_legend().get_texts())
+    finally:
+        plt.close(fig)
