@@ -21,7 +21,6 @@ from typing import Any, Protocol
 import numpy as np
 
 from graspctl.control.grasp import (
-    ControllerState,
     ControlOutput,
     GraspController,
     Observation,
@@ -30,6 +29,7 @@ from graspctl.control.grasp import (
 )
 from graspctl.errors import GraspctlError, RigError
 from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth
+from graspctl.recording.api import Recorder
 from graspctl.rig.base import Rig
 
 # Exit codes of `graspctl grasp`, one per outcome (documented in its --help).
@@ -40,24 +40,6 @@ EXIT_CODES: Mapping[Outcome, int] = {
     Outcome.FAULT: 5,
     Outcome.ABORTED: 130,
 }
-
-
-class Recorder(Protocol):
-    """What the loop needs of a recorder (graspctl.recording.TrialRecorder, or a null one)."""
-
-    def biotac(self, frames: Any) -> None: ...
-    def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None: ...
-    def joints(self, state: Any) -> None: ...
-    def hand_command(self, cmd: Any) -> None: ...
-    def arm_command(self, cmd: Any) -> None: ...
-    def arm(self, state: Any) -> None: ...
-    def controller_state(self, stamp_ns: int, state: ControllerState) -> None:
-        """The state object itself: a recorder encodes what it keeps (nothing, for a null one)."""
-
-    def event(
-        self, stamp_ns: int, kind: str, finger: str | None, detail: Mapping[str, Any]
-    ) -> None: ...
-    def truth(self, t: SimTruth) -> None: ...
 
 
 class ForceConverter(Protocol):

@@ -31,6 +31,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from graspctl.recording.container import MESSAGE_HEADER_FIELDS, MESSAGE_HEADER_SIZE, Op
+
 ENCAPSULATION_CDR_LE = b"\x00\x01\x00\x00"
 """Plain CDR, little endian (the first two bytes are the representation id 0x0001)."""
 
@@ -194,20 +196,19 @@ def _layout(slots: tuple[Slot, ...], shape: Shape, record_base: int) -> np.dtype
     )
 
 
-# MCAP Message record: opcode u8, record length u64, channel_id u16, sequence u32,
-# log_time u64, publish_time u64, then the payload (all little endian, unaligned).
-MESSAGE_OPCODE = 0x05
-RECORD_HEADER = 31
+MESSAGE_OPCODE = int(Op.MESSAGE)
+RECORD_HEADER = MESSAGE_HEADER_SIZE
 
 
 def record_dtype(slots: Sequence[Slot], shape: Shape) -> np.dtype:
-    """dtype of a whole MCAP Message record (header + CDR payload) of one shape."""
+    """dtype of a whole MCAP Message record (header + CDR payload) of one shape: the header
+    fields as :data:`graspctl.recording.container.MESSAGE_HEADER_FIELDS` lays them out."""
     payload = layout(slots, shape, record_base=RECORD_HEADER)
     assert payload.names is not None and payload.fields is not None
     d = {name: (payload.fields[name][0], payload.fields[name][1]) for name in payload.names}
-    names = ["_op", "_len", "_channel", "_seq", "_log_time", "_publish_time", *payload.names]
-    formats = ["u1", "<u8", "<u2", "<u4", "<u8", "<u8", *(d[n][0] for n in payload.names)]
-    offsets = [0, 1, 9, 11, 15, 23, *(d[n][1] for n in payload.names)]
+    names = [n for n, _f, _o in MESSAGE_HEADER_FIELDS] + list(payload.names)
+    formats = [f for _n, f, _o in MESSAGE_HEADER_FIELDS] + [d[n][0] for n in payload.names]
+    offsets = [o for _n, _f, o in MESSAGE_HEADER_FIELDS] + [d[n][1] for n in payload.names]
     return np.dtype(
         {"names": names, "formats": formats, "offsets": offsets, "itemsize": payload.itemsize}
     )
@@ -228,16 +229,36 @@ def fill_constants(arr: np.ndarray, slots: Sequence[Slot], shape: Shape) -> None
                 arr[f"{slot.path}#{k}#n"] = ln + 1
 
 
+MAX_STRING_SEQ = 4096
+"""Most elements a string sequence may have when read (ours hold finger or joint names, a few
+dozen at most): each becomes two dtype fields."""
+
+
+class CdrError(ValueError):
+    """A CDR payload whose lengths or counts do not fit it."""
+
+
 def read_shape(slots: Sequence[Slot], payload: bytes | memoryview) -> Shape:
-    """Walk one CDR payload to find its shape (the generic, per-message slow path)."""
+    """Walk one CDR payload to find its shape (the generic, per-message slow path).
+
+    Every length and count is checked against what remains of the payload before it is used
+    (a corrupt count of 4 G must not become a 4 G-step loop or allocation): CdrError if one
+    does not fit."""
     buf = memoryview(payload)
+    end = len(buf)
     if bytes(buf[:2]) != ENCAPSULATION_CDR_LE[:2]:
-        raise ValueError("not little-endian plain CDR")
+        raise CdrError("not little-endian plain CDR")
     off = 4
     shape: list[int | tuple[int, ...]] = []
 
     def u32(at: int) -> int:
+        if at + 4 > end:
+            raise CdrError(f"a length at byte {at} past the payload end ({end})")
         return int.from_bytes(buf[at : at + 4], "little")
+
+    def fits(n: int, size: int, what: str) -> None:
+        if n * size > end - off:
+            raise CdrError(f"{what}: {n} x {size} bytes at byte {off}, {end - off} left")
 
     for slot in slots:
         if slot.kind in ("scalar", "fixed"):
@@ -251,24 +272,37 @@ def read_shape(slots: Sequence[Slot], payload: bytes | memoryview) -> Shape:
             n = u32(off)
             off += 4
             if n:
-                off = _align(off, size) + size * n
+                off = _align(off, size)
+                fits(n, size, slot.path)
+                off += size * n
             shape.append(n)
         elif slot.kind == "string":
             off = _align(off, 4)
             n = u32(off)
-            off += 4 + n
+            off += 4
+            if n < 1:
+                raise CdrError(f"{slot.path}: a string without its NUL")
+            fits(n, 1, slot.path)
+            off += n
             shape.append(n - 1)
         else:
             off = _align(off, 4)
             count = u32(off)
             off += 4
+            if count > MAX_STRING_SEQ:
+                raise CdrError(f"{slot.path}: {count} strings (at most {MAX_STRING_SEQ} read)")
+            fits(count, 5, slot.path)  # each at least a length and a NUL
             lens = []
             for _ in range(count):
                 off = _align(off, 4)
                 n = u32(off)
-                off += 4 + n
+                off += 4
+                if n < 1:
+                    raise CdrError(f"{slot.path}: a string without its NUL")
+                fits(n, 1, slot.path)
+                off += n
                 lens.append(n - 1)
             shape.append(tuple(lens))
-        if off > len(buf):
-            raise ValueError("CDR payload shorter than its fields")
+        if off > end:
+            raise CdrError("CDR payload shorter than its fields")
     return tuple(shape)

@@ -33,7 +33,7 @@ topic                 schema                             rate       from
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, lru_cache
 
 from graspctl.recording.cdr import PRIMITIVES, Slot, flatten, parse_msg, resolve_type
 
@@ -147,6 +147,7 @@ DEFINITIONS: dict[str, str] = {
         "bool[] at_force_ceiling\n"
         "uint32[] n_slips\n"
         "uint32[] n_tightens\n"
+        "uint32 attempt  # 1 for the first grasp, +1 per re-grasp (absent from older logs)\n"
     ),
     "graspctl_msgs/msg/TruthObject": (
         "std_msgs/Header header\n"
@@ -213,6 +214,36 @@ def schema_text(name: str) -> str:
 @cache
 def slots(name: str) -> tuple[Slot, ...]:
     return tuple(flatten(name, DEFINITIONS))
+
+
+MAX_SCHEMA_TEXT = 64 * 1024
+
+
+@lru_cache(maxsize=64)
+def slots_from_schema(name: str, text: str) -> tuple[Slot, ...]:
+    """The slots of ``name`` as a log's own ros2msg schema text defines it (its dependencies
+    after '=' separator lines), so a log written with an older (or newer) definition decodes
+    with the layout it was written with. ValueError if the text does not parse."""
+    if name in DEFINITIONS and text == schema_text(name):
+        return slots(name)
+    if len(text) > MAX_SCHEMA_TEXT:
+        raise ValueError(f"schema {name}: {len(text)} characters (at most {MAX_SCHEMA_TEXT})")
+    defs: dict[str, str] = {}
+    current = name
+    lines: list[str] = []
+    for line in text.splitlines():
+        if line.startswith("=" * 10):
+            defs[current] = "\n".join(lines)
+            current, lines = "", []
+        elif not current and line.startswith("MSG: "):
+            short = line[5:].strip()
+            pkg, _, msg = short.partition("/")
+            current = f"{pkg}/msg/{msg}" if "/msg/" not in short else short
+        else:
+            lines.append(line)
+    if current:
+        defs[current] = "\n".join(lines)
+    return tuple(flatten(name, defs))
 
 
 JSON_SCHEMAS: dict[str, str] = {

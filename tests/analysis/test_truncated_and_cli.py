@@ -59,7 +59,7 @@ def test_truncated_at_many_offsets_is_analysed_without_a_traceback(
         assert a.truncated
         assert any("truncated" in w for w in a.warnings)
         with open_log(p) as log:
-            seen_chunks.append(len(log._chunks))
+            seen_chunks.append(log.chunk_count)
             n_msgs = sum(log.message_counts().values())
         # recover gives a valid file that mcap's own reader indexes, with the same messages
         out = tmp_path / f"cut{cut}.rec.mcap"

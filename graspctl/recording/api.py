@@ -1,0 +1,112 @@
+"""What a trial feeds a recorder: the typed :class:`Recorder` protocol and :class:`NullRecorder`.
+
+The trial loop and the session depend on this module only, never on the MCAP writer: importing
+it loads no mcap, zstandard or numpy (the frames carry arrays made elsewhere), so a trial run
+without a log (``--no-log``, benchmarks) pays for none of them.
+:class:`~graspctl.recording.writer.TrialRecorder` is the recorder that writes a log.
+
+Ownership: a recorder keeps what it is given by reference until its chunk is written, so
+callers hand over frozen frames, ControllerState and a fresh ``detail`` mapping per event.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
+
+from graspctl.frames import (
+    ArmCommand,
+    ArmState,
+    BioTacFrame,
+    FsrForces,
+    FsrFrame,
+    HandCommand,
+    JointState,
+    SimTruth,
+)
+
+if TYPE_CHECKING:
+    from graspctl.control.grasp import ControllerState
+
+
+class Recorder(Protocol):
+    """What the trial loop calls, per tick; each call must return within microseconds."""
+
+    def biotac(self, frames: Sequence[BioTacFrame]) -> None:
+        """The BioTac frames of one tick (any fingers)."""
+
+    def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
+        """One FSR reading and its newtons (None when uncalibrated)."""
+
+    def joints(self, state: JointState) -> None: ...
+
+    def hand_command(self, cmd: HandCommand) -> None: ...
+
+    def arm_command(self, cmd: ArmCommand) -> None: ...
+
+    def arm(self, state: ArmState) -> None: ...
+
+    def controller_state(self, stamp_ns: int, state: ControllerState) -> None:
+        """The state object itself: a recorder encodes what it keeps (nothing, for a null one)."""
+
+    def event(
+        self, stamp_ns: int, kind: str, finger: str | None, detail: Mapping[str, Any]
+    ) -> None: ...
+
+    def truth(self, t: SimTruth) -> None:
+        """The simulator's ground truth (never a real rig's)."""
+
+
+class NullRecorder:
+    """Same interface as :class:`~graspctl.recording.writer.TrialRecorder`; records nothing."""
+
+    def __init__(
+        self,
+        path: Path | None = None,
+        metadata: Mapping[str, Any] | None = None,
+        attachments: Sequence[Path] = (),
+    ) -> None:
+        self.path = path
+        self.message_counts: dict[str, int] = {}
+
+    def open(self) -> None:
+        pass
+
+    def biotac(self, frames: Sequence[BioTacFrame]) -> None:
+        pass
+
+    def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
+        pass
+
+    def joints(self, state: JointState) -> None:
+        pass
+
+    def hand_command(self, cmd: HandCommand) -> None:
+        pass
+
+    def arm_command(self, cmd: ArmCommand) -> None:
+        pass
+
+    def arm(self, state: ArmState) -> None:
+        pass
+
+    def controller_state(self, stamp_ns: int, state: ControllerState | Mapping[str, Any]) -> None:
+        pass
+
+    def event(
+        self, stamp_ns: int, kind: str, finger: str | None, detail: Mapping[str, Any]
+    ) -> None:
+        pass
+
+    def truth(self, t: SimTruth) -> None:
+        pass
+
+    def close(self, outcome: str, summary: Mapping[str, Any]) -> None:
+        pass
+
+    def __enter__(self) -> NullRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass

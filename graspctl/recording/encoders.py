@@ -1,0 +1,671 @@
+"""Batch encoders: one chunk's frames -> complete MCAP Message records, per channel.
+
+Pure: no file, no thread, no clock. The recorder's worker hands a :class:`Pending` (one chunk's
+raw frames, commands, states and events) to :meth:`BatchEncoder.encode`, which returns the new
+schema / channel definitions and, per channel, the records laid end to end
+(:class:`~graspctl.recording.container.ChannelRecords`), ready for
+:meth:`~graspctl.recording.container.ContainerWriter.add_chunk`.
+
+Why batches (the hand-written CDR codec, :mod:`graspctl.recording.cdr`, is ~40x the library
+encoders): messages of one channel and one shape (sequence and string lengths) are one numpy
+structured array laid out as whole Message records (header + CDR payload), filled column by
+column from the frames and written with one ``tobytes()``. A channel's constant parts (record
+header, encapsulation, length prefixes, names and frame ids) are kept in a cached template.
+JSON only for events, the tare baseline and the outcome (and controller state given as dicts).
+
+One module for every message type's encoder (over the ~500-line guide): they share the batch
+machinery and the channel table, and splitting them would spread one layout over files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, is_dataclass
+from enum import Enum
+from itertools import chain
+from operator import attrgetter, itemgetter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from graspctl.errors import RecordingError
+from graspctl.frames import (
+    ArmCommand,
+    ArmState,
+    BioTacFrame,
+    FsrForces,
+    FsrFrame,
+    HandCommand,
+    JointState,
+    SimTruth,
+)
+from graspctl.recording import schemas as S
+from graspctl.recording.cdr import MESSAGE_OPCODE, RECORD_HEADER, fill_constants, record_dtype
+from graspctl.recording.container import MESSAGE_HEADER, ChannelRecords
+
+_NS = 1_000_000_000
+_I16 = (-32768, 32767)
+_Encoded = ChannelRecords
+
+
+def _json_default(o: Any) -> Any:
+    # Controller state may hold numpy scalars/arrays, enums and dataclasses.
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Enum):
+        return o.value
+    if is_dataclass(o) and not isinstance(o, type):
+        return asdict(o)
+    if isinstance(o, (set, frozenset, tuple)):
+        return list(o)
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"{type(o).__name__} is not JSON serialisable")
+
+
+def _finite(o: Any) -> Any:
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, Mapping):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    return o
+
+
+_ENCODER = json.JSONEncoder(default=_json_default, separators=(",", ":"), allow_nan=False)
+# One encoder for all calls: json.dumps() with arguments builds a new one each time.
+
+
+def dumps(obj: Any) -> bytes:
+    """Compact JSON; NaN/inf become null (Foxglove and strict parsers reject NaN)."""
+    try:
+        return _ENCODER.encode(obj).encode()
+    except ValueError:  # a non-finite float somewhere: the rare, slower path
+        plain = json.loads(json.dumps(obj, default=_json_default))
+        return _ENCODER.encode(_finite(plain)).encode()
+
+
+def _yield() -> None:
+    """Let a waiting thread take the GIL now. The worker calls this between batches, so the
+    control loop waits at most one batch (~0.1 ms) for it, never a 5 ms switch interval."""
+    time.sleep(0)
+
+
+@dataclass
+class Pending:
+    """One chunk's raw frames, handed from the loop to the worker (kept by reference)."""
+
+    biotac: list[BioTacFrame] = field(default_factory=list)
+    fsr: list[tuple[FsrFrame, FsrForces | None]] = field(default_factory=list)
+    joints: list[JointState] = field(default_factory=list)
+    hand_cmd: list[HandCommand] = field(default_factory=list)
+    arm_cmd: list[ArmCommand] = field(default_factory=list)
+    arm: list[ArmState] = field(default_factory=list)
+    truth: list[SimTruth] = field(default_factory=list)
+    json: list[tuple[str, int, Any]] = field(default_factory=list)  # topic, stamp, JSON-able
+    bulk: list[tuple[str, Any, Any]] = field(default_factory=list)  # whole-array batches
+    ctrl: list[tuple[int, Any]] = field(default_factory=list)  # stamp, ControllerState
+
+
+@dataclass(frozen=True)
+class NewSchema:
+    id: int
+    name: str
+    encoding: str
+    data: bytes
+
+
+@dataclass(frozen=True)
+class NewChannel:
+    id: int
+    schema_id: int
+    topic: str
+    message_encoding: str
+
+
+class BatchEncoder:
+    """Encodes chunks of one log: owns its channel table, sequence numbers and templates.
+
+    ``path`` names the log in errors; ``yield_between`` (a worker thread encodes) gives the GIL
+    back after every batch so the control loop waits at most one batch for it.
+    """
+
+    def __init__(self, path: Path, yield_between: bool = False) -> None:
+        self.path = path
+        self._yield_between = yield_between
+        self.counted: dict[str, int] = {}  # messages encoded, per topic
+        self.last_ns = 0  # latest stamp encoded
+        self._schema_ids: dict[str, int] = {}
+        self._channel_ids: dict[str, int] = {}
+        self._new: list[NewSchema | NewChannel] = []
+        self._seq: dict[int, int] = {}
+        self._templates: dict[tuple[Any, ...], np.ndarray] = {}  # (channel, shape, consts)
+        self._last_baseline: Any = None  # last baseline dict written (JSON states)
+        self._last_baseline_obj: Any = None  # last HandBaseline written (CDR states)
+
+    def encode(self, p: Pending) -> tuple[list[NewSchema | NewChannel], dict[int, ChannelRecords]]:
+        """One chunk's worth: the definitions first seen in it, and the records per channel."""
+        out: dict[int, _Encoded] = {}
+        if p.biotac:
+            self._encode_biotac(out, p.biotac)
+        if p.fsr:
+            self._encode_fsr(out, p.fsr)
+        if p.joints:
+            self._encode_joint_like(
+                out, S.TOPIC_JOINTS, ((j.stamp_ns, j.position_rad, j.effort_nm) for j in p.joints)
+            )
+        if p.hand_cmd:
+            self._encode_joint_like(
+                out, S.TOPIC_HAND_COMMAND, ((c.stamp_ns, c.targets_rad, {}) for c in p.hand_cmd)
+            )
+        if p.arm_cmd:
+            self._encode_arm_cmd(out, p.arm_cmd)
+        if p.arm:
+            self._encode_arm(out, p.arm)
+        if p.truth:
+            self._encode_truth(out, p.truth)
+        if p.ctrl:
+            self._encode_controller(out, p.ctrl)
+        if p.json:
+            self._encode_json(out, p.json)
+        if p.bulk:
+            self._encode_bulk(out, p.bulk)
+        new, self._new = self._new, []
+        return new, out
+
+    def _encode_bulk(self, out: dict[int, _Encoded], bulk: list[tuple[str, Any, Any]]) -> None:
+        for kind, key, data in bulk:
+            if kind == "biotac":
+                self._biotac_batch(out, str(key), data)
+            elif kind == "fsr":
+                st, counts, force = data
+                names = tuple(key)
+                self._fsr_batch_arrays(out, names, st, counts, force)
+            else:
+                st, h, v = data
+
+                def fill(a: np.ndarray, h: np.ndarray = h, v: np.ndarray = v) -> None:
+                    a["height_m"] = h
+                    a["velocity_mps"] = v
+
+                self._batch(out, S.TOPIC_ARM_STATE, S.ARM_STATE, (0, 0, 0, 0, 0), st, fill)
+
+    def _channel(
+        self, topic: str, schema: str, schema_enc: str, schema_data: bytes, msg_enc: str
+    ) -> int:
+        ch = self._channel_ids.get(topic)
+        if ch is not None:
+            return ch
+        sid = self._schema_ids.get(schema)
+        if sid is None:
+            sid = len(self._schema_ids) + 1
+            self._schema_ids[schema] = sid
+            self._new.append(NewSchema(sid, schema, schema_enc, schema_data))
+        ch = len(self._channel_ids) + 1
+        self._channel_ids[topic] = ch
+        self._new.append(NewChannel(ch, sid, topic, msg_enc))
+        self._seq[ch] = 0
+        return ch
+
+    def _ros_channel(self, topic: str, msg: str) -> int:
+        ch = self._channel_ids.get(topic)
+        if ch is None:
+            ch = self._channel(topic, msg, "ros2msg", S.schema_text(msg).encode(), "cdr")
+        return ch
+
+    # ---------------------------------------------------------------------------- encoding ---
+
+    def _batch(
+        self,
+        out: dict[int, _Encoded],
+        topic: str,
+        msg: str,
+        shape: tuple[Any, ...],
+        stamps: np.ndarray,
+        fill: Callable[[np.ndarray], None],
+        consts: tuple[tuple[str, Any], ...] = (),
+    ) -> None:
+        """Encode one batch of same-shape messages of one channel as MCAP Message records.
+
+        ``consts``: (field, value) pairs the same in every message of the batch (names,
+        frame ids): written once into the channel's cached template record."""
+        ch = self._ros_channel(topic, msg)
+        key = (ch, shape, consts)
+        tmpl = self._templates.get(key)
+        if tmpl is None:
+            # One record of this channel, shape and constants with everything that follows
+            # from them (record header, encapsulation, length prefixes), copied per batch.
+            if len(self._templates) > 4096:
+                self._templates.clear()
+            slots = S.slots(msg)
+            dt = record_dtype(slots, shape)
+            tmpl = np.zeros(1, dtype=dt)
+            tmpl["_op"] = MESSAGE_OPCODE
+            tmpl["_len"] = dt.itemsize - 9
+            tmpl["_channel"] = ch
+            fill_constants(tmpl, slots, shape)
+            for name, value in consts:
+                tmpl[name] = value
+            self._templates[key] = tmpl
+        dt = tmpl.dtype
+        n = stamps.shape[0]
+        self.counted[topic] = self.counted.get(topic, 0) + n
+        lo, hi = int(stamps.min()), int(stamps.max())
+        if lo < 0:
+            raise RecordingError(f"{self.path}: {topic}: negative timestamp {lo} ns")
+        self.last_ns = max(self.last_ns, hi)
+        arr = np.repeat(tmpl, n)
+        seq0 = self._seq[ch]
+        arr["_seq"] = np.arange(seq0, seq0 + n, dtype=np.uint32)
+        self._seq[ch] = seq0 + n
+        arr["_log_time"] = stamps
+        arr["_publish_time"] = stamps
+        arr["header.stamp.sec"] = stamps // _NS
+        arr["header.stamp.nanosec"] = stamps % _NS
+        fill(arr)
+        enc = out.setdefault(ch, _Encoded())
+        enc.parts.append(arr.tobytes())
+        enc.times.append(stamps)
+        enc.sizes.append(np.full(n, dt.itemsize, dtype=np.int64))
+        if self._yield_between:
+            _yield()
+
+    @staticmethod
+    def _i16(name: str, a: np.ndarray) -> np.ndarray:
+        if a.size and (a.min() < _I16[0] or a.max() > _I16[1]):
+            raise RecordingError(f"BioTac {name} value outside the int16 range of the log format")
+        return a
+
+    def _encode_biotac(self, out: dict[int, _Encoded], frames: list[BioTacFrame]) -> None:
+        groups: dict[tuple[str, int, int], list[BioTacFrame]] = {}
+        for f in frames:
+            groups.setdefault((f.finger, f.electrodes.shape[0], f.pac.shape[0]), []).append(f)
+        get = attrgetter("stamp_ns", "pdc", "tdc", "tac", "pac_start_ns")
+        for (finger, n_el, n_pac), fs in groups.items():
+            n = len(fs)
+            ints = np.fromiter(chain.from_iterable(map(get, fs)), np.int64, 5 * n).reshape(n, 5)
+            cols = {
+                "stamp": ints[:, 0],
+                "pdc": ints[:, 1],
+                "tdc": ints[:, 2],
+                "tac": ints[:, 3],
+                "pac_start": ints[:, 4],
+                "rate": np.fromiter((f.pac_rate_hz for f in fs), np.float64, n),
+                "electrodes": np.concatenate([f.electrodes for f in fs]).reshape(n, n_el)
+                if n_el
+                else np.zeros((n, 0), np.int64),
+                "pac": np.concatenate([f.pac for f in fs]).reshape(n, n_pac)
+                if n_pac
+                else np.zeros((n, 0), np.int64),
+            }
+            self._i16("pdc/tdc/tac", ints[:, 1:4])
+            self._biotac_batch(out, finger, cols, checked=True)
+
+    def _biotac_batch(
+        self, out: dict[int, _Encoded], finger: str, c: dict[str, np.ndarray],
+        checked: bool = False,
+    ) -> None:  # fmt: skip
+        n_el = c["electrodes"].shape[1]
+        n_pac = c["pac"].shape[1]
+        fid = finger.encode()
+
+        def fill(a: np.ndarray) -> None:
+            a["pdc"] = c["pdc"] if checked else self._i16("pdc", c["pdc"])
+            a["tac"] = c["tac"] if checked else self._i16("tac", c["tac"])
+            a["tdc"] = c["tdc"] if checked else self._i16("tdc", c["tdc"])
+            if n_el:
+                a["electrodes"] = self._i16("electrodes", c["electrodes"])
+            ps = c["pac_start"]
+            a["pac_start.sec"] = ps // _NS
+            a["pac_start.nanosec"] = ps % _NS
+            a["pac_rate_hz"] = c["rate"]
+            if n_pac:
+                pac = self._i16("pac", c["pac"])
+                a["pac"] = pac
+                a["pac0"] = pac[:, 0]
+                if n_pac > 1:
+                    a["pac1"] = pac[:, 1]
+
+        shape = (0, 0, len(fid), 0, 0, 0, 0, 0, n_el, 0, 0, 0, n_pac)
+        self._batch(out, S.biotac_topic(finger), S.BIOTAC, shape, c["stamp"], fill,
+                    (("header.frame_id", fid),))  # fmt: skip
+
+    def _encode_fsr(
+        self, out: dict[int, _Encoded], items: list[tuple[FsrFrame, FsrForces | None]]
+    ) -> None:
+        # Fast path: every frame has the first frame's pads (in any order) and forces for all
+        # of them or none; itemgetter pulls the values in C. Otherwise group by pad set.
+        names = tuple(items[0][0].counts)
+        n, m = len(names), len(items)
+        n_f = sum(1 for _, fo in items if fo is not None)
+        try:
+            if not n or n_f not in (0, m) or any(len(fr.counts) != n for fr, _ in items):
+                raise KeyError
+            counts = _table([fr.counts for fr, _ in items], names, np.int64)
+            forces = _table([fo.force_n for _, fo in items], names, np.float64) if n_f else None  # type: ignore[union-attr]
+        except KeyError:
+            groups: dict[tuple[Any, ...], list[tuple[FsrFrame, FsrForces | None]]] = {}
+            for fr, fo in items:
+                key = (tuple(fr.counts), None if fo is None else tuple(sorted(fo.force_n)))
+                groups.setdefault(key, []).append((fr, fo))
+            if len(groups) > 1 or len(items) == 1:
+                for its in groups.values():
+                    self._encode_fsr_group(out, its)
+                return
+            self._encode_fsr_group(out, items)
+            return
+        stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, m)
+        self._fsr_batch_arrays(out, names, stamps, counts, forces)
+
+    def _encode_fsr_group(
+        self, out: dict[int, _Encoded], items: list[tuple[FsrFrame, FsrForces | None]]
+    ) -> None:
+        names = tuple(items[0][0].counts)
+        m = len(items)
+        counts = np.array(
+            [tuple(fr.counts[k] for k in names) for fr, _ in items], dtype=np.int64
+        ).reshape(m, len(names))
+        forces = None
+        if items[0][1] is not None:
+            forces = np.array(
+                [tuple(fo.force_n.get(k, math.nan) for k in names) for _, fo in items],  # type: ignore[union-attr]
+                dtype=np.float64,
+            ).reshape(m, len(names))
+        stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, m)
+        self._fsr_batch_arrays(out, names, stamps, counts, forces)
+
+    def _fsr_batch_arrays(
+        self,
+        out: dict[int, _Encoded],
+        names: tuple[str, ...],
+        stamps: np.ndarray,
+        counts: np.ndarray,
+        force: np.ndarray | None,
+    ) -> None:
+        enc = [k.encode() for k in names]
+        nf = len(names) if force is not None else 0
+
+        def fill(a: np.ndarray) -> None:
+            if names:
+                a["counts"] = counts
+            if nf:
+                a["force_n"] = force
+
+        shape = (0, 0, 0, tuple(len(e) for e in enc), len(names), nf)
+        consts = tuple((f"finger#{k}", e) for k, e in enumerate(enc))
+        self._batch(out, S.TOPIC_FSR, S.FSR, shape, stamps, fill, consts)
+
+    def _encode_joint_like(
+        self,
+        out: dict[int, _Encoded],
+        topic: str,
+        items: Iterable[tuple[int, Mapping[str, float], Mapping[str, float]]],
+    ) -> None:
+        groups: dict[tuple[tuple[str, ...], bool], list[Any]] = {}
+        for stamp, pos, eff in items:
+            groups.setdefault((tuple(pos), bool(eff)), []).append((stamp, pos, eff))
+        for (names, has_e), its in groups.items():
+            stamps = np.fromiter((s for s, _, _ in its), np.int64, len(its))
+            enc = [n.encode() for n in names]
+            ne = len(names) if has_e else 0
+
+            def fill(a: np.ndarray, its: Any = its, names: Any = names, ne: int = ne) -> None:
+                m, nn = len(its), len(names)
+                if names:  # the group's key is tuple(position): values() are in name order
+                    a["position"] = np.fromiter(
+                        chain.from_iterable(p.values() for _, p, _ in its), np.float64, m * nn
+                    ).reshape(m, nn)
+                if ne:
+                    try:
+                        eff = _table([e for _, _, e in its], names, np.float64)
+                    except KeyError:  # an effort missing for some joint: NaN there
+                        eff = np.array([[e.get(n, np.nan) for n in names] for _, _, e in its])
+                    a["effort"] = eff
+
+            shape = (0, 0, 0, tuple(len(e) for e in enc), len(names), 0, ne)
+            consts = tuple((f"name#{k}", e) for k, e in enumerate(enc))
+            self._batch(out, topic, S.JOINT_STATE, shape, stamps, fill, consts)
+
+    def _encode_arm_cmd(self, out: dict[int, _Encoded], items: list[ArmCommand]) -> None:
+        groups: dict[str, list[ArmCommand]] = {}
+        for c in items:
+            groups.setdefault(_mode_str(c.mode), []).append(c)
+        for mode, cs in groups.items():
+            stamps = np.fromiter((c.stamp_ns for c in cs), np.int64, len(cs))
+            m = mode.encode()
+
+            def fill(a: np.ndarray, cs: list[ArmCommand] = cs) -> None:
+                a["target_height_m"] = [c.target_height_m for c in cs]
+                a["speed_mps"] = [c.speed_mps for c in cs]
+
+            self._batch(out, S.TOPIC_ARM_COMMAND, S.ARM_COMMAND, (0, 0, 0, len(m), 0, 0),
+                        stamps, fill, (("mode", m),))  # fmt: skip
+
+    def _encode_arm(self, out: dict[int, _Encoded], items: list[ArmState]) -> None:
+        stamps = np.fromiter((s.stamp_ns for s in items), np.int64, len(items))
+
+        def fill(a: np.ndarray) -> None:
+            a["height_m"] = [s.height_m for s in items]
+            a["velocity_mps"] = [s.velocity_mps for s in items]
+
+        self._batch(out, S.TOPIC_ARM_STATE, S.ARM_STATE, (0, 0, 0, 0, 0), stamps, fill)
+
+    def _encode_truth(self, out: dict[int, _Encoded], items: list[SimTruth]) -> None:
+        stamps = np.fromiter((t.stamp_ns for t in items), np.int64, len(items))
+
+        def fill_pose(a: np.ndarray) -> None:
+            p = np.array([t.object_pos_m for t in items], dtype=np.float64).reshape(-1, 3)
+            q = np.array([t.object_quat for t in items], dtype=np.float64).reshape(-1, 4)
+            a["pose.position.x"], a["pose.position.y"], a["pose.position.z"] = p.T
+            # SimTruth is (w, x, y, z); geometry_msgs/Quaternion is (x, y, z, w)
+            a["pose.orientation.w"] = q[:, 0]
+            a["pose.orientation.x"] = q[:, 1]
+            a["pose.orientation.y"] = q[:, 2]
+            a["pose.orientation.z"] = q[:, 3]
+
+        self._batch(out, S.TOPIC_TRUTH_POSE, S.POSE_STAMPED, (0,) * 10, stamps, fill_pose)
+
+        def fill_obj(a: np.ndarray) -> None:
+            a["height_m"] = [t.object_height_m for t in items]
+            a["in_contact"] = [t.object_in_contact for t in items]
+            a["held"] = [t.object_held for t in items]
+
+        self._batch(out, S.TOPIC_TRUTH_OBJECT, S.TRUTH_OBJECT, (0,) * 6, stamps, fill_obj)
+
+        groups: dict[tuple[tuple[str, ...], tuple[str, ...]], list[SimTruth]] = {}
+        for t in items:
+            groups.setdefault((tuple(t.normal_force_n), tuple(t.fsr_force_n)), []).append(t)
+        for (fingers, pads), ts in groups.items():
+            st = np.fromiter((t.stamp_ns for t in ts), np.int64, len(ts))
+            ef = [f.encode() for f in fingers]
+            ep = [f.encode() for f in pads]
+
+            def fill_c(a: np.ndarray, ts: list[SimTruth] = ts, fingers: Any = fingers,
+                       pads: Any = pads) -> None:  # fmt: skip
+                m, nf = len(ts), len(fingers)
+                if fingers:
+                    a["normal_force_n"] = np.fromiter(
+                        chain.from_iterable(t.normal_force_n.values() for t in ts),
+                        np.float64, m * nf,
+                    ).reshape(m, nf)  # fmt: skip
+                    for name, attr in (("tangential_force_n", "tangential_force_n"),
+                                       ("slip_speed_mps", "slip_speed_mps")):  # fmt: skip
+                        rows = [getattr(t, attr) for t in ts]
+                        try:
+                            a[name] = _table(rows, fingers, np.float64)
+                        except KeyError:  # missing for some finger: NaN there
+                            a[name] = [[r.get(f, np.nan) for f in fingers] for r in rows]
+                if pads:
+                    a["fsr_force_n"] = np.fromiter(
+                        chain.from_iterable(t.fsr_force_n.values() for t in ts),
+                        np.float64, m * len(pads),
+                    ).reshape(m, len(pads))  # fmt: skip
+
+            nf, np_ = len(fingers), len(pads)
+            shape = (0, 0, 0, tuple(map(len, ef)), nf, nf, nf, tuple(map(len, ep)), np_)
+            consts = tuple((f"finger#{k}", e) for k, e in enumerate(ef)) + tuple(
+                (f"fsr_finger#{k}", e) for k, e in enumerate(ep)
+            )
+            self._batch(out, S.TOPIC_TRUTH_CONTACTS, S.TRUTH_CONTACTS, shape, st, fill_c, consts)
+
+    def _encode_controller(self, out: dict[int, _Encoded], items: list[tuple[int, Any]]) -> None:
+        """ControllerState objects -> graspctl_msgs/msg/ControllerState, one batch per shape
+        (phase, outcome, reason, fingers and their statuses: they change a few times a trial);
+        the baseline to /controller/baseline when the controller's object changes. The joint
+        targets are not repeated here: they are the /hand/command messages."""
+        groups: dict[tuple[Any, ...], list[tuple[int, Any]]] = {}
+        baselines: list[tuple[str, int, Any]] = []
+        last_b = self._last_baseline_obj
+        for stamp, st in items:
+            b = st.baseline
+            if b is not None and b is not last_b:
+                last_b = b
+                baselines.append((S.TOPIC_BASELINE, stamp, {"baseline": b.to_dict()}))
+            fs = st.fingers
+            key = (st.phase, st.outcome, st.reason, tuple(fs), *[f.status for f in fs.values()])
+            groups.setdefault(key, []).append((stamp, st))
+        self._last_baseline_obj = last_b
+        if baselines:
+            self._encode_json(out, baselines)
+        for key, sts in groups.items():
+            phase, outcome, reason, fingers, *status = key
+            self._controller_batch(
+                out,
+                _enum_str(phase),
+                "" if outcome is None else _enum_str(outcome),
+                reason or "",
+                fingers,
+                [_enum_str(x) for x in status],
+                sts,
+            )
+
+    def _controller_batch(
+        self,
+        out: dict[int, _Encoded],
+        phase: str,
+        outcome: str,
+        reason: str,
+        fingers: tuple[str, ...],
+        status: list[str],
+        sts: list[tuple[int, Any]],
+    ) -> None:
+        n, nf = len(sts), len(fingers)
+        stamps = np.fromiter((t for t, _ in sts), np.int64, n)
+        e_phase, e_outcome, e_reason = phase.encode(), outcome.encode(), reason.encode()
+        e_fingers = [f.encode() for f in fingers]
+        e_status = [x.encode() for x in status]
+
+        def fill(a: np.ndarray) -> None:
+            a["arm_target_m"] = np.fromiter((st.arm_target_m for _, st in sts), np.float64, n)
+            a["phase_started_ns"] = [st.phase_started_ns for _, st in sts]  # exact int64
+            a["lift_started_ns"] = [
+                -1 if st.lift_started_ns is None else st.lift_started_ns for _, st in sts
+            ]
+            a["attempt"] = [getattr(st, "attempt", 1) for _, st in sts]
+            if not nf:
+                return
+            per = [f for _, st in sts for f in st.fingers.values()]
+            # the numeric per-finger fields in one pass (None -> NaN), the stamps exactly
+            v = np.fromiter(
+                chain.from_iterable(map(_CTRL_NUM, per)), np.float64, n * nf * len(_CTRL_NUM_F)
+            ).reshape(n, nf, len(_CTRL_NUM_F))
+            for k, name in enumerate(_CTRL_NUM_F):
+                a[name] = v[:, :, k] if name not in _CTRL_BOOL_F else v[:, :, k] != 0
+            for name in _CTRL_STAMP_F:
+                a[name] = np.array(
+                    [-1 if x is None else x for x in map(attrgetter(name), per)], np.int64
+                ).reshape(n, nf)
+
+        shape = (
+            0, 0, 0, len(e_phase), len(e_outcome), len(e_reason), 0, 0, 0,
+            tuple(map(len, e_fingers)), tuple(map(len, e_status)),
+            *(nf,) * (len(S.CONTROLLER_FINGER_FIELDS) - 1), 0,
+        )  # fmt: skip
+        consts = (
+            ("phase", e_phase),
+            ("outcome", e_outcome),
+            ("reason", e_reason),
+            *((f"finger#{k}", e) for k, e in enumerate(e_fingers)),
+            *((f"status#{k}", e) for k, e in enumerate(e_status)),
+        )
+        self._batch(out, S.TOPIC_CONTROLLER_STATE, S.CONTROLLER_STATE, shape, stamps, fill, consts)
+
+    _JSON_SCHEMA_OF = {
+        S.TOPIC_CONTROLLER_STATE: "graspctl/ControllerState",
+        S.TOPIC_EVENTS: "graspctl/ControlEvent",
+        S.TOPIC_OUTCOME: "graspctl/TrialOutcome",
+        S.TOPIC_BASELINE: "graspctl/TareBaseline",
+    }
+
+    def _json_channel(self, topic: str) -> int:
+        ch = self._channel_ids.get(topic)
+        if ch is None:
+            schema = self._JSON_SCHEMA_OF[topic]
+            ch = self._channel(topic, schema, "jsonschema", S.JSON_SCHEMAS[schema].encode(), "json")
+        return ch
+
+    def _encode_json(self, out: dict[int, _Encoded], items: list[tuple[str, int, Any]]) -> None:
+        parts: dict[int, list[bytes]] = {}
+        times: dict[int, list[int]] = {}
+        sizes: dict[int, list[int]] = {}
+        pack = MESSAGE_HEADER.pack
+        expanded: list[tuple[str, int, bytes]] = []
+        for k, (topic, stamp, obj) in enumerate(items):
+            if topic == S.TOPIC_CONTROLLER_STATE and "baseline" in obj:
+                b = obj["baseline"]
+                if b is not None and b != self._last_baseline:
+                    self._last_baseline = b
+                    expanded.append((S.TOPIC_BASELINE, stamp, dumps({"baseline": b})))
+                obj = {key: v for key, v in obj.items() if key != "baseline"}
+            expanded.append((topic, stamp, dumps(obj)))
+            if k % 4 == 3 and self._yield_between:
+                _yield()
+        for topic, stamp, payload in expanded:
+            if stamp < 0:
+                raise RecordingError(f"{self.path}: {topic}: negative timestamp {stamp} ns")
+            self.counted[topic] = self.counted.get(topic, 0) + 1
+            self.last_ns = max(self.last_ns, stamp)
+            ch = self._json_channel(topic)
+            seq = self._seq[ch]
+            self._seq[ch] = seq + 1
+            rec = pack(MESSAGE_OPCODE, RECORD_HEADER - 9 + len(payload), ch, seq & 0xFFFFFFFF,
+                       stamp, stamp) + payload  # fmt: skip
+            parts.setdefault(ch, []).append(rec)
+            times.setdefault(ch, []).append(stamp)
+            sizes.setdefault(ch, []).append(len(rec))
+        for ch, ps in parts.items():
+            enc = out.setdefault(ch, _Encoded())
+            enc.parts.append(b"".join(ps))
+            enc.times.append(np.array(times[ch], dtype=np.int64))
+            enc.sizes.append(np.array(sizes[ch], dtype=np.int64))
+
+
+def _mode_str(mode: Any) -> str:
+    return str(mode.value if isinstance(mode, Enum) else mode)
+
+
+def _table(rows: Sequence[Mapping[str, Any]], names: tuple[str, ...], dtype: Any) -> np.ndarray:
+    """(len(rows), len(names)) array of ``row[name]``; KeyError if a row lacks a name."""
+    m, n = len(rows), len(names)
+    if n == 1:
+        k = names[0]
+        return np.fromiter((r[k] for r in rows), dtype, m).reshape(m, 1)
+    get = itemgetter(*names)
+    return np.fromiter(chain.from_iterable(map(get, rows)), dtype, m * n).reshape(m, n)
+
+
+def _enum_str(v: Any) -> str:
+    return str(v.value if isinstance(v, Enum) else v)
+
+
+_CTRL_NUM_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS[1:] if kind != "stamp")
+_CTRL_BOOL_F = frozenset(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "bool")
+_CTRL_STAMP_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "stamp")
+_CTRL_NUM = attrgetter(*_CTRL_NUM_F)
