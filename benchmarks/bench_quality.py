@@ -1,0 +1,155 @@
+"""Grasp quality and slip detection on random seeds: the issue-11 targets table.
+
+Runs simulated trials of the paper's ten objects (``profiles/objects``) and of the unseen set
+(``profiles/unseen``, never used for tuning) on seeds drawn at random for this run (printed, so
+a run can be repeated with ``--seeds``), logs each trial, and prints:
+
+- per object: success on the first try, success with the profile's re-grasps, attempts used;
+- the slip detector scored on the logs against the simulator's truth
+  (:mod:`graspctl.analysis.scoring`): recall of slides over 2 mm after the lift start, false
+  alarms per trial and per stable hold (no true episode after the lift), and the lead time of
+  the first alarm before each drop;
+- the targets next to the figures. Not a test: the figures are measurements.
+
+Usage::
+
+    nice -n 10 .venv/bin/python benchmarks/bench_quality.py --per-object 2
+    .venv/bin/python benchmarks/bench_quality.py --set unseen --seeds 4411,907
+
+The baseline for ratios is the paper's rig (73.5 % on its ten objects).
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import tempfile
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+PAPER_RATE = 0.735
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _objects(which: str) -> list[str]:
+    paper = sorted(str(p) for p in (ROOT / "profiles" / "objects").glob("*.yaml"))
+    unseen = sorted(str(p) for p in (ROOT / "profiles" / "unseen").glob("*.yaml"))
+    return {"paper": paper, "unseen": unseen, "all": paper + unseen}[which]
+
+
+def _slip_figures(log_path: Path) -> dict[str, Any] | None:
+    """Recall / false alarms / drop lead of the logged slip events after the (last) lift."""
+    from graspctl.analysis.scoring import drop_time, true_episodes
+    from graspctl.recording.reader import open_log
+
+    tol = int(0.2e9)
+    with open_log(log_path) as log:
+        evs = log.events()
+        watch = [e for e in evs if e.kind == "slip_watch"]
+        truth = log.truth()
+        if not watch or truth is None:
+            return None
+        lift = watch[-1].stamp_ns
+        arm = log.arm()
+        det = np.sort(
+            np.asarray([e.stamp_ns for e in evs if e.kind == "slip" and e.stamp_ns >= lift])
+        ).astype(np.int64)
+        all_eps = true_episodes(truth, arm)
+        eps = [e for e in all_eps if e.end_ns >= lift + tol]
+        used = np.zeros(det.shape[0], dtype=bool)
+        found = 0
+        for e in all_eps:
+            m = (det >= e.start_ns - tol) & (det <= e.end_ns + tol)
+            used |= m
+            if e in eps and m.any():
+                found += 1
+        drop = drop_time(truth)
+        lead = None
+        if drop is not None:
+            before = det[(det <= drop) & (det >= lift)]
+            lead = (drop - int(before[0])) / 1e9 if before.size else None
+        return {
+            "episodes": len(eps),
+            "found": found,
+            "false_alarms": int((~used).sum()),
+            "stable": not eps,
+            "drop": drop is not None,
+            "lead_s": lead,
+        }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--set", choices=("paper", "unseen", "all"), default="all")
+    ap.add_argument("--per-object", type=int, default=2, help="random seeds per object")
+    ap.add_argument("--seeds", help="comma-separated seeds instead of random ones")
+    ap.add_argument("--rig", default="sim")
+    args = ap.parse_args()
+
+    from graspctl.session import TrialSetup, open_trial
+
+    seeds = (
+        [int(s) for s in args.seeds.split(",")]
+        if args.seeds
+        else random.SystemRandom().sample(range(1000, 1_000_000), args.per_object)
+    )
+    print(f"seeds (drawn for this run): {','.join(map(str, seeds))}")
+    rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    with tempfile.TemporaryDirectory() as tmp:
+        for obj in _objects(args.set):
+            name = Path(obj).stem
+            for seed in seeds:
+                log = Path(tmp) / f"{name}_s{seed}.mcap"
+                setup = TrialSetup(rig_name=args.rig, object_name=obj, seed=seed, log_path=log)
+                with open_trial(setup) as trial:
+                    res = trial.run()
+                s = res.summary()
+                s["slip"] = _slip_figures(log)
+                s["set"] = "unseen" if "unseen" in obj else "paper"
+                rows[name].append(s)
+                print(f"  {name:16s} s{seed}: {s['outcome']:15s} attempts {s['attempts']}  "
+                      f"{s['reason']}", flush=True)  # fmt: skip
+    _table(rows)
+
+
+def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
+    print(f"\n{'object':16s} {'set':7s} {'n':>3s} {'first try':>10s} {'with retry':>11s}")
+    per_set: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for name, rs in rows.items():
+        n = len(rs)
+        first = sum(bool(r["first_try_success"]) for r in rs)
+        ok = sum(r["outcome"] == "success" for r in rs)
+        per_set[rs[0]["set"]].extend(rs)
+        print(f"{name:16s} {rs[0]['set']:7s} {n:3d} {100 * first / n:9.0f}% {100 * ok / n:10.0f}%")
+    targets = {"paper": (0.95, 0.85, "first try"), "unseen": (0.90, 0.70, "with retry")}
+    for st, rs in per_set.items():
+        n = len(rs)
+        first = sum(bool(r["first_try_success"]) for r in rs) / n
+        ok = sum(r["outcome"] == "success" for r in rs) / n
+        tot, low, basis = targets[st]
+        print(f"{st:7s} overall: first try {100 * first:.1f} %, with retry {100 * ok:.1f} % "
+              f"(x{ok / PAPER_RATE:.2f} the paper's 73.5 %); target >= {100 * tot:.0f} % "
+              f"overall, every object >= {100 * low:.0f} % ({basis})")  # fmt: skip
+    sl = [r["slip"] for rs in rows.values() for r in rs if r["slip"]]
+    if sl:
+        eps = sum(s["episodes"] for s in sl)
+        found = sum(s["found"] for s in sl)
+        fa = sum(s["false_alarms"] for s in sl)
+        stable = [s for s in sl if s["stable"]]
+        fa_stable = sum(s["false_alarms"] for s in stable)
+        drops = [s for s in sl if s["drop"]]
+        leads = [s["lead_s"] for s in drops]
+        good = sum(1 for x in leads if x is not None and x >= 0.2)
+        print(
+            f"slip: recall {found}/{eps} slides > 2 mm (target >= 95 %); false alarms "
+            f"{fa / len(sl):.2f} per trial, {fa_stable}/{len(stable)} in stable holds "
+            f"(target <= 0.1 per hold); drops {len(drops)}, alarm >= 200 ms before "
+            f"{good}/{len(drops)} (leads {leads})"
+        )
+
+
+if __name__ == "__main__":
+    main()
