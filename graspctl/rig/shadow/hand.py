@@ -189,6 +189,7 @@ class ShadowHand:
         self._pubs: dict[str, Any] = {}
         self._float64: Any = None
         self.targets: dict[str, float] = {}
+        self._sent: dict[str, float] = {}
         self.commands_sent = 0
 
     @property
@@ -260,22 +261,27 @@ class ShadowHand:
         self.targets.update(cmd.targets_rad)
         self._publish(set(cmd.targets_rad))
 
-    def _publish(self, named: set[str]) -> None:
+    def _publish(self, named: set[str], force: bool = False) -> None:
         if not self._pubs:
             raise RigError("Shadow hand is not connected")
         t = self.targets
         for f in FINGERS[:-1]:
             j1, j2 = joint_name(f, 1), joint_name(f, 2)
             if j1 in named or j2 in named:
-                self._send(f"{f}j0", t.get(j1, 0.0) + t.get(j2, 0.0))
+                self._send(f"{f}j0", t.get(j1, 0.0) + t.get(j2, 0.0), force)
             for k in (3, 4):
                 if joint_name(f, k) in named:
-                    self._send(f"{f}j{k}", t[joint_name(f, k)])
+                    self._send(f"{f}j{k}", t[joint_name(f, k)], force)
         for k in range(1, 6):
             if joint_name("th", k) in named:
-                self._send(f"thj{k}", t[joint_name("th", k)])
+                self._send(f"thj{k}", t[joint_name("th", k)], force)
 
-    def _send(self, controller: str, value: float) -> None:
+    def _send(self, controller: str, value: float, force: bool = False) -> None:
+        # A position controller holds its last target: an unchanged one is not sent again
+        # (the trial commands every joint every tick; this keeps TCPROS traffic to the changes).
+        if not force and abs(self._sent.get(controller, math.inf) - value) < 1e-7:
+            return
+        self._sent[controller] = value
         try:
             self._pubs[controller].publish(self._float64(value))
         except Exception as e:  # noqa: BLE001 - rospy.ROSException and socket errors
@@ -291,7 +297,7 @@ class ShadowHand:
         pos = dict(zip(self.buf.msg.name, self.buf.msg.position, strict=False))
         driven = [j for j in self._limits if j in pos]
         self.targets.update({j: float(pos[j]) for j in driven})
-        self._publish(set(driven))
+        self._publish(set(driven), force=True)
 
     def close(self) -> None:
         self._pubs.clear()

@@ -188,7 +188,10 @@ class RtdeServer:
                             conn.sendall(pack("U", bytes([rid]) + encode_values(types, vals)))
                         next_send = max(next_send + 1.0 / out_recipes[0][3], now)
                 try:
-                    conn.settimeout(max(0.0005, next_send - time.monotonic()) if running else 0.2)
+                    streaming = running and bool(out_recipes)
+                    # Only a client with an output recipe is waited on at its frequency; an
+                    # input-only one (the watchdog writer) blocks: no busy loop.
+                    conn.settimeout(max(0.0005, next_send - time.monotonic()) if streaming else 0.2)
                     ptype, payload = recv_packet(conn)
                 except TimeoutError:
                     continue
