@@ -568,7 +568,8 @@ class BatchEncoder:
             a["lift_started_ns"] = [
                 -1 if st.lift_started_ns is None else st.lift_started_ns for _, st in sts
             ]
-            a["attempt"] = [getattr(st, "attempt", 1) for _, st in sts]
+            if "attempt" in (a.dtype.names or ()):
+                a["attempt"] = [getattr(st, "attempt", 1) for _, st in sts]
             if not nf:
                 return
             per = [f for _, st in sts for f in st.fingers.values()]
@@ -583,11 +584,20 @@ class BatchEncoder:
                     [-1 if x is None else x for x in map(attrgetter(name), per)], np.int64
                 ).reshape(n, nf)
 
-        shape = (
-            0, 0, 0, len(e_phase), len(e_outcome), len(e_reason), 0, 0, 0,
-            tuple(map(len, e_fingers)), tuple(map(len, e_status)),
-            *(nf,) * (len(S.CONTROLLER_FINGER_FIELDS) - 1), 0,
-        )  # fmt: skip
+        # shape by field name (the definition's order is the schema's business): strings by
+        # length, the per-finger sequences by finger count
+        lengths = {
+            "header.frame_id": 0,
+            "phase": len(e_phase),
+            "outcome": len(e_outcome),
+            "reason": len(e_reason),
+            "finger": tuple(map(len, e_fingers)),
+            "status": tuple(map(len, e_status)),
+        }
+        shape = tuple(
+            lengths.get(sl.path, nf if sl.kind == "seq" else 0)
+            for sl in S.slots(S.CONTROLLER_STATE)
+        )
         consts = (
             ("phase", e_phase),
             ("outcome", e_outcome),
