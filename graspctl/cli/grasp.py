@@ -107,7 +107,10 @@ def grasp_cmd(
         if show:
             from graspctl.cli.dashboard import TrialDashboard
 
-            dash = TrialDashboard(trial.rig_profile.hand, trial.title, console=console)
+            dash = TrialDashboard(
+                trial.rig_profile.hand, trial.title, console=console,
+                control=trial.rig_profile.control,  # hold countdown, slip unit and threshold
+            )  # fmt: skip
         with dash if dash is not None else nullcontext():
             result = trial.run(stop=stop, display=dash)
             if dash is not None:
