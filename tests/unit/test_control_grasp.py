@@ -224,7 +224,9 @@ def test_slip_replay_from_log_matches_controller() -> None:
     frames = [f for f in log if f.finger == "ff" and f.stamp_ns >= st_.lift_started_ns]
     t, x = channel_value(frames, st_.baseline["ff"], c.slip.channel, c.tare)
     w = window_slopes(t, x, c.slip.window_s, c.slip.min_samples, st_.lift_started_ns)
-    replay = slip_events(w, c.slip.threshold, "ff", c.slip.channel, c.slip.window_s)
+    replay = slip_events(
+        w, c.slip.threshold, "ff", c.slip.channel, c.slip.window_s, c.slip.direction
+    )
     online = [e for e in events(outs, "slip") if e.finger == "ff"]
     assert online
     replay = [e for e in replay if e.stamp_ns <= outs[-1].state.stamp_ns]
@@ -252,11 +254,16 @@ def test_force_ceiling_blocks_tighten() -> None:
 def test_too_few_contacts_failed_to_close() -> None:
     scripts = {f: FingerScript() for f in HAND.fingers}
     scripts["ff"] = FingerScript(fsr_block_deg=30, tip_block_deg=60)
-    outs = run(GraspController(fast_control(), HAND), FakePlant(HAND, scripts))
+    outs = run(GraspController(with_retries(0), HAND), FakePlant(HAND, scripts))
     final = outs[-1].state
     assert final.outcome is Outcome.FAILED_TO_CLOSE
     assert not [o for o in outs if o.arm is not None and o.arm.mode is ArmMode.MOVE]
     assert len(events(outs, "wrap_limit")) == 4
+    # With re-grasps: every attempt fails the same way, then FAILED_TO_CLOSE as before.
+    outs = run(GraspController(with_retries(2), HAND), FakePlant(HAND, scripts))
+    assert outs[-1].state.outcome is Outcome.FAILED_TO_CLOSE and outs[-1].state.attempt == 3
+    checks = [(e.detail["check"], e.detail["action"]) for e in events(outs, "grasp_failure")]
+    assert checks == [("no_contact", "retry")] * 2 + [("no_contact", "none")]
 
 
 def test_absent_sensor_faults_mid_grasp() -> None:
@@ -415,7 +422,11 @@ def test_commands_always_within_limits(
             meas[j] += lag * (targets[j] - meas[j]) + float(rng.uniform(-kick_rad, kick_rad))
         if out.arm is not None and out.arm.mode is ArmMode.MOVE:
             assert 0 < out.arm.speed_mps <= c.lift.speed_mps
-            assert out.arm.target_height_m == pytest.approx(first_height + c.lift.height_m)
+            # Up to the lift height, or (a re-grasp's release) back down to the start.
+            assert out.arm.target_height_m in (
+                pytest.approx(first_height + c.lift.height_m),
+                pytest.approx(first_height),
+            )
         lead = math.radians(c.safety.max_lead_deg)
         for fs in out.state.fingers.values():
             assert 0.0 <= fs.s <= 1.0
