@@ -9,6 +9,7 @@ in :attr:`ContainerReader.bad_chunks`, never used.
 from __future__ import annotations
 
 import mmap
+import struct
 import zlib
 from collections.abc import Iterable
 from pathlib import Path
@@ -54,6 +55,7 @@ class ContainerReader:
         self.warnings: list[str] = []
         self.truncated = False
         self.bad_chunks = 0
+        self.data_crc_ok = True
         self.scan_end = 0
         self.channels: dict[int, ChannelInfo] = {}
         self.chunks: list[ChunkRef] = []
@@ -126,7 +128,27 @@ class ContainerReader:
         except CorruptRecord as e:
             self.warnings.append(f"{self.path}: summary unreadable ({e}); scanned instead")
             return False
-        return bool(self._chan_recs)
+        if not self._chan_recs:
+            return False
+        self._check_data_crc(start)
+        return True
+
+    def _check_data_crc(self, summary_start: int) -> None:
+        """Data End's CRC covers every byte before it (0: not computed, as the spec allows):
+        damage outside the chunks (metadata, schemas, indexes) is then a warning, not silent."""
+        end = summary_start - PREFIX.size - 4
+        if end < 8:
+            return
+        op, ln = PREFIX.unpack_from(self._mm, end)
+        if op != Op.DATA_END or ln != 4:
+            return
+        (crc,) = struct.unpack_from("<I", self._mm, end + PREFIX.size)
+        if crc and _crc32_prefix(self._mm, end) != crc:
+            self.data_crc_ok = False
+            self.warnings.append(
+                f"{self.path}: data section fails its CRC (damage outside the checked chunks: "
+                "metadata, schemas or indexes may be wrong)"
+            )
 
     def _parse_summary(self, data: bytes, base: int) -> None:
         meta_idx: list[tuple[int, int]] = []
@@ -438,3 +460,9 @@ class ContainerReader:
                     raise CorruptRecord("an entry disagrees with the record it points at")
             out[ch] = (times, offs)
         return out
+
+
+def _crc32_prefix(buf: mmap.mmap | bytes, n: int) -> int:
+    """CRC-32 of ``buf[:n]`` without copying it (the views are released before any close)."""
+    with memoryview(buf) as whole, whole[:n] as head:
+        return zlib.crc32(head)

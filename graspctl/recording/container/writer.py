@@ -40,6 +40,7 @@ class ContainerWriter:
         self._level = compression_level
         self._zstd: Any = None
         self._pos = 0
+        self._crc = 0  # of the data section so far (written into Data End)
         self.schemas: list[bytes] = []
         self.channels: list[bytes] = []
         self.chunk_indexes: list[ChunkIndex] = []
@@ -54,6 +55,7 @@ class ContainerWriter:
     def _write(self, b: bytes) -> None:
         self._f.write(b)
         self._pos += len(b)
+        self._crc = zlib.crc32(b, self._crc)
 
     def tell(self) -> int:
         return self._pos
@@ -174,7 +176,9 @@ class ContainerWriter:
     def finish(self) -> None:
         """Data End, the summary (schemas, channels, statistics, chunk / attachment / metadata
         indexes), summary offsets, the footer with the summary's CRC, the closing magic."""
-        self._write(record(Op.DATA_END, struct.pack("<I", 0)))
+        # Data End carries the CRC of every byte before it: what no chunk CRC covers (metadata,
+        # schemas, channels, message indexes) is checked too
+        self._write(record(Op.DATA_END, struct.pack("<I", self._crc)))
         summary_start = self._pos
         counts = b"".join(struct.pack("<HQ", c, n) for c, n in self.channel_counts.items())
         stats = struct.pack(
