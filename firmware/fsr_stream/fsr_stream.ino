@@ -19,11 +19,12 @@
 //   D3      HX711 PD_SCK      HX711 RATE pin high (80 samples/s).
 //
 // Timing per 1 ms slot (Timer1 compare, crystal-exact): 5 conversions at ADC prescaler 128
-// (125 kHz, 13 ADC clocks = 104 us each, ~530 us in all) with the CPU asleep (idle) while each
-// converts; an HX711 read (only when DOUT is low, 80 times/s; ~20 us, interrupts off); the
-// frame goes into a 64-byte ring that the UART's data-register-empty interrupt sends (24 bytes
-// = 240 us at 1 Mbaud) while the next slot samples. Measured on the simulated chip
-// (firmware/README.md): ~6 % of the slot's cycles busy on average, ~12 % on an HX711 frame.
+// (125 kHz, 13 ADC clocks = 104 us each; pad i is sampled ~107 us after pad i-1) with the CPU
+// asleep (idle) while each converts; an HX711 read (only when DOUT is low, 80 times/s; ~37 us,
+// interrupts off); the frame is COBS-encoded into a buffer that the UART's data-register-empty
+// interrupt sends (24 bytes = 240 us at 1 Mbaud) while the next slot samples. Measured on the
+// simulated chip (benchmarks/bench_firmware.py): ~3,100 of the slot's 16,000 cycles busy on
+// average, ~3,700 on a frame with an HX711 read: ~77 % headroom.
 //
 // Baud 1,000,000: exact on a 16 MHz AVR (U2X, UBRR = 1: 0 % error; 115200 is +2.1 % off and
 // carries only 480 such frames/s), and within what the Nano's USB bridge does (FT232RL: 3 MBd;
@@ -47,7 +48,6 @@
 #define FLAG_HX_FRESH 0x01
 #define FLAG_HX_ABSENT 0x02
 #define FLAG_OVERRUN 0x04
-#define TX_RING 64u          // power of two
 
 #define HX_DOUT_BIT PD2  // D2
 #define HX_SCK_BIT PD3   // D3
@@ -105,30 +105,24 @@ static uint16_t adc_read(uint8_t channel) {
 }
 
 // ------------------------------------------------------------------------- UART ---
+// The frame is COBS-encoded straight into wire[] and sent from there by the UART's
+// data-register-empty interrupt, one byte per interrupt, while the next slot samples. The UART
+// has no flow control (the Nano's USB bridge drops what its host does not read), so a frame
+// always leaves in 24 x 10 us; the next one is built ~530 us into the next slot.
 
-static volatile uint8_t tx_buf[TX_RING];
-static volatile uint8_t tx_head, tx_tail;
+static uint8_t wire[24];
+static volatile uint8_t tx_pos, tx_len;
 
 ISR(USART_UDRE_vect) {
-  uint8_t t = tx_tail;
-  if (t == tx_head) {
-    UCSR0B &= ~_BV(UDRIE0);  // ring empty: stop until the next frame
-    return;
-  }
-  UDR0 = tx_buf[t];
-  tx_tail = (t + 1) & (TX_RING - 1);
+  uint8_t p = tx_pos;
+  UDR0 = wire[p++];
+  tx_pos = p;
+  if (p == tx_len) UCSR0B &= ~_BV(UDRIE0);  // frame sent: quiet until the next one
 }
 
-static void uart_send(const uint8_t *p, uint8_t n) {
-  for (uint8_t i = 0; i < n; i++) {
-    uint8_t next = (tx_head + 1) & (TX_RING - 1);
-    while (next == tx_tail) {
-      // Ring full: wait for the interrupt to send a byte. At 24 bytes per 1 ms on a line that
-      // carries 100, this never happens; the UART has no flow control, so it cannot stall.
-    }
-    tx_buf[tx_head] = p[i];
-    tx_head = next;
-  }
+static void uart_start(uint8_t n) {
+  tx_len = n;
+  tx_pos = 0;
   UCSR0B |= _BV(UDRIE0);
 }
 
@@ -158,6 +152,15 @@ static int32_t hx711_read(void) {
 }
 
 // ------------------------------------------------------------------------ frame ---
+
+// CRC-8 (poly 0x07) a byte at a time from a table made at boot with avr-libc's bitwise
+// _crc8_ccitt_update: one lookup instead of eight shift-and-xor steps per byte (~850 of the
+// frame's ~1900 instructions before; 256 B of the 2 KB RAM).
+static uint8_t crc8_table[256];
+
+static void crc8_init(void) {
+  for (uint16_t i = 0; i < 256; i++) crc8_table[i] = _crc8_ccitt_update(0, (uint8_t)i);
+}
 
 // COBS-encode n (< 254) bytes from in[] into out[] (n + 1 bytes); the caller adds the 0x00.
 static uint8_t cobs_encode(const uint8_t *in, uint8_t n, uint8_t *out) {
@@ -215,12 +218,13 @@ void setup(void) {
   OCR1A = SLOT_TICKS - 1;
   TIMSK1 = _BV(OCIE1A);
   set_sleep_mode(SLEEP_MODE_IDLE);
+  crc8_init();
   sei();
 
   // A delimiter first: after a reset mid-frame the host holds a cut frame; without this 0x00
   // the first frame after the reset would be glued to it and lost as well.
-  const uint8_t delimiter = 0x00;
-  uart_send(&delimiter, 1);
+  wire[0] = 0x00;
+  uart_start(1);
 }
 
 void loop(void) {
@@ -254,13 +258,13 @@ void loop(void) {
   put32(&frame[16], t_us);
   frame[20] = flags;
   uint8_t crc = 0;
-  for (uint8_t i = 0; i < 21; i++) crc = _crc8_ccitt_update(crc, frame[i]);
+  for (uint8_t i = 0; i < 21; i++) crc = crc8_table[crc ^ frame[i]];
   frame[21] = crc;
 
-  uint8_t wire[24];
+  SLEEP_UNTIL(tx_pos == tx_len);  // the previous frame left ~0.7 ms ago: never waits
   uint8_t n = cobs_encode(frame, 22, wire);
   wire[n++] = 0x00;
-  uart_send(wire, n);
+  uart_start(n);
 }
 
 int main(void) {

@@ -41,6 +41,7 @@
 #include <poll.h>
 #include <pty.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,6 +51,7 @@
 #include <unistd.h>
 
 #include "avr_adc.h"
+#include "avr_extint.h"
 #include "avr_ioport.h"
 #include "avr_uart.h"
 #include "sim_avr.h"
@@ -153,7 +155,6 @@ static double sched_at(double t, int col) {
 }
 
 static void event(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-#include <stdarg.h>
 static void event(const char *fmt, ...) {
   if (!events) return;
   va_list ap;
@@ -349,6 +350,11 @@ static void no_sleep(avr_t *a, avr_cycle_count_t how_long) {
 }
 
 static void arm_timers(int first) {
+  // D2/D3 are also INT0/INT1. simavr emulates their low-level trigger by polling the pin every
+  // cycle while it is low, enabled or not (SCK is low nearly always): 5x slower for nothing,
+  // as the firmware never enables them. avr_reset turns the polling back on, so this is here.
+  avr_extint_set_strict_lvl_trig(avr, EXTINT_IRQ_OUT_INT0, 0);
+  avr_extint_set_strict_lvl_trig(avr, EXTINT_IRQ_OUT_INT1, 0);
   avr_cycle_timer_register(avr, TICK_CYCLES, tick, NULL);
   if (!hx_absent) {
     // The HX711 is its own chip: an AVR reset does not restart its conversions. Re-arm the
@@ -458,8 +464,10 @@ int main(int argc, char **argv) {
     avr_cycle_count_t c0 = avr->cycle;
     int state = avr_run(avr);
     if (was_running) {
-      busy_cycles += avr->cycle - c0;
-      busy_since_frame += avr->cycle - c0;
+      // A SLEEP instruction takes 1 cycle; simavr then skips to the next timer in the same call.
+      avr_cycle_count_t used = state == cpu_Sleeping ? 1 : avr->cycle - c0;
+      busy_cycles += used;
+      busy_since_frame += used;
     }
     if (state == cpu_Done || state == cpu_Crashed) {
       fprintf(stderr, "fsr_harness: the firmware stopped (state %d) at %.6f s\n", state,
