@@ -140,7 +140,9 @@ def serve_cmd(
     ] = "",
     stop_tactile_after: Annotated[
         float | None,
-        typer.Option(help="Fault injection: /rh/tactile stops after this many seconds."),
+        typer.Option(
+            help="Fault injection: /rh/tactile stops this many seconds after the first hand command."
+        ),
     ] = None,
     protective_stop_at: Annotated[
         float | None,

@@ -12,7 +12,8 @@ What it serves (the real rig's wires; graspctl's ``shadow`` backend connects unc
   URL the backend reads with the same parser as a USB port.
 - UR: RTDE on 30004, the script port 30002, the dashboard 29999 (graspctl.standin.ur_server).
 
-Fault injection for tests: ``stop_tactile_after_s`` (the stream stops), ``protective_stop_at_m``
+Fault injection for tests: ``stop_tactile_after_s`` (the stream stops that long after the
+first hand command, i.e. inside a trial), ``protective_stop_at_m``
 (the arm protective-stops at that lift height), ``absent`` fingers (PDC -9784).
 
 One thread runs the physics and publishes; rospy callbacks and the socket servers only buffer.
@@ -151,6 +152,7 @@ class Standin:
         arm_target: Program | None = None
         watchdog: tuple[str, float] | None = None
         pstop = False
+        first_cmd_s: float | None = None
         t0_wall = time.time_ns()
         t0 = time.monotonic()
         tick = 0
@@ -224,7 +226,13 @@ class Standin:
                 self._state["timestamp"] = t_s
                 # Tactile: one BiotacAll per BioTac frame instant, stamped with its own time.
                 frames = rig.tactile.read_biotac()
-                tactile_on = opt.stop_tactile_after_s is None or t_s < opt.stop_tactile_after_s
+                if first_cmd_s is None and self.counts["commands"]:
+                    first_cmd_s = t_s
+                tactile_on = (
+                    opt.stop_tactile_after_s is None
+                    or first_cmd_s is None
+                    or t_s - first_cmd_s < opt.stop_tactile_after_s
+                )
                 if tactile_on:
                     for group in _by_instant(frames):
                         msg = biotac_all_cls()

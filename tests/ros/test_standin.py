@@ -1,0 +1,90 @@
+"""The real-rig command line against the stand-in, over a real master, TCPROS and RTDE sockets.
+
+Each test runs ``graspctl sim serve --ros`` and ``graspctl grasp --rig shadow`` as
+subprocesses (tests/ros/conftest.py) and asserts what crossed the wires and how the trial ended.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+
+import pytest
+
+from tests.ros.conftest import RosEnv, start_grasp, start_standin, stop_pid
+
+pytestmark = pytest.mark.ros
+
+
+def _finish(g: subprocess.Popen[bytes], timeout: float = 120) -> tuple[int, dict[str, object], str]:
+    out, err = g.communicate(timeout=timeout)
+    text = out.decode()
+    summary = json.loads(text[text.index("{") :]) if "{" in text else {}
+    return g.returncode, summary, err.decode()
+
+
+def _standin_counts(p: subprocess.Popen[bytes], e: RosEnv) -> dict[str, object]:
+    stop_pid(p, signal.SIGINT)
+    text = (e.tmp / "standin.out").read_text()
+    return json.loads(text.strip().splitlines()[-1])
+
+
+def _log_readable(e: RosEnv) -> str:
+    from graspctl.recording.reader import open_log
+
+    log = open_log(e.tmp / "trial.mcap")
+    out = log.outcome
+    assert out is not None, "log has no outcome"
+    return str(out["outcome"])
+
+
+def test_grasp_succeeds_on_the_standin(ros_env: RosEnv) -> None:
+    s = start_standin(ros_env)
+    try:
+        rc, summary, err = _finish(start_grasp(ros_env))
+    finally:
+        counts = _standin_counts(s, ros_env)
+    assert rc == 0, err
+    assert summary["outcome"] == "success" and summary["verdict_source"] == "physics"
+    assert counts["object_held"] is True and float(counts["object_height_m"]) > 0.06
+    assert int(counts["tactile"]) > 500  # BiotacAll messages published (100 Hz)
+    assert int(counts["commands"]) > 50  # position targets received on the controllers
+    assert int(counts["programs"]) >= 2  # URScript lift + stop
+    assert int(counts["rtde_clients"]) >= 2  # ur_rtde receive + the watchdog writer
+
+
+def test_protective_stop_faults_the_trial(ros_env: RosEnv) -> None:
+    s = start_standin(ros_env, "--protective-stop-at", "0.02")
+    try:
+        rc, summary, err = _finish(start_grasp(ros_env))
+    finally:
+        counts = _standin_counts(s, ros_env)
+    assert rc == 5, err
+    assert "protective stop" in str(summary["reason"])
+    assert "protective_stop_s" in counts
+    assert _log_readable(ros_env) == "fault"
+
+
+def test_stopped_tactile_stream_faults_the_trial(ros_env: RosEnv) -> None:
+    s = start_standin(ros_env, "--stop-tactile-after", "4")
+    try:
+        rc, summary, err = _finish(start_grasp(ros_env))
+    finally:
+        stop_pid(s)
+    assert rc == 5, err
+    assert "BioTac stream stopped" in str(summary["reason"])
+    assert _log_readable(ros_env) == "fault"
+
+
+def test_killed_standin_and_ctrl_c(ros_env: RosEnv) -> None:
+    s = start_standin(ros_env)
+    g = start_grasp(ros_env)
+    time.sleep(12)  # connected and into the trial (connect takes a few seconds here)
+    s.kill()  # the whole rig vanishes at once
+    s.wait(timeout=10)
+    rc, summary, err = _finish(g)
+    assert rc == 5, err
+    assert summary["outcome"] == "fault"
+    assert _log_readable(ros_env) == "fault"
