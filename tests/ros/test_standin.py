@@ -88,3 +88,29 @@ def test_killed_standin_and_ctrl_c(ros_env: RosEnv) -> None:
     assert rc == 5, err
     assert summary["outcome"] == "fault"
     assert _log_readable(ros_env) == "fault"
+
+
+def test_doctor_on_the_standin_and_without_a_master(ros_env: RosEnv) -> None:
+    from tests.ros.conftest import GRASPCTL
+
+    s = start_standin(ros_env)
+    try:
+        r = subprocess.run(
+            [*GRASPCTL, "doctor", "--rig", str(ros_env.profile), "--arm-host", ros_env.host,
+             "--json"],
+            env=ros_env.env, capture_output=True, timeout=120,
+        )  # fmt: skip
+    finally:
+        stop_pid(s)
+    report = json.loads(r.stdout)
+    by_name = {c["check"]: c for c in report["checks"]}
+    assert r.returncode == 0 and report["ok"], r.stdout
+    assert "0022d8afb0897596a0c41f523836ee37" in by_name["biotac md5"]["detail"]
+    assert by_name["biotac electrodes"]["ok"] and by_name["ur remote control"]["ok"]
+    env = dict(ros_env.env, ROS_MASTER_URI="http://127.0.0.1:1")
+    r = subprocess.run(
+        [*GRASPCTL, "doctor", "--rig", str(ros_env.profile), "--arm-host", ros_env.host],
+        env=env, capture_output=True, timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 5
+    assert b"FAIL ros master" in r.stdout and b"NOT ready" in r.stdout
