@@ -74,8 +74,8 @@ class LogAnalysis:
     threshold_source: str = "profile"
     checks: tuple[SignalCheck, ...] = ()
     start_ns: int = 0
-    bad_chunks: int | None = None
-    """Corrupt chunks the reader skipped (None: this reader does not count them)."""
+    bad_chunks: int = 0
+    """Corrupt chunks the reader skipped (each also a warning)."""
     definitions: dict[str, str] = field(default_factory=dict)
     """Per channel: what its signal axis means (signal_check.definition)."""
     arm: ArmSeries | None = None  # kept with keep_signals, for plots
@@ -374,7 +374,7 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
         checks=tuple(checks),
         definitions={ch: definition(ch, p.tare, p.slip.clip_signal) for ch in channels},
         start_ns=t0,
-        bad_chunks=_bad_chunks(log),
+        bad_chunks=log.bad_chunks,  # read last: counted as the chunks were decoded
         arm=arm if opts.keep_signals else None,
         fsr=fsr if opts.keep_signals else None,
         truth=truth if opts.keep_signals else None,
@@ -390,12 +390,6 @@ def _absent_channel(pdc: np.ndarray, electrodes: np.ndarray, pac: np.ndarray, ch
     if ch == "pac_energy" and pac.size == 0:
         return "the recording has no PAC samples"
     return ""
-
-
-def _bad_chunks(log: GraspctlLog) -> int | None:
-    """Corrupt chunks the reader skipped, where the reader counts them."""
-    n = getattr(log, "bad_chunks", None)
-    return int(n) if isinstance(n, int) else None
 
 
 def analyze_logs(paths: Sequence[Path], opts: AnalyzeOptions | None = None) -> list[LogAnalysis]:

@@ -51,7 +51,9 @@ def test_plot_extension_and_channel_are_checked(slip_log: Path, tmp_path: Path) 
 def test_one_json_shape_for_one_and_many_logs_and_failures_do_not_stop_the_rest(
     slip_log: Path, drop_log: Path, tmp_path: Path
 ) -> None:
-    one = json.loads(runner.invoke(app, ["analyze", str(slip_log), "--json"]).stdout)
+    r1 = runner.invoke(app, ["analyze", str(slip_log), "--json"])
+    assert r1.exit_code == 0, r1.output
+    one = json.loads(r1.stdout)
     bad = tmp_path / "bad.mcap"
     bad.write_text("not a log")
     r = runner.invoke(app, ["analyze", str(slip_log), str(bad), str(drop_log), "--json"])

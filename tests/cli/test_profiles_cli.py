@@ -62,7 +62,7 @@ def test_analyze_negative_threshold_and_unwritable_render_are_one_line(tmp_path:
     log = tmp_path / "x.mcap"
     log.write_bytes(b"not used: the threshold is checked first")
     r = runner.invoke(app, ["analyze", str(log), "--threshold", "-2"])
-    assert r.exit_code == 2 and "--threshold must be >= 0" in r.output
+    assert r.exit_code == 2 and "--threshold must be a finite number in [0, " in r.output
     r = runner.invoke(app, ["render", "--times", "0.05", "--out", "/proc/graspctl/frames"])
     # 2: the frame cannot be written; 5: this machine has no offscreen GL. One line either way.
     assert r.exit_code in (2, 5), r.output
