@@ -1,3 +1,3 @@
-from graspctl.cli import main
+from graspctl.entry import main
 
 main()

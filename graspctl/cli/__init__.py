@@ -7,12 +7,12 @@ Each command module exposes ``register(app)``. User mistakes and rig failures ar
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NoReturn
 
-import click
 import typer
 
 app = typer.Typer(
@@ -34,6 +34,7 @@ _COMMAND_MODULES = (
     "graspctl.cli.calibrate",
     "graspctl.cli.analyze",
     "graspctl.cli.sim",
+    "graspctl.cli.doctor",
     "graspctl.cli.info",
 )
 
@@ -80,16 +81,22 @@ def main() -> None:
     must stop cleanly (a trial) install their own handlers while they run."""
     signal.signal(signal.SIGTERM, _interrupt)
     try:
-        code = app(prog_name="graspctl", standalone_mode=False)
-    except KeyboardInterrupt:
-        typer.echo("interrupted", err=True)
-        sys.exit(130)
-    except click.exceptions.Abort:
-        typer.echo("interrupted", err=True)
-        sys.exit(130)
-    except click.exceptions.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
-    except click.exceptions.Exit as e:
-        sys.exit(e.exit_code)
-    sys.exit(code if isinstance(code, int) else 0)
+        app(prog_name="graspctl")  # standalone: exits with the command's code
+    except KeyboardInterrupt:  # outside a command (inside one, `guarded` says the same)
+        _exit_interrupted()
+    except SystemExit as e:
+        if e.code == 130:
+            _exit_interrupted()
+        raise
+
+
+def _exit_interrupted() -> NoReturn:
+    # CPython exits by re-raising SIGINT (status -2, not 130) when a KeyboardInterrupt went
+    # through certain C frames (an import) even though we handled it; the command has already
+    # cleaned up and said "interrupted", so end here with the documented code.
+    from graspctl.cli.common import report_interrupted
+
+    report_interrupted()  # typer turns a Ctrl-C outside our commands into a silent exit 130
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(130)

@@ -24,6 +24,18 @@ def fail(err: GraspctlError) -> typer.Exit:
     return typer.Exit(code=getattr(err, "exit_code", 2))
 
 
+_interrupt_reported = False
+
+
+def report_interrupted() -> None:
+    """Say "interrupted" on stderr, once per process (a command and the entry point may both
+    see the same Ctrl-C)."""
+    global _interrupt_reported
+    if not _interrupt_reported:
+        typer.echo("interrupted", err=True)
+        _interrupt_reported = True
+
+
 def guarded(fn: F) -> F:
     """Decorator for command functions: GraspctlError -> one line + exit code, no traceback."""
 
@@ -34,7 +46,7 @@ def guarded(fn: F) -> F:
         except GraspctlError as e:
             raise fail(e) from None
         except KeyboardInterrupt:
-            typer.echo("interrupted", err=True)
+            report_interrupted()
             raise typer.Exit(code=130) from None
 
     return wrapper  # type: ignore[return-value]
