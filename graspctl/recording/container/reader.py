@@ -128,8 +128,8 @@ class ContainerReader:
         except CorruptRecord as e:
             self.warnings.append(f"{self.path}: summary unreadable ({e}); scanned instead")
             return False
-        if not self._chan_recs:
-            return False
+        if not self._chan_recs and self.counts is None:
+            return False  # an empty summary: nothing to go by
         self._check_data_crc(start)
         return True
 
