@@ -27,6 +27,7 @@ from graspctl.analysis.replay import ReplayResult, replay_slip
 from graspctl.analysis.scoring import Score, score
 from graspctl.analysis.signal_check import SignalCheck, absent, check_signal, definition, units
 from graspctl.analysis.slopes import FingerSlopes, channel_signal, finger_slopes
+from graspctl.control.slip import SlipDirection
 from graspctl.control.tare import HandBaseline, TareBaseline, compute_baseline
 from graspctl.errors import RecordingError
 from graspctl.frames import SHADOW_ABSENT_PDC
@@ -42,6 +43,7 @@ class AnalyzeOptions:
     window_s: float | None = None  # None: the log's profile
     threshold: float | None = None
     min_samples: int | None = None
+    direction: SlipDirection | None = None  # None: the log's profile's control.slip.direction
     replay: bool = True
     score: bool = True
     slide_m: float = 0.002
@@ -72,6 +74,8 @@ class LogAnalysis:
     channels: tuple[str, ...] = ("pdc",)
     channel_source: str = "profile"  # "profile" | "option" | "default" (log without a profile)
     threshold_source: str = "profile"
+    direction: SlipDirection = "both"
+    """Which slope changes count as slip (control.slip.direction of the profile, or the option)."""
     checks: tuple[SignalCheck, ...] = ()
     start_ns: int = 0
     bad_chunks: int = 0
@@ -151,6 +155,7 @@ class LogAnalysis:
             "window_s": self.window_s,
             "threshold": self.threshold,
             "threshold_source": self.threshold_source,
+            "direction": self.direction,
             "min_samples": self.min_samples,
             "signal_ok": self.signal_ok,
             "signal_problems": [c.to_dict() for c in self.signal_problems()],
@@ -240,14 +245,21 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     channels = opts.channels or (str(sp.channel),)
     channel_source = "option" if opts.channels else from_log
     threshold_source = "option" if opts.threshold is not None else from_log
-    if opts.threshold is None:
-        # The profile's threshold is in its own channel's units; pac_energy's are counts^2/s.
-        for ch in channels:
-            if units(ch) != units(str(sp.channel)):
-                warnings.append(
-                    f"{log.path}: threshold {threshold:g} {units(str(sp.channel))[1]} is the "
-                    f"profile's for {sp.channel}; {ch} is in {units(ch)[1]}: give --threshold"
-                )
+    direction: SlipDirection = opts.direction or sp.direction
+    # The profile's threshold and direction are for its own channel: pac_energy is in
+    # counts^2/s and rises with slip, where the pdc/electrode signals fall.
+    inherited = (
+        [f"--threshold ({threshold:g} {units(str(sp.channel))[1]})"]
+        if opts.threshold is None
+        else []
+    )
+    inherited += [f"--direction ({sp.direction})"] if opts.direction is None else []
+    for ch in channels:
+        if inherited and units(ch) != units(str(sp.channel)):
+            warnings.append(
+                f"{log.path}: {ch} is in {units(ch)[1]}, but the profile's settings are for "
+                f"{sp.channel}: give {' and '.join(inherited)}"
+            )
     fingers = log.biotac_fingers()
     log.preload(
         [S.biotac_topic(f) for f in fingers]
@@ -298,7 +310,7 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
                 continue
             fs = finger_slopes(
                 t, x, finger=f, channel=ch, window_s=window_s, threshold=threshold,
-                min_samples=min_samples, origin_ns=origin,
+                min_samples=min_samples, origin_ns=origin, direction=direction,
             )  # fmt: skip
             slopes[(f, ch)] = fs
             checks.append(check_signal(t, x, fs, span, t0))
@@ -371,6 +383,7 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
         channels=channels,
         channel_source=channel_source,
         threshold_source=threshold_source,
+        direction=direction,
         checks=tuple(checks),
         definitions={ch: definition(ch, p.tare, p.slip.clip_signal) for ch in channels},
         start_ns=t0,

@@ -124,9 +124,12 @@ def figure(a: LogAnalysis) -> Any:
                 label=f"slope change, not watched ({slope_unit})")  # fmt: skip
         ax.plot(ts[watched] + tw, fs.delta[watched], ".", ms=2.5, color=colours.get(f),
                 label=f"slope change ({slope_unit})")  # fmt: skip
-        ax.axhline(a.threshold, color="red", lw=0.8, ls="--",
-                   label=f"+/- threshold {a.threshold:g} {slope_unit}")  # fmt: skip
-        ax.axhline(-a.threshold, color="red", lw=0.8, ls="--")
+        # The threshold on the side(s) the detector watches (control.slip.direction).
+        sides = {"both": (1, -1), "falling": (-1,), "rising": (1,)}.get(a.direction, (1, -1))
+        sign = {"both": "+/-", "falling": "-", "rising": "+"}.get(a.direction, "+/-")
+        for k, side in enumerate(sides):
+            ax.axhline(side * a.threshold, color="red", lw=0.8, ls="--",
+                       label=f"{sign}threshold {a.threshold:g} {slope_unit}" if k == 0 else None)  # fmt: skip
         evs = [e for e in fs.events if a.span_ns[0] <= e.window_start_ns < a.span_ns[1]]
         for k, e in enumerate(evs):
             ax.axvspan((e.window_start_ns - t0) / NS, (e.stamp_ns - t0) / NS, color="red",

@@ -34,7 +34,8 @@ def single(a: LogAnalysis) -> Group:
     slope_unit = units(a.channels[0])[1]
     head.add_row("slip channel", f"{', '.join(a.channels)} ({_source(a.channel_source)})")
     head.add_row("slip window", f"{a.window_s * 1e3:g} ms, threshold {a.threshold:g} "
-                 f"{slope_unit} ({_source(a.threshold_source)}), min {a.min_samples} samples")  # fmt: skip
+                 f"{slope_unit} ({_source(a.threshold_source)}), direction {a.direction}, "
+                 f"min {a.min_samples} samples")  # fmt: skip
     if a.bad_chunks:
         head.add_row("bad chunks", f"{a.bad_chunks} skipped")
     ph = Table(title="phases (s from log start)")

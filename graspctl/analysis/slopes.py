@@ -15,7 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from graspctl.control.params import TareParams
-from graspctl.control.slip import SlipEvent, SlopeWindows, slip_events, window_slopes
+from graspctl.control.slip import (
+    SlipDirection,
+    SlipEvent,
+    SlopeWindows,
+    slip_events,
+    window_slopes,
+)
 from graspctl.control.tare import ELECTRODE_SIGN, PDC_SIGN, TareBaseline, normalise
 from graspctl.frames import SHADOW_ABSENT_PDC
 from graspctl.recording.reader import BioTacSeries
@@ -101,12 +107,15 @@ def finger_slopes(
     threshold: float,
     min_samples: int,
     origin_ns: int = 0,
+    direction: SlipDirection = "both",
 ) -> FingerSlopes:
+    """Windows, slope changes and slip events of one finger's signal, with the core's maths and
+    event rule (``direction``: which changes count, control.slip.direction)."""
     w = window_slopes(t_ns, x, window_s, min_samples, origin_ns)
     delta = np.full(len(w), np.nan)
     if len(w) > 1:
         consecutive = np.diff(w.start_ns) == w.window_ns
         d = np.diff(w.slope)
         delta[1:] = np.where(consecutive, d, np.nan)
-    ev = slip_events(w, threshold, finger, channel, window_s)
+    ev = slip_events(w, threshold, finger, channel, window_s, direction)
     return FingerSlopes(finger, channel, window_s, threshold, min_samples, origin_ns, w, delta, ev)

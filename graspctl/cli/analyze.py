@@ -77,6 +77,12 @@ def analyze(
         help="Slip channel(s): pdc, electrodes, pac_energy (default: the log's profile's "
         "control.slip.channel). Repeat for several.",
     ),
+    direction: str | None = typer.Option(
+        None,
+        "--direction",
+        help="Which slope changes are slip: both (the paper's), falling (a signal being "
+        "released), rising (PAC energy); default: the log's profile, control.slip.direction.",
+    ),
     min_samples: str | None = typer.Option(
         None,
         "--min-samples",
@@ -112,6 +118,9 @@ def analyze(
     ms = _number("--min-samples", min_samples, m_lo, m_hi, integer=True)
     slide = _number("--slide-mm", slide_mm, 0.0, 1000.0, "mm", lo_open=True)
     assert slide is not None
+    directions = ("both", "falling", "rising")
+    if direction is not None and direction not in directions:
+        raise GraspctlError(f"--direction {direction!r}: use one of {', '.join(directions)}")
     for ch in channel or ():
         if ch not in SLIP_CHANNELS:
             raise GraspctlError(f"--channel {ch!r}: use one of {', '.join(SLIP_CHANNELS)}")
@@ -134,6 +143,7 @@ def analyze(
         window_s=window_s,
         threshold=thr,
         min_samples=None if ms is None else int(ms),
+        direction=direction,  # type: ignore[arg-type]  # checked against the choices above
         replay=not no_replay,
         slide_m=slide / 1e3,
         keep_signals=plot is not None,

@@ -46,6 +46,8 @@ def test_plot_extension_and_channel_are_checked(slip_log: Path, tmp_path: Path) 
     assert r.exit_code == 2 and ".png, .svg" in r.output and r.output.count("\n") == 1
     r = runner.invoke(app, ["analyze", str(slip_log), "-c", "bogus"])
     assert r.exit_code == 2 and "pdc, electrodes, pac_energy" in r.output
+    r = runner.invoke(app, ["analyze", str(slip_log), "--direction", "sideways"])
+    assert r.exit_code == 2 and "both, falling, rising" in r.output and r.output.count("\n") == 1
 
 
 def test_one_json_shape_for_one_and_many_logs_and_failures_do_not_stop_the_rest(

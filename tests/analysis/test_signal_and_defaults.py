@@ -55,6 +55,21 @@ def test_the_logs_profile_channel_and_threshold_are_in_force(
     assert o.threshold == 2.0 and o.threshold_source == "option"
 
 
+def test_the_profiles_slip_direction_is_in_force(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The synthetic slip: PDC falls for 0.3 s, then holds. 'both' sees the fall start and its
+    # end (two events per finger); 'falling' only the start (the signal being released).
+    p = _write(tmp_path / "fall.mcap", SC, monkeypatch, direction="falling")
+    a = analyze_log(p, FAST)
+    assert a.direction == "falling" and a.to_dict()["direction"] == "falling"
+    ff = [e for e in a.slip_events() if e.finger == "ff"]
+    assert [e.window_start_ns for e in ff] == [int(3.5 * NS)] and ff[0].delta < 0
+    both = analyze_log(p, replace(FAST, direction="both"))
+    assert [e.window_start_ns for e in both.slip_events() if e.finger == "ff"] == [
+        int(3.5 * NS), int(3.8 * NS)]  # fmt: skip
+
+
 def test_a_log_without_a_profile_uses_the_one_default(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -62,6 +77,7 @@ def test_a_log_without_a_profile_uses_the_one_default(
     a = analyze_log(p, FAST)
     d = SlipParams()
     assert (a.channels, a.threshold, a.window_s) == ((d.channel,), d.threshold, d.window_s)
+    assert a.direction == d.direction
     assert a.channel_source == "default" and a.threshold_source == "default"
     assert any("no rig profile" in w for w in a.warnings)
 
