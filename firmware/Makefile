@@ -61,7 +61,8 @@ flash: $(BUILD)/fsr_stream.hex
 sim: $(BUILD)/fsr_stream.elf $(BUILD)/fsr_harness
 	printf '0 2.5 2.5 2.5 2.5 2.5 100000\n' > $(BUILD)/flat.sched
 	$(BUILD)/fsr_harness --firmware $(BUILD)/fsr_stream.elf --schedule $(BUILD)/flat.sched \
-	  --seconds 3 --link $(BUILD)/nano.pty --stats /dev/stdout
+	  --seconds 3 --link $(BUILD)/nano.pty --stats $(BUILD)/sim.stats
+	cat $(BUILD)/sim.stats
 
 clean:
 	rm -rf $(BUILD)

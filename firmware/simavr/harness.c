@@ -21,7 +21,8 @@
 //   read fills the pty: the bytes are dropped and counted, as the Nano's USB bridge drops them;
 //   the AVR's UART has no flow control) and, with --log-dir, to tx.bin.
 // - Reset: opening the pty is the Nano's DTR auto-reset (--wait-open holds the chip until the
-//   first open, and every open resets it); --reset-at resets it once mid-stream (a brown-out).
+//   first open, and every open resets it); --reset-at S resets it once, in the middle of the
+//   first frame sent after S (a brown-out while the UART is busy).
 // - CPU load: cycles the core runs (not asleep), per frame (between 0x00 delimiters) and in all.
 // - Real time: paced to the wall clock unless --fast; simavr's own sleep (usleep) is replaced.
 //
@@ -258,6 +259,13 @@ static void uart_byte(avr_irq_t *irq, uint32_t value, void *param) {
   uint8_t b = (uint8_t)value;
   bytes_out++;
   if (tx_log) fputc(b, tx_log);
+  // --reset-at: the first frame after that time is cut in its middle (12 bytes sent).
+  static unsigned in_frame;
+  in_frame = b == 0 ? 0 : in_frame + 1;
+  if (reset_at_s >= 0 && in_frame == 12 && now_s() >= reset_at_s) {
+    reset_at_s = -1;
+    pending_reset = 2;
+  }
   if (slave_open) {
     ssize_t w = write(pty_master, &b, 1);
     if (w != 1) bytes_dropped++;
@@ -329,10 +337,6 @@ static avr_cycle_count_t tick(avr_t *a, avr_cycle_count_t when, void *param) {
   slave_open = open_now;
   if (!open_now && ever_opened && exit_on_close) stop_requested = 1;
   double t = now_s();
-  if (reset_at_s >= 0 && t >= reset_at_s) {
-    reset_at_s = -1;
-    pending_reset = 2;
-  }
   if (run_seconds > 0 && t >= run_seconds) stop_requested = 1;
   if (realtime) {
     double ahead = t - (wall_s() - wall_origin - wall_held);

@@ -165,8 +165,8 @@ def test_channels_and_values_match_what_the_pins_were_given(clean_run: Run) -> N
     t_us = np.array([s.t_us for s in clean_run.samples], dtype=np.float64)
     offset = cyc[idx, 0] / 16.0 - t_us
     assert np.ptp(offset[idx >= 3]) <= 2.0  # (the first frames: see the delimiter check)
-    spacing_us = np.diff(cyc[idx], axis=1) / 16.0
-    assert np.all((spacing_us > 104) & (spacing_us < 115))
+    spacing_us = np.diff(cyc[idx[idx >= 3]], axis=1) / 16.0  # (frame 0: the first conversion
+    assert np.all((spacing_us > 104) & (spacing_us < 115))  # after ADEN takes 25 ADC clocks)
 
 
 def test_hx711_readings_are_the_harness_conversions(clean_run: Run) -> None:
@@ -199,8 +199,8 @@ def test_sequence_wraps_without_a_gap(firmware_size_line: str, tmp_path: Path) -
 
 
 def test_chip_reset_mid_stream(firmware_size_line: str, tmp_path: Path) -> None:
-    # 0.7 ms into the slot: the UART is in the middle of sending a frame.
-    run = read_chip(tmp_path, seconds=2.0, reset_at_s=1.0007)
+    # The harness resets the chip halfway through the first frame it sends after 1 s.
+    run = read_chip(tmp_path, seconds=2.0, reset_at_s=1.0)
     ev = run.events
     assert ev is not None and [why for _, why in ev.resets] == ["scheduled"]
     st = run.stats

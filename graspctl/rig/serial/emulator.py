@@ -4,8 +4,15 @@
 in a thread and writes into the *master* end of ``os.openpty()``; the code under test opens the
 slave's path (``os.ttyname(slave)``) through pyserial like a real port. Writes are non-blocking
 and frames that do not fit are lost, as on a real UART whose host stopped reading, so a slow
-reader sees sequence gaps, not a stalled device. Faults are injected on purpose: corrupt CRCs,
-skipped sequence numbers, garbage bytes, silence, and closing the master (the port vanishes).
+reader sees sequence gaps, not a stalled device.
+
+The sketch itself runs, cycle-accurate, on a simulated ATmega328P (firmware/simavr, tests in
+tests/firmware): that is where its timing, channel order, HX711 protocol and reset behaviour
+are tested. ``FirmwareEmulator`` stays for what the simulated chip does not do: a *faulty
+line* between a good chip and the host (bit flips that fail the CRC, frames lost in the USB
+bridge, garbage bytes), which the simulated chip's pty never has, plus a silent device and a
+port that vanishes mid-run, all injected on purpose, counted, and testable without an AVR
+toolchain.
 """
 
 from __future__ import annotations
