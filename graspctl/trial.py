@@ -71,6 +71,7 @@ class TrialResult:
     phases: list[tuple[str, float]] = field(default_factory=list)  # (phase, start s)
     final_object_height_m: float | None = None
     tick_lateness_ms: np.ndarray | None = None  # realtime pacing: wall lateness per tick
+    attempts: int = 1  # grasp attempts (re-grasps after failures recognised from touch)
 
     @property
     def exit_code(self) -> int:
@@ -89,6 +90,8 @@ class TrialResult:
             "ticks": self.ticks,
             "phases": [{"phase": p, "start_s": round(t, 4)} for p, t in self.phases],
             "final_object_height_m": self.final_object_height_m,
+            "attempts": self.attempts,
+            "first_try_success": self.outcome is Outcome.SUCCESS and self.attempts == 1,
         }
         if self.tick_lateness_ms is not None and self.tick_lateness_ms.size:
             lat = self.tick_lateness_ms
@@ -239,6 +242,7 @@ def run_trial(
         phases=phases,
         final_object_height_m=last_truth.object_height_m if last_truth else None,
         tick_lateness_ms=np.asarray(lateness) if realtime else None,
+        attempts=out.state.attempt,
     )
 
 
