@@ -267,7 +267,7 @@ class _Builder:
         if not isinstance(data, dict):
             what = "nothing" if data is None else type(data).__name__
             return self.fail(path, f"expected a mapping, got {what}")
-        hints = _hints(cls)
+        hints = _hints(cls)  # type: ignore[arg-type]  # classes are hashable
         fields = {f.name: f for f in dataclasses.fields(cls)}
         before = len(self.errors)
         for key in data:

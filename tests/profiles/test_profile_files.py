@@ -139,7 +139,7 @@ def test_a_file_growing_past_the_cap_after_the_size_check_is_refused(
         st = real_stat(path)  # type: ignore[arg-type]
         return os.stat_result((st.st_mode, *st[1:6], 10, *st[7:]))
 
-    monkeypatch.setattr(yf.os, "stat", small_stat)
+    monkeypatch.setattr(os, "stat", small_stat)
     with pytest.raises(ProfileError, match="more than 100 bytes"):
         yf.read_text(p, max_bytes=100)
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import typing
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +35,6 @@ FUZZ = settings(
 
 def _check_in_range(obj: Any, path: str = "") -> None:
     """Every number of a loaded profile is finite and inside its field's declared range."""
-    hints = typing.get_type_hints(type(obj))
     for f in dataclasses.fields(obj):
         value, fpath = getattr(obj, f.name), f"{path}{f.name}"
         if dataclasses.is_dataclass(value):
@@ -54,7 +52,6 @@ def _check_in_range(obj: Any, path: str = "") -> None:
                 assert hi is None or v <= hi, fpath
         if f.metadata.get("name"):
             assert NAME_PATTERN.fullmatch(value) and ".." not in value, fpath
-    del hints
 
 
 def _load(tmp: Path, content: bytes) -> None:
@@ -97,7 +94,7 @@ def test_damaged_real_profiles(
     _load(tmp_path, text)
 
 
-NASTY = st.one_of(
+NASTY: st.SearchStrategy[Any] = st.one_of(
     st.sampled_from(
         [
             math.nan,

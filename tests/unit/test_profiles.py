@@ -237,7 +237,7 @@ def test_every_number_in_a_profile_schema_has_a_finite_range() -> None:
             if dataclasses.is_dataclass(tp):
                 yield from walk(tp, path + ".")  # type: ignore[arg-type]
             elif typing.get_origin(tp) is dict and dataclasses.is_dataclass(args[1]):
-                yield from walk(args[1], path + ".*.")
+                yield from walk(args[1], path + ".*.")  # type: ignore[arg-type]
             elif {int, float} & set(_leaf_types(tp)) and f.name != "schema_version":
                 yield path, f.metadata.get("range")
 
