@@ -7,7 +7,14 @@ then the same tick list is fed to the NullRecorder and to the TrialRecorder, so 
 is the recorder's own cost. Reports messages/s, microseconds of main-thread time per simulated
 second (what the control loop pays), wall time including the final close, and bytes/message.
 
-    .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3]
+Then the container writers (issue 9): the same chunks, encoded once by the recorder's fast
+batch CDR encoders, written (a) by graspctl's hand-written
+:class:`~graspctl.recording.container.ContainerWriter` and (b) through the ``mcap`` library's
+own ``mcap.writer.Writer`` (one ``add_message`` per record, ``flush()`` per chunk so the files
+have the same chunks); also the whole recorder, inline, with each. Ratios are against the
+hand-written writer measured in the same run; docs/log-format.md keeps the figures.
+
+    .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
 """
 
 from __future__ import annotations
@@ -16,10 +23,148 @@ import argparse
 import gc
 import tempfile
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
 
 from graspctl.recording import synth
+from graspctl.recording.container import ChannelRecords, ContainerWriter
+from graspctl.recording.encoders import BatchEncoder, NewSchema, Pending
 from graspctl.recording.writer import NullRecorder, TrialRecorder
+
+
+class LibraryContainer:
+    """The recorder's container interface over ``mcap.writer.Writer`` (the baseline)."""
+
+    def __init__(self, f: IO[bytes], profile: str, library: str, level: int = 1) -> None:
+        from mcap.writer import CompressionType, Writer
+
+        # chunks are cut by flush() at the recorder's boundaries, never by size
+        self._w = Writer(f, chunk_size=1 << 40, compression=CompressionType.ZSTD)
+        self._w.start(profile, library)
+        self._sid: dict[int, int] = {}
+        self._cid: dict[int, int] = {}
+
+    def add_schema(self, sid: int, name: str, encoding: str, data: bytes) -> None:
+        self._sid[sid] = self._w.register_schema(name, encoding, data)
+
+    def add_channel(self, cid: int, schema_id: int, topic: str, message_encoding: str) -> None:
+        self._cid[cid] = self._w.register_channel(topic, message_encoding, self._sid[schema_id])
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        self._w.add_metadata(name, dict(data))
+
+    def add_attachment(self, name: str, media: str, data: bytes, create_time: int) -> None:
+        self._w.add_attachment(create_time, 0, name, media, data)
+
+    def add_chunk(self, channels: Mapping[int, ChannelRecords]) -> None:
+        add = self._w.add_message
+        for ch, enc in channels.items():
+            cid = self._cid[ch]
+            blob = b"".join(enc.parts)
+            o = 0
+            for t, n in zip(
+                np.concatenate(enc.times).tolist(), np.concatenate(enc.sizes).tolist(), strict=True
+            ):
+                seq = int.from_bytes(blob[o + 11 : o + 15], "little")
+                add(cid, t, blob[o + 31 : o + n], t, seq)  # the CDR payload our encoder made
+                o += n
+        self._w.flush()
+
+    def finish(self) -> None:
+        self._w.finish()
+
+
+def encoded_chunks(ticks: list[synth.Tick], flush_s: float = 1.0) -> list[Any]:
+    """The trial's chunks as the recorder's encoder makes them (not timed)."""
+    enc = BatchEncoder(Path("bench.mcap"))
+    jobs, p, t_next = [], Pending(), flush_s * 1e9
+    for tk in ticks:
+        p.biotac.extend(tk.biotac)
+        p.fsr.extend(tk.fsr)
+        p.joints.append(tk.joints)
+        p.hand_cmd.append(tk.hand)
+        p.arm_cmd.append(tk.arm_cmd)
+        p.arm.append(tk.arm)
+        p.json.append(("/controller/state", tk.stamp_ns, tk.state))
+        for ev in tk.events:
+            p.json.append(
+                ("/controller/events", ev[0], {"stamp_ns": ev[0], "kind": ev[1], "detail": ev[3]})
+            )
+        if tk.truth is not None:
+            p.truth.append(tk.truth)
+        if tk.stamp_ns >= t_next:
+            jobs.append(enc.encode(p))
+            p, t_next = Pending(), t_next + flush_s * 1e9
+    jobs.append(enc.encode(p))
+    return jobs
+
+
+def write_chunks(path: Path, jobs: list[Any], factory: Any) -> float:
+    """Seconds to write these encoded chunks (and the summary) through ``factory``."""
+    with open(path, "wb") as f:
+        t0 = time.perf_counter()
+        out = factory(f, "", "bench", 1)
+        out.add_metadata("graspctl", {"graspctl_format": "1"})
+        for new, records in jobs:
+            for d in new:
+                if isinstance(d, NewSchema):
+                    out.add_schema(d.id, d.name, d.encoding, d.data)
+                else:
+                    out.add_channel(d.id, d.schema_id, d.topic, d.message_encoding)
+            out.add_chunk(records)
+        out.finish()
+        f.flush()
+        return time.perf_counter() - t0
+
+
+def _hand_written_zstd3(f: IO[bytes], profile: str, library: str, level: int = 1) -> Any:
+    return ContainerWriter(f, profile, library, 3)  # the library's fixed zstd level
+
+
+def compare_containers(trial_s: float, repeat: int, d: Path) -> None:
+    import mcap.writer  # noqa: F401 - imports outside the timings
+    import zstandard  # noqa: F401
+
+    sc = synth.Scenario(
+        duration_s=trial_s,
+        slips=(synth.SlipEpisode(min(5.0, trial_s / 2), min(5.5, trial_s / 2 + 0.5)),),
+    )
+    ctl = synth.ScriptedController(sc)
+    ticks = []
+    for tk in synth.ticks(sc):
+        ctl.step(tk)
+        ticks.append(tk)
+    jobs = encoded_chunks(ticks)
+    n_msgs = sum(sum(len(t) for r in recs.values() for t in r.times) for _n, recs in jobs)
+    print(f"\ncontainer writers: a {trial_s:g} s trial, {len(jobs)} chunks, {n_msgs} messages")
+    best: dict[str, float] = {}
+    e2e: dict[str, float] = {}
+    for _rep in range(repeat):
+        for name, factory in (
+            ("hand-written", ContainerWriter),
+            ("hand-zstd3", _hand_written_zstd3),
+            ("mcap.writer", LibraryContainer),
+        ):
+            dt = write_chunks(d / f"c_{name}.mcap", jobs, factory)
+            best[name] = min(best.get(name, float("inf")), dt)
+            path = d / f"e_{name}.mcap"
+            rec = TrialRecorder(path, synth.metadata(sc), threaded=False, container=factory)
+            rec.open()
+            t0 = time.perf_counter()
+            feed(ticks, rec)
+            rec.close("success", {})
+            e2e[name] = min(e2e.get(name, float("inf")), time.perf_counter() - t0)
+    base, base_e = best["hand-written"], e2e["hand-written"]
+    for name in best:
+        size = (d / f"c_{name}.mcap").stat().st_size
+        print(
+            f"  {name:12s}: container {best[name] * 1e3:7.1f} ms ({best[name] / base:5.2f}x, "
+            f"{best[name] * 1e9 / n_msgs:6.0f} ns/msg), file {size / 1e3:7.1f} kB; whole recorder "
+            f"inline {e2e[name] * 1e3:7.1f} ms ({e2e[name] / base_e:5.2f}x)"
+        )
 
 
 def feed(ticks: list[synth.Tick], rec: object, physics_s: float = 0.0) -> None:
@@ -47,6 +192,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--trial-s", type=float, default=8.0, help="trial length, container comparison")
     ap.add_argument(
         "--physics-us",
         type=float,
@@ -96,6 +242,7 @@ def main() -> None:
                 best[key] = min(best.get(key, float("inf")), extra)
         for k, v in best.items():
             print(f"best {k}: recorder adds {v:7.0f} us of loop wall time per simulated second")
+        compare_containers(args.trial_s, args.repeat, Path(d))
 
 
 if __name__ == "__main__":

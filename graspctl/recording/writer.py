@@ -48,7 +48,7 @@ import os
 import queue
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
@@ -68,7 +68,7 @@ from graspctl.frames import (
 )
 from graspctl.recording import schemas as S
 from graspctl.recording.api import NullRecorder
-from graspctl.recording.container import ChannelRecords, ContainerWriter
+from graspctl.recording.container import ChannelRecords, ContainerSink, ContainerWriter
 from graspctl.recording.encoders import BatchEncoder, NewChannel, NewSchema, Pending, dumps
 
 if TYPE_CHECKING:
@@ -96,7 +96,9 @@ class TrialRecorder:
     Parameters beyond the trial loop's contract: ``flush_interval_s`` (trial time between
     chunks), ``max_pending`` (messages buffered before a chunk regardless of time),
     ``compression_level`` (zstd), ``threaded`` (encode, compress and write on a worker
-    thread), ``gc_threshold0`` (see the module docstring).
+    thread), ``gc_threshold0`` (see the module docstring), ``container`` (what writes the
+    MCAP records: the hand-written :class:`~graspctl.recording.container.ContainerWriter`;
+    benchmarks/bench_recorder.py passes an adapter over ``mcap.writer.Writer``).
     """
 
     def __init__(
@@ -110,6 +112,7 @@ class TrialRecorder:
         compression_level: int = 1,
         threaded: bool = True,
         gc_threshold0: int | None = 100_000,
+        container: Callable[[IO[bytes], str, str, int], ContainerSink] = ContainerWriter,
     ) -> None:
         self.path = Path(path)
         self._metadata = dict(metadata)
@@ -119,12 +122,13 @@ class TrialRecorder:
         self._level = compression_level
         self._threaded = threaded
         self._gc_threshold0 = gc_threshold0
+        self._container = container
         self._gc_saved: tuple[int, int, int] | None = None
         self._flush_at = -(2**62)  # the first message opens the first chunk
         self._opened = False
         self._closed = False
         self._file: IO[bytes] | None = None
-        self._out: ContainerWriter | None = None
+        self._out: ContainerSink | None = None
         self._p = Pending()  # this chunk's raw objects, kept by reference
         self._ctrl_form: str | None = None  # "cdr" (ControllerState objects) or "json" (dicts)
         self._bulk_pending: dict[str, int] = {}

@@ -37,7 +37,7 @@ from graspctl.recording.container.layout import (
     walk_messages,
 )
 from graspctl.recording.container.reader import ContainerReader
-from graspctl.recording.container.writer import ContainerWriter
+from graspctl.recording.container.writer import ContainerSink, ContainerWriter
 
 __all__ = [
     "COMPRESSIONS",
@@ -53,6 +53,7 @@ __all__ = [
     "ChunkIndex",
     "ChunkRef",
     "ContainerReader",
+    "ContainerSink",
     "ContainerWriter",
     "CorruptRecord",
     "Cursor",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Mapping
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 import numpy as np
 
@@ -29,6 +29,23 @@ from graspctl.recording.container.layout import (
     schema_record,
     str_field,
 )
+
+
+class ContainerSink(Protocol):
+    """What the recorder writes a log through: :class:`ContainerWriter`, or (benchmarks) an
+    adapter over ``mcap.writer.Writer``."""
+
+    def add_schema(self, sid: int, name: str, encoding: str, data: bytes) -> None: ...
+
+    def add_channel(self, cid: int, schema_id: int, topic: str, message_encoding: str) -> None: ...
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None: ...
+
+    def add_attachment(self, name: str, media: str, data: bytes, create_time: int) -> None: ...
+
+    def add_chunk(self, channels: Mapping[int, ChannelRecords]) -> None: ...
+
+    def finish(self) -> None: ...
 
 
 class ContainerWriter:
