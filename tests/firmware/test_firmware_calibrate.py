@@ -24,7 +24,7 @@ from graspctl.rig.sim.fsr_model import FsrPadModel
 pytestmark = pytest.mark.firmware
 
 PEAK_N = 12.0
-REST_S, RAMP_S = 1.0, 1.5
+REST_S, RAMP_S = 2.0, 1.5  # rest: the command zeroes the load cell 0.3 s after connecting
 HX_OFFSET = 25_000.0
 
 
