@@ -21,10 +21,10 @@ from graspctl.calibration.store import FsrCalibration, load_fsr_calibration
 from graspctl.control.grasp import GraspController
 from graspctl.paths import calibration_dir
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
-from graspctl.recording import NullRecorder
+from graspctl.recording.api import NullRecorder, Recorder
 from graspctl.rig.base import Rig
 from graspctl.rig.factory import RigBuilder, RigOptions, build_rig, fsr_calibration_path
-from graspctl.trial import Display, Recorder, TrialResult, VerdictRule, run_trial
+from graspctl.trial import Display, TrialResult, VerdictRule, run_trial
 
 
 @dataclass(frozen=True)

@@ -87,7 +87,7 @@ class FsrModel:
             a, b = self.coefficients
             return max(a + b * g, 0.0)
         k, p = self.coefficients
-        return max(k * g**p, 0.0)
+        return max(float(k * g**p), 0.0)
 
 
 @dataclass(frozen=True)

@@ -43,7 +43,7 @@ def _install(backend: str) -> None:
     from mujoco.rendering.classic import gl_context
 
     mod = importlib.import_module(f"mujoco.{backend}")
-    gl_context.GLContext = mod.GLContext  # type: ignore[attr-defined]
+    gl_context.GLContext = mod.GLContext  # type: ignore[attr-defined, unused-ignore]
 
 
 def choose_gl_backend() -> str:
@@ -168,7 +168,7 @@ class FrameGrabber:
         self._r = SceneRenderer(m, *self._wh)
         clock = self._rig.clock
         self._orig = clock.wait_until
-        clock.wait_until = self._wait  # type: ignore[method-assign]
+        clock.wait_until = self._wait  # type: ignore[method-assign, unused-ignore]
         self._grab_due()
         return self
 
@@ -194,7 +194,7 @@ class FrameGrabber:
 
     def __exit__(self, *exc: object) -> None:
         if self._orig is not None:
-            self._rig.clock.wait_until = self._orig  # type: ignore[method-assign]
+            self._rig.clock.wait_until = self._orig  # type: ignore[method-assign, unused-ignore]
             with contextlib.suppress(AttributeError):
                 del self._rig.clock.wait_until
         if self._r is not None:
