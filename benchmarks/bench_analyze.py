@@ -16,6 +16,12 @@ Timed in the same run, best of ``--repeat``:
   first ``--generic-s`` seconds, extrapolated to the log's length.
 
     .venv/bin/python benchmarks/bench_analyze.py [--minutes 60] [--repeat 2] [--dir DIR]
+
+``--many N`` instead times many short logs (N synthetic 4 s trials, as a batch leaves them):
+one ``graspctl analyze`` call over all N against one call per log (``--per-log K`` of them,
+extrapolated), both as subprocesses so the CLI's start-up is counted where a user pays it.
+
+    .venv/bin/python benchmarks/bench_analyze.py --many 40 [--per-log 5]
 """
 
 from __future__ import annotations
@@ -62,13 +68,58 @@ def generic(path: Path, seconds: float) -> float:
     return time.perf_counter() - t0
 
 
+def many(n: int, per_log: int) -> None:
+    """One CLI call over n short logs against one call per log (module docstring)."""
+    import subprocess
+    import sys
+
+    tmp = Path(tempfile.mkdtemp(prefix="graspctl-bench-many-"))
+    try:
+        paths = []
+        t0 = time.perf_counter()
+        for i in range(n):
+            p = tmp / f"trial_{i:03d}.mcap"
+            sc = synth.Scenario(duration_s=4.0, slips=(synth.SlipEpisode(3.0, 3.3),), seed=i)
+            synth.write_log(p, sc)
+            paths.append(p)
+        print(f"wrote {n} short logs in {time.perf_counter() - t0:.1f} s")
+        cli = [sys.executable, "-m", "graspctl", "analyze", "--json"]
+        t0 = time.perf_counter()
+        out = subprocess.run(cli + [str(p) for p in paths], capture_output=True, check=False)
+        t_one = time.perf_counter() - t0
+        assert out.returncode == 0, out.stderr.decode()[-2000:]
+        k = max(1, min(per_log, n))
+        t0 = time.perf_counter()
+        for p in paths[:k]:
+            r = subprocess.run(cli + [str(p)], capture_output=True, check=False)
+            assert r.returncode == 0, r.stderr.decode()[-2000:]
+        t_each = (time.perf_counter() - t0) / k
+        t0 = time.perf_counter()
+        from graspctl.analysis.report import analyze_many
+
+        analyze_many(paths)
+        t_in = time.perf_counter() - t0
+        print(
+            f"one call over {n} logs: {t_one:.2f} s ({t_one / n * 1e3:.0f} ms/log); one call "
+            f"per log: {t_each:.2f} s each -> ~{t_each * n:.1f} s for {n} "
+            f"(ratio {t_each * n / t_one:.1f}x); in-process analyze_many {t_in / n * 1e3:.0f} ms/log"
+        )
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=60.0)
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--dir", type=Path, default=None)
     ap.add_argument("--generic-s", type=float, default=30.0)
+    ap.add_argument("--many", type=int, default=0, help="time N short logs instead")
+    ap.add_argument("--per-log", type=int, default=5)
     args = ap.parse_args()
+    if args.many:
+        many(args.many, args.per_log)
+        return
     tmp = None
     d = args.dir
     if d is None:
