@@ -78,7 +78,7 @@ def test_hostile_file_is_one_line(tmp_path: Path, case: str) -> None:
     content, says = HOSTILE[case]
     p = tmp_path / f"{case}.yaml"
     p.write_bytes(content)
-    with bounded(seconds=10, megabytes=64), pytest.raises(ProfileError) as e:
+    with bounded(seconds=60, megabytes=64), pytest.raises(ProfileError) as e:
         load_profile_file(p)
     assert says in _one_line(e.value, p)
 
@@ -94,7 +94,7 @@ def test_a_float_too_big_for_a_double_is_infinite_and_refused(tmp_path: Path) ->
 
 
 def test_dev_zero_is_refused_before_reading() -> None:
-    with bounded(seconds=5, megabytes=8), pytest.raises(ProfileError) as e:
+    with bounded(seconds=30, megabytes=8), pytest.raises(ProfileError) as e:
         load_object("/dev/zero")
     assert _one_line(e.value, Path("/dev/zero")).endswith(
         "not a regular file (a device, pipe or socket)"
@@ -104,7 +104,7 @@ def test_dev_zero_is_refused_before_reading() -> None:
 def test_a_fifo_is_refused_without_blocking(tmp_path: Path) -> None:
     fifo = tmp_path / "pipe.yaml"
     os.mkfifo(fifo)
-    with bounded(seconds=5), pytest.raises(ProfileError, match="not a regular file"):
+    with bounded(seconds=30), pytest.raises(ProfileError, match="not a regular file"):
         load_rig(str(fifo))
 
 

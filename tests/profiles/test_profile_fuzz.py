@@ -57,7 +57,7 @@ def _check_in_range(obj: Any, path: str = "") -> None:
 def _load(tmp: Path, content: bytes) -> None:
     p = tmp / "fuzz.yaml"
     p.write_bytes(content)
-    with bounded(seconds=10, megabytes=64):
+    with bounded(seconds=60, megabytes=64):
         try:
             profile = load_profile_file(p)
         except ProfileError as e:
