@@ -112,6 +112,20 @@ class ShadowTactile:
         first = self.buf.queue[0]
         self._check_md5(first.md5sum, first.publisher)
 
+    def wait_fresh(self) -> None:
+        """Block until a message newer than now has arrived (connect_timeout_s at most)."""
+        assert self.buf is not None
+        seen = self.buf.received
+        t_end = time.monotonic() + self.params.connect_timeout_s
+        while self.buf.received == seen:
+            self.link.check()
+            if time.monotonic() > t_end:
+                raise RigError(
+                    f"BioTac stream stopped: no {self.params.tactile_topic} since connect"
+                )
+            time.sleep(0.002)
+        self.buf.drain()  # frames from before the trial: the tare reads its own
+
     def _check_md5(self, md5: str, publisher: str) -> None:
         if md5 not in (BIOTAC_ALL_MD5, "*"):
             raise RigError(

@@ -99,6 +99,9 @@ class ShadowRig(ShadowTactileRig):
             self._closers.append(self.fsr.close)
             self.arm.connect()
             self._closers.append(self.arm.close)
+            # ur_rtde's constructor holds the GIL for about a second, so rospy's receive threads
+            # stood still: wait for a fresh BioTac message before the trial's stream watch runs.
+            self.tactile.wait_fresh()
         except BaseException:
             self.close()
             raise
