@@ -9,6 +9,7 @@ three commands interleaved, so machine load hits them alike). Median of N runs e
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -18,10 +19,18 @@ from pathlib import Path
 BIN = Path(sys.executable).parent
 
 
-def _time(cmd: list[str]) -> float:
+def _time(cmd: list[str]) -> tuple[float, float]:
+    """(wall s, CPU s) of one run. CPU time (user + sys of the child) is what start-up costs
+    on an idle machine; wall time is what a user waits, and swings with the machine's load."""
+    before = os.times()
     t = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (
+        after.children_system - before.children_system
+    )
+    return wall, cpu
 
 
 def main() -> None:
@@ -37,16 +46,20 @@ def main() -> None:
     }
     for cmd in cases.values():  # warm the file cache and .pyc files
         _time(cmd)
-    times: dict[str, list[float]] = {k: [] for k in cases}
+    walls: dict[str, list[float]] = {k: [] for k in cases}
+    cpus: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.runs):
         for name, cmd in cases.items():
-            times[name].append(_time(cmd))
-    base = statistics.median(next(iter(times.values())))
-    print(f"{'command':45s} {'median s':>9s} {'ratio':>6s}")
-    for name, ts in times.items():
-        med = statistics.median(ts)
-        print(f"{name:45s} {med:9.3f} {med / base:6.2f}x")
-    print("target: --help and profiles list <= 1.50x the baseline")
+            w, c = _time(cmd)
+            walls[name].append(w)
+            cpus[name].append(c)
+    base_w = statistics.median(next(iter(walls.values())))
+    base_c = statistics.median(next(iter(cpus.values())))
+    print(f"{'command':45s} {'wall s':>7s} {'ratio':>6s} {'CPU s':>7s} {'ratio':>6s}")
+    for name in cases:
+        w, c = statistics.median(walls[name]), statistics.median(cpus[name])
+        print(f"{name:45s} {w:7.3f} {w / base_w:5.2f}x {c:7.3f} {c / base_c:5.2f}x")
+    print(f"median of {args.runs} interleaved runs; target: --help and profiles list <= 1.50x")
 
 
 if __name__ == "__main__":

@@ -24,6 +24,9 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # Plain help text: typer's rich help renderer imports markdown-it, rich.syntax and more
+    # (~0.5 s, more than typer and rich themselves) on every --help.
+    rich_markup_mode=None,
 )
 
 # Modules that add commands; each owns its own file.
@@ -36,6 +39,7 @@ _COMMAND_MODULES = (
     "graspctl.cli.sim",
     "graspctl.cli.doctor",
     "graspctl.cli.info",
+    "graspctl.cli.import_cmd",
 )
 
 
@@ -45,6 +49,7 @@ def _global_options(
         list[Path] | None,
         typer.Option(
             "--profiles",
+            metavar="DIR",
             help="A folder of your own profiles (rigs/*.yaml, objects/*.yaml), searched before "
             "$GRASPCTL_PROFILES and the shipped ones; repeatable.",
         ),

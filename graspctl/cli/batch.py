@@ -26,7 +26,6 @@ from rich.table import Table
 
 from graspctl.cli.common import guarded, stop_on_signals
 from graspctl.errors import ProfileError
-from graspctl.profiles import list_profiles
 
 if TYPE_CHECKING:
     from graspctl.profiles import RigProfile
@@ -67,7 +66,7 @@ def _load_rig(rig_name: str) -> RigProfile:
 
 
 def _objects(spec: str) -> list[str]:
-    from graspctl.profiles import load_object
+    from graspctl.profiles import list_profiles, load_object
 
     names = list_profiles("objects") if spec == "all" else [o.strip() for o in spec.split(",")]
     names = [n for n in dict.fromkeys(names) if n]

@@ -29,7 +29,6 @@ if TYPE_CHECKING:  # the calibration maths (scipy) loads when a command runs, no
     from graspctl.rig.base import FsrPads, ReferenceForce, RigClock
 
 
-
 def register(app: typer.Typer) -> None:
     app.command(
         "calibrate-fsr",

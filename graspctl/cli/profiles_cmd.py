@@ -13,19 +13,6 @@ import typer
 
 from graspctl.cli.common import guarded
 from graspctl.errors import GraspctlError, ProfileError
-from graspctl.profiles import (
-    FoundProfile,
-    ObjectProfile,
-    find_profiles,
-    is_path,
-    list_profiles,
-    load_object,
-    load_profile_file,
-    load_rig,
-    profile_dirs,
-    profile_to_data,
-    set_profile_dirs,
-)
 
 profiles_app = typer.Typer(
     help="List, show and validate rig and object profiles (YAML under profiles/).",
@@ -41,6 +28,8 @@ def use_profiles_option(dirs: list[Path] | None) -> None:
     """Apply the global ``--profiles DIR`` option (repeatable): those folders are searched first.
 
     For the CLI's callback; a folder that does not exist is a one-line ProfileError."""
+    from graspctl.profiles import set_profile_dirs
+
     set_profile_dirs(dirs or [])
 
 
@@ -55,6 +44,15 @@ def list_cmd() -> None:
     """List the rig and object profiles found (yours first, then the shipped ones)."""
     from rich.console import Console
     from rich.table import Table
+
+    from graspctl.profiles import (
+        FoundProfile,
+        ObjectProfile,
+        find_profiles,
+        load_object,
+        load_rig,
+        profile_dirs,
+    )
 
     console = Console()
     dirs = ", ".join(f"{d.path} ({d.origin})" for d in profile_dirs())
@@ -101,6 +99,15 @@ def show_cmd(
     """Print a profile as loaded (with every default filled in)."""
     import yaml
 
+    from graspctl.profiles import (
+        is_path,
+        list_profiles,
+        load_object,
+        load_profile_file,
+        load_rig,
+        profile_to_data,
+    )
+
     if kind not in ("", "rig", "object"):
         raise ProfileError("--kind", None, f"{kind!r} is not allowed; use rig or object")
     if kind == "rig" or (not kind and name in list_profiles("rigs")):
@@ -125,6 +132,8 @@ def validate_cmd(
     A file under a `rigs/` folder, or one with a `backend` key, is checked as a rig profile,
     anything else as an object profile. Exit 2 if any file has a problem.
     """
+    from graspctl.profiles import ObjectProfile, find_profiles, load_profile_file
+
     targets = list(paths or [])
     if not targets:
         targets = [f.path for f in (*find_profiles("rigs"), *find_profiles("objects"))]
