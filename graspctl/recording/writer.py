@@ -158,7 +158,7 @@ class TrialRecorder:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.path, "wb")  # noqa: SIM115 - lives until close()
             self._opened = True
-            out = ContainerWriter(self._file, "", f"graspctl {graspctl.__version__}", self._level)
+            out = self._container(self._file, "", f"graspctl {graspctl.__version__}", self._level)
             self._out = out
             meta = {
                 "graspctl_format": str(S.FORMAT_VERSION),
