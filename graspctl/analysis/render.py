@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from rich import box
 from rich.console import Console, Group
 from rich.table import Table
 from rich.text import Text
@@ -14,6 +15,21 @@ from graspctl.analysis.signal_check import units
 from graspctl.frames import FINGERS
 
 NS = 1_000_000_000
+
+
+def _table(title: str) -> Table:
+    """A compact table whose cells fold instead of being cut ('dro...') at 80 columns."""
+    # The box's column divider is a space already: one more on the right makes two, not three.
+    return Table(title=title, box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0), show_edge=False)
+
+
+_FOLD = ("log", "object", "verdict", "phase")
+"""Text columns that fold when 80 columns are short; numbers never wrap (a cut number lies)."""
+
+
+def _columns(t: Table, names: Sequence[str]) -> None:
+    for c in names:
+        t.add_column(c, overflow="fold", no_wrap=c not in _FOLD)
 
 
 def _s(t_ns: int | None, origin: int = 0) -> str:
@@ -38,17 +54,26 @@ def single(a: LogAnalysis) -> Group:
                  f"min {a.min_samples} samples")  # fmt: skip
     if a.bad_chunks:
         head.add_row("bad chunks", f"{a.bad_chunks} skipped")
-    ph = Table(title="phases (s from log start)")
-    for c in ("phase", "start", "end", "duration"):
-        ph.add_column(c)
+    ph = _table("phases (s from log start)")
+    _columns(ph, ("phase", "start", "end", "duration"))
     for p in a.phases.phases:
         ph.add_row(p.phase, _s(p.start_ns, t0), _s(p.end_ns, t0), _num(p.duration_s, ".2f"))
     names = {f for f, _c in a.slopes} | set(a.phases.fsr_contact_ns)
     fingers = sorted(names, key=lambda f: (FINGERS.index(f) if f in FINGERS else 99, f))
-    ft = Table(title="per finger")
-    for c in ("finger", "FSR contact s", "tip contact s", "peak FSR N", "peak PDC-base",
-              "slip events", "too-few windows", "slope rate S/s^2"):  # fmt: skip
-        ft.add_column(c)
+    ft = _table("per finger")
+    _columns(
+        ft,
+        (
+            "finger",
+            "FSR\ncontact s",
+            "tip\ncontact s",
+            "peak\nFSR N",
+            "peak PDC\n+tare",
+            "slip\nevents",
+            "too-few\nwindows",
+            "slope rate\nS/s^2",
+        ),
+    )
     for f in fingers:
         ch = a.slopes.get((f, a.channels[0]))
         n_ev = sum(
@@ -73,9 +98,8 @@ def single(a: LogAnalysis) -> Group:
             str(ch.n_too_few) if ch else "-",
             _num(r.median_rate if r else None),
         )
-    ev = Table(title="slip events (offline, core detector)")
-    for c in ("t s", "finger", "channel", "window start s", "slope prev", "slope", "delta"):
-        ev.add_column(c)
+    ev = _table("slip events (offline, core detector)")
+    _columns(ev, ("t s", "finger", "channel", "window\nstart s", "slope\nprev", "slope", "delta"))
     for e in a.slip_events()[:40]:
         ev.add_row(_s(e.stamp_ns, t0), e.finger, e.channel, _s(e.window_start_ns, t0),
                    _num(e.slope_prev), _num(e.slope), _num(e.delta))  # fmt: skip
@@ -103,10 +127,19 @@ def single(a: LogAnalysis) -> Group:
         parts.append(line)
     if a.score is not None:
         sc = a.score
-        st = Table(title="slip detector vs truth")
-        for c in ("true episodes", "detected", "recall", "detections", "false alarms",
-                  "drop s", "lead time s"):  # fmt: skip
-            st.add_column(c)
+        st = _table("slip detector vs truth")
+        _columns(
+            st,
+            (
+                "true\nepisodes",
+                "detected",
+                "recall",
+                "detections",
+                "false\nalarms",
+                "drop s",
+                "lead\ntime s",
+            ),
+        )
         st.add_row(str(len(sc.episodes)), str(sc.detected), _num(sc.recall, ".2f"),
                    str(sc.detections), str(sc.false_alarms), _s(sc.drop_ns, t0),
                    _num(sc.lead_time_s, ".2f"))  # fmt: skip
@@ -117,24 +150,47 @@ def single(a: LogAnalysis) -> Group:
 
 
 def summary(analyses: Sequence[LogAnalysis]) -> Table:
-    """One row per log (several logs at once)."""
-    t = Table(title=f"{len(analyses)} logs")
-    for c in ("log", "object", "verdict", "dur s", "slip ev", "signal", "replay", "recall",
-              "false al.", "lead s", "slope rate S/s^2", "trunc"):  # fmt: skip
-        t.add_column(c)
+    """One row per log (several logs at once); narrow enough for 80 columns (the slope rate
+    and every window's detail are in each log's --json entry)."""
+    t = _table(f"{len(analyses)} logs")
+    _columns(t, ("log", "object", "verdict", "dur\ns", "slip\nev", "signal", "replay",
+                 "recall", "false\nalarms", "lead\ns"))  # fmt: skip
     for a in analyses:
         sc = a.score
         rep = "-" if a.replay is None or not a.replay.ran else ("ok" if a.replay.agrees else "DIFF")
+        signal: str | Text = "ok"
+        if not a.signal_ok:
+            signal = Text(
+                ",".join(sorted({c.status for c in a.signal_problems()})), style="bold red"
+            )
+        verdict = (a.verdict or "-") + (" (truncated)" if a.truncated else "")
         t.add_row(
-            a.path.name, a.object_label or "-", a.verdict or "-", f"{a.duration_s:.1f}",
-            str(len(a.slip_events())),
-            "ok" if a.signal_ok else Text(
-                ",".join(sorted({c.status for c in a.signal_problems()})), style="bold red"),
-            rep, _num(sc.recall if sc else None, ".2f"),
+            a.path.name, a.object_label or "-", verdict, f"{a.duration_s:.1f}",
+            str(len(a.slip_events())), signal, rep, _num(sc.recall if sc else None, ".2f"),
             str(sc.false_alarms) if sc else "-", _num(sc.lead_time_s if sc else None, ".2f"),
-            _num(a.slope_rate_median), "yes" if a.truncated else "",
         )  # fmt: skip
     return t
+
+
+def totals(analyses: Sequence[LogAnalysis]) -> Text:
+    """The detector over all logs with truth (graspctl.analysis.report.aggregate), one line."""
+    from graspctl.analysis.report import aggregate
+
+    g = aggregate(analyses)
+    fa = g["false_alarms_per_stable_hold"]
+    line = Text(
+        f"{g['logs']} logs, {g['slip_events']} slip events; against truth ({g['scored_logs']} "
+        f"logs): {g['detected']}/{g['true_episodes']} true episodes found, recall "
+        f"{_num(g['recall'], '.2f')}; {g['false_alarms']} false alarms, "
+        f"{_num(fa, '.2f')} per stable hold ({g['stable_holds']}); "
+        f"{g['drops_alarmed_200ms_before']}/{g['drops']} drops alarmed >= 200 ms before"
+    )
+    if g["logs_with_signal_problems"]:
+        line.append(
+            f"; {g['logs_with_signal_problems']} log(s) without a usable slip signal",
+            style="bold red",
+        )
+    return line
 
 
 def _source(src: str) -> str:
@@ -151,6 +207,7 @@ def print_tables(analyses: Sequence[LogAnalysis], console: Console | None = None
         console.print(single(analyses[0]))
     else:
         console.print(summary(analyses))
+        console.print(totals(analyses))
         for a in analyses:
             for w in a.warnings:
                 console.print(Text.assemble(("warning: ", "yellow"), w))
