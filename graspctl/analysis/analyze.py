@@ -13,7 +13,7 @@ warning and a flag, never a silent "0 slip events".
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,9 +30,16 @@ from graspctl.analysis.slopes import FingerSlopes, channel_signal, finger_slopes
 from graspctl.control.slip import SlipDirection
 from graspctl.control.tare import HandBaseline, TareBaseline, compute_baseline
 from graspctl.errors import RecordingError
-from graspctl.frames import SHADOW_ABSENT_PDC
+from graspctl.frames import N_ELECTRODES, SHADOW_ABSENT_PDC
 from graspctl.recording import schemas as S
-from graspctl.recording.reader import ArmSeries, FsrSeries, GraspctlLog, TruthSeries, open_log
+from graspctl.recording.reader import (
+    ArmSeries,
+    BioTacSeries,
+    FsrSeries,
+    GraspctlLog,
+    TruthSeries,
+    open_log,
+)
 
 NS = 1_000_000_000
 
@@ -207,10 +214,14 @@ def _baseline(log: GraspctlLog, p: LogParams, warnings: list[str]) -> HandBaseli
     # No recorded baseline (e.g. the trial crashed before tare): tare on the first frames,
     # as the controller would have, and say so.
     out: dict[str, TareBaseline] = {}
+    marked = _marked_channels(log.metadata)
     for f in log.biotac_fingers():
         s = log.biotac(f)
         n = min(p.tare.samples, len(s))
         if n == 0:
+            continue
+        if f in marked and not all(marked[f].values()):
+            out[f] = _baseline_partial(s, n, marked[f])  # absent channels are NaN, the rest data
             continue
         try:
             out[f] = compute_baseline(list(s.frames(0, n)))
@@ -221,6 +232,40 @@ def _baseline(log: GraspctlLog, p: LogParams, warnings: list[str]) -> HandBaseli
             f"{log.path}: no tare baseline recorded; using the first {p.tare.samples} frames"
         )
     return HandBaseline(out)
+
+
+def _marked_channels(meta: Mapping[str, Any]) -> dict[str, dict[str, bool]]:
+    """An imported log's per-finger channel presence (metadata ``biotac_channels``, see
+    graspctl.importers.model); {} for a recorded trial (its 'absent' PDC means no sensor)."""
+    bc = meta.get("biotac_channels")
+    if not isinstance(bc, Mapping):
+        return {}
+    return {
+        str(f): {str(k): bool(v) for k, v in ch.items()}
+        for f, ch in bc.items()
+        if isinstance(ch, Mapping)
+    }
+
+
+def _baseline_partial(s: BioTacSeries, n: int, marks: Mapping[str, bool]) -> TareBaseline:
+    """The tare of an imported finger that lacks some channels (PDC, electrodes or PAC): the
+    channels it has over its first ``n`` frames; the absent ones NaN (never a stand-in)."""
+    pdc = s.pdc[:n].astype(np.float64)
+    el = s.electrodes[:n].astype(np.float64)
+    nan24 = np.full(N_ELECTRODES, np.nan)
+    full = marks.get("electrodes", False) and el.ndim == 2 and el.shape[1] == N_ELECTRODES
+    pac = s.pac[: int(s.pac_offsets[n])].astype(np.float64)
+    has_pdc = marks.get("pdc", False)
+    return TareBaseline(
+        finger=s.finger,
+        pdc_mean=float(pdc.mean()) if has_pdc else math.nan,
+        pdc_std=float(pdc.std()) if has_pdc else math.nan,
+        electrodes_mean=el.mean(axis=0) if full else nan24,
+        electrodes_std=el.std(axis=0) if full else nan24,
+        pac_mean=float(pac.mean()) if pac.size and marks.get("pac", False) else math.nan,
+        tdc_mean=float(s.tdc[:n].mean()) if marks.get("tdc", False) else math.nan,
+        n=n,
+    )
 
 
 def analyze_log(path: Path | str, opts: AnalyzeOptions | None = None) -> LogAnalysis:
@@ -281,6 +326,7 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     hold = next((e for e in events if e.kind == "phase" and e.detail.get("phase") == "hold"), None)
     rate_span = (origin, hold.stamp_ns if hold is not None else span[1]) if lift else None
     baseline = _baseline(log, p, warnings)
+    marked = _marked_channels(meta)
     checks: list[SignalCheck] = []
     if not fingers:
         checks.extend(absent(None, ch, "the log has no BioTac topic") for ch in channels)
@@ -298,13 +344,16 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
         ok = s.pdc != SHADOW_ABSENT_PDC
         if ok.any():
             pdc_peaks[f] = float(s.pdc[ok].max() - baseline[f].pdc_mean)
+        marks = marked.get(f)
         for ch in channels:
-            why = _absent_channel(s.pdc, s.electrodes, s.pac, ch)
+            why = _absent_channel(s.pdc, s.electrodes, s.pac, ch, marks)
             if why:
                 checks.append(absent(f, ch, why))
                 continue
             try:
-                t, x = channel_signal(s, baseline[f], ch, p.tare, p.slip.clip_signal)
+                t, x = channel_signal(
+                    s, baseline[f], ch, p.tare, p.slip.clip_signal, pdc_means_sensor=not marks
+                )
             except ValueError as e:
                 checks.append(absent(f, ch, str(e)))
                 continue
@@ -394,8 +443,21 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     )
 
 
-def _absent_channel(pdc: np.ndarray, electrodes: np.ndarray, pac: np.ndarray, ch: str) -> str:
-    """Why ``ch`` is not in this finger's recording at all ('' if it is)."""
+def _absent_channel(
+    pdc: np.ndarray,
+    electrodes: np.ndarray,
+    pac: np.ndarray,
+    ch: str,
+    marks: Mapping[str, bool] | None = None,
+) -> str:
+    """Why ``ch`` is not in this finger's recording at all ('' if it is). ``marks``: an imported
+    log's presence per channel, which overrides 'absent PDC = no sensor'."""
+    if marks:
+        key = "pac" if ch == "pac_energy" else ch
+        if not marks.get(key, False):
+            return f"the imported source has no {key} channel for this finger"
+        if ch != "pdc":
+            pdc = pdc[:0]  # PDC's absent marker says nothing about this channel
     if pdc.size and not np.any(pdc != SHADOW_ABSENT_PDC):
         return f"every frame reports the absent PDC ({SHADOW_ABSENT_PDC})"
     if ch == "electrodes" and (electrodes.ndim < 2 or electrodes.shape[1] == 0):

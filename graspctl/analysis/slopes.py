@@ -30,13 +30,20 @@ CHANNELS = ("pdc", "electrodes", "pac_energy")
 
 
 def channel_signal(
-    s: BioTacSeries, baseline: TareBaseline, channel: str, tare: TareParams, clip: bool = False
+    s: BioTacSeries,
+    baseline: TareBaseline,
+    channel: str,
+    tare: TareParams,
+    clip: bool = False,
+    pdc_means_sensor: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(stamps_ns, values): what channel_value gives frame by frame, for a whole series.
 
-    Frames reporting the 'absent' PDC are dropped here (the live controller faults on them).
+    Frames reporting the 'absent' PDC are dropped here (the live controller faults on them),
+    unless ``pdc_means_sensor`` is False: an imported log whose metadata marks only the PDC
+    channel absent (graspctl.importers.model), where the other channels are still data.
     """
-    present = s.pdc != SHADOW_ABSENT_PDC
+    present = (s.pdc != SHADOW_ABSENT_PDC) | (not pdc_means_sensor and channel != "pdc")
     t = s.stamp_ns[present]
     if channel == "pdc":
         v = np.asarray(normalise(s.pdc[present].astype(np.float64), baseline.pdc_mean, PDC_SIGN,

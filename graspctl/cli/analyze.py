@@ -56,7 +56,9 @@ def _number(
 
 @guarded
 def analyze(
-    logs: list[Path] = typer.Argument(..., help="One or more trial logs (.mcap)."),
+    logs: list[Path] = typer.Argument(
+        ..., metavar="LOG", help="One or more trial logs (.mcap)."
+    ),
     window: str | None = typer.Option(
         None,
         "--window",
@@ -74,12 +76,14 @@ def analyze(
         None,
         "--channel",
         "-c",
+        metavar="CHANNEL",
         help="Slip channel(s): pdc, electrodes, pac_energy (default: the log's profile's "
         "control.slip.channel). Repeat for several.",
     ),
     direction: str | None = typer.Option(
         None,
         "--direction",
+        metavar="DIRECTION",
         help="Which slope changes are slip: both (the paper's), falling (a signal being "
         "released), rising (PAC energy); default: the log's profile, control.slip.direction.",
     ),
@@ -97,6 +101,7 @@ def analyze(
     plot: Path | None = typer.Option(
         None,
         "--plot",
+        metavar="FILE",
         help="Write a plot of one log; .png or .svg by the extension (needs the 'plot' extra).",
     ),
     no_replay: bool = typer.Option(False, "--no-replay", help="Skip the live-detector replay."),

@@ -1,0 +1,161 @@
+"""`graspctl import SOURCE`: a ROS 1 bag or a CSV of BioTac channels into a graspctl log."""
+
+# ruff: noqa: B008  (typer declares options as call defaults)
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from graspctl.cli.common import guarded
+
+FORMATS = ("auto", "bag", "csv")
+_PROGRESS_MIN_BYTES = 2_000_000  # smaller files import in well under a second: no bar
+
+
+def register(app: typer.Typer) -> None:
+    app.command("import")(import_source)
+
+
+@guarded
+def import_source(
+    source: Path = typer.Argument(..., help="A ROS 1 bag (.bag) or a CSV of BioTac channels."),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="The log to write (default: SOURCE with the suffix .mcap)."
+    ),
+    fmt: str = typer.Option(
+        "auto", "--format", help="bag, csv, or auto (by the suffix: .bag is a bag, else CSV)."
+    ),
+    rate: float | None = typer.Option(
+        None,
+        "--rate",
+        metavar="HZ",
+        help="CSV frame rate (default: a '# rate_hz: N' line in the file, else its time_s or "
+        "stamp_ns column; without either the import refuses).",
+    ),
+    columns: str | None = typer.Option(
+        None,
+        "--columns",
+        help="CSV column names, comma-separated, for a file without a header row, e.g. "
+        "'time_s,pdc,e1,...,e24' (names as in the header: [finger_]pdc, tdc, tac, e1..e24, "
+        "pac1..pacK, time_s, stamp_ns).",
+    ),
+    finger: str = typer.Option(
+        "ff",
+        "--finger",
+        help="CSV: the finger of columns without a finger prefix (ff mf rf lf th).",
+    ),
+    pac_rate: float | None = typer.Option(
+        None,
+        "--pac-rate",
+        metavar="HZ",
+        help="PAC sample rate (default: bag 2000, Shadow's; CSV K pac columns x the frame rate).",
+    ),
+    tactile_topic: str = typer.Option(
+        "/rh/tactile", "--tactile-topic", help="Bag: BiotacAll topic."
+    ),
+    joints_topic: str = typer.Option(
+        "/joint_states", "--joints-topic", help="Bag: JointState topic."
+    ),
+    object_label: str | None = typer.Option(None, "--object", help="Object label for the log."),
+    force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
+    as_json: bool = typer.Option(False, "--json", help="Machine-readable result on stdout."),
+) -> None:
+    """Import a real recording: ROS 1 bag (/rh/tactile sr_robot_msgs/BiotacAll, /joint_states)
+    or CSV. Channels the source lacks are marked absent per finger and channel, never filled in;
+    `graspctl analyze` then reads the log."""
+    from graspctl.importers.model import ImportSourceError, write_log
+
+    if fmt not in FORMATS:
+        raise ImportSourceError(f"--format {fmt!r}: allowed: {', '.join(FORMATS)}")
+    if not source.is_file():
+        raise ImportSourceError(f"{source}: no such file")
+    kind = fmt if fmt != "auto" else ("bag" if source.suffix.lower() == ".bag" else "csv")
+    dest = out if out is not None else source.with_suffix(".mcap")
+    if dest.resolve() == source.resolve():
+        raise ImportSourceError(f"{dest}: is the source; give --out")
+    if dest.exists() and not force:
+        raise ImportSourceError(f"{dest}: exists; give --force to overwrite or --out")
+    for name, v in (("--rate", rate), ("--pac-rate", pac_rate)):
+        if v is not None and not (v > 0 and v < 1e7):
+            raise ImportSourceError(f"{name} {v:g}: allowed: a positive number of Hz")
+    show = not as_json and sys.stderr.isatty() and source.stat().st_size >= _PROGRESS_MIN_BYTES
+    with _progress(show, f"reading {source.name}") as progress:
+        if kind == "bag":
+            from graspctl.importers.rosbag1 import read_bag
+
+            imp = read_bag(
+                source,
+                tactile_topic=tactile_topic,
+                joints_topic=joints_topic,
+                pac_rate_hz=pac_rate or 2000.0,
+                progress=progress,
+            )
+        else:
+            from graspctl.importers.csv_biotac import read_csv
+
+            names = [c.strip() for c in columns.split(",")] if columns else None
+            imp = read_csv(
+                source,
+                rate_hz=rate,
+                columns=names,
+                finger=finger,
+                pac_rate_hz=pac_rate,
+                progress=progress,
+            )
+    extra = {"object": object_label} if object_label else None
+    with _progress(show, f"writing {dest.name}") as progress:
+        counts = write_log(imp, dest, extra, progress)
+    t0, t1 = imp.span_ns()
+    result: dict[str, Any] = {
+        "format": "graspctl.import/1",
+        "source": str(source),
+        "source_format": imp.source_format,
+        "log": str(dest),
+        "duration_s": (t1 - t0) / 1e9,
+        "frames": imp.frame_counts(),
+        "joint_states": len(imp.joints),
+        "channels": imp.channels,
+        "messages": counts,
+        "source_info": imp.source_info,
+        "warnings": imp.warnings,
+    }
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+        return
+    for w in imp.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    typer.echo(
+        f"{dest}: {sum(imp.frame_counts().values())} BioTac frames, "
+        f"{len(imp.joints)} joint states, {result['duration_s']:.2f} s from {source}"
+    )
+    for f, ch in imp.channels.items():
+        have = [c for c, p in ch.items() if p]
+        missing = [c for c, p in ch.items() if not p]
+        typer.echo(
+            f"  {f}: {', '.join(have) or 'no channel'}"
+            + (f" (absent: {', '.join(missing)})" if missing else "")
+        )
+
+
+@contextmanager
+def _progress(show: bool, label: str) -> Iterator[Callable[[int, int], None] | None]:
+    if not show:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import Progress
+
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(label, total=None)
+
+        def update(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield update

@@ -1,0 +1,129 @@
+"""What an import produces and how it is written: frames, per-channel presence, metadata.
+
+Absent channels (a source without PDC, a CSV of electrodes only) are marked per finger *and*
+per channel, so the rest of the finger stays usable:
+
+- metadata ``biotac_channels``: ``{finger: {"pdc": bool, "tdc": bool, "tac": bool,
+  "electrodes": bool, "pac": bool}}``, the authority on what the source carried;
+- in the frames, an absent scalar channel (pdc, tdc, tac) holds :data:`ABSENT_VALUE`, Shadow's
+  own "sensor absent" PDC (docs/sensors.md), so a reader that ignores the metadata still sees
+  "absent", never a plausible count; absent electrodes or PAC are empty arrays (0 values).
+
+Stamps are nanoseconds from the first message of the source (the log's monotonic clock, as a
+trial's); the source's own start time is kept in the metadata (``source.start_unix_ns``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from graspctl.errors import GraspctlError
+from graspctl.frames import SHADOW_ABSENT_PDC, BioTacFrame, JointState
+
+ABSENT_VALUE = SHADOW_ABSENT_PDC
+"""Written in an absent scalar channel (pdc, tdc, tac): Shadow's 'sensor absent' PDC."""
+
+BIOTAC_CHANNELS: tuple[str, ...] = ("pdc", "tdc", "tac", "electrodes", "pac")
+"""The per-finger channels whose presence an imported log states."""
+
+Progress = Callable[[int, int], None]
+"""``progress(done, total)``: units are the reader's (bytes or messages), total > 0."""
+
+
+class ImportSourceError(GraspctlError):
+    """A source file cannot be imported: unreadable, unknown column, bad value, no rate."""
+
+    exit_code = 2
+
+
+@dataclass
+class ImportedLog:
+    """One source's frames and joint states, stamps from the source's start, plus what it said."""
+
+    source_format: str  # "rosbag1" | "csv"
+    source_path: Path
+    biotac: list[BioTacFrame] = field(default_factory=list)
+    joints: list[JointState] = field(default_factory=list)
+    channels: dict[str, dict[str, bool]] = field(default_factory=dict)
+    source_info: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def frame_counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for f in self.biotac:
+            out[f.finger] = out.get(f.finger, 0) + 1
+        return out
+
+    def span_ns(self) -> tuple[int, int]:
+        stamps = [f.stamp_ns for f in self.biotac] + [j.stamp_ns for j in self.joints]
+        return (min(stamps), max(stamps)) if stamps else (0, 0)
+
+
+def metadata(imp: ImportedLog, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The log's metadata: where it came from and which channels exist (module docstring)."""
+    src = {"format": imp.source_format, "path": str(imp.source_path), **imp.source_info}
+    meta: dict[str, Any] = {
+        "source": src,
+        "imported": True,
+        "biotac_channels": imp.channels,
+        "absent_value": ABSENT_VALUE,
+        "object": None,
+    }
+    meta.update(extra or {})
+    return meta
+
+
+def write_log(
+    imp: ImportedLog,
+    out: Path,
+    extra_metadata: Mapping[str, Any] | None = None,
+    progress: Progress | None = None,
+) -> dict[str, int]:
+    """Write ``imp`` through the trial recorder; return its message counts per topic."""
+    from graspctl.recording.writer import TrialRecorder
+
+    # Frames in stamp order, fingers of one instant together, as a trial feeds them.
+    frames = sorted(imp.biotac, key=lambda f: f.stamp_ns)
+    joints = sorted(imp.joints, key=lambda j: j.stamp_ns)
+    rec = TrialRecorder(out, metadata(imp, extra_metadata), threaded=False, gc_threshold0=None)
+    total = len(frames) + len(joints)
+    rec.open()
+    try:
+        i = j = done = 0
+        report_at = 5000
+        while i < len(frames) or j < len(joints):
+            if j >= len(joints) or (i < len(frames) and frames[i].stamp_ns <= joints[j].stamp_ns):
+                k = i
+                while k < len(frames) and frames[k].stamp_ns == frames[i].stamp_ns:
+                    k += 1
+                rec.biotac(frames[i:k])
+                done += k - i
+                i = k
+            else:
+                rec.joints(joints[j])
+                j += 1
+                done += 1
+            if progress is not None and done >= report_at:
+                progress(done, total)
+                report_at = done + 5000
+        summary = {"imported_from": str(imp.source_path), "frames": imp.frame_counts()}
+        rec.close("imported", summary)
+    except BaseException:
+        rec.close("aborted", {})
+        raise
+    if progress is not None and total:
+        progress(total, total)
+    return rec.message_counts
+
+
+def check_fingers(names: Sequence[str], source: str) -> None:
+    from graspctl.frames import FINGERS
+
+    for n in names:
+        if n not in FINGERS:
+            raise ImportSourceError(
+                f"{source}: unknown finger {n!r}; use one of {', '.join(FINGERS)}"
+            )
