@@ -56,9 +56,7 @@ def _number(
 
 @guarded
 def analyze(
-    logs: list[Path] = typer.Argument(
-        ..., metavar="LOG", help="One or more trial logs (.mcap)."
-    ),
+    logs: list[Path] = typer.Argument(..., metavar="LOG", help="One or more trial logs (.mcap)."),
     window: str | None = typer.Option(
         None,
         "--window",
