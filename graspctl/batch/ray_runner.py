@@ -61,14 +61,24 @@ def connect(address: str, num_cpus: int) -> Callable[[], None]:
     quiet: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.WARNING}
 
     def start_local() -> None:
-        ray.init(
-            address="local",
-            num_cpus=num_cpus,
-            include_dashboard=False,
-            object_store_memory=LOCAL_OBJECT_STORE_BYTES,
-            _node_ip_address="127.0.0.1",
+        kwargs: dict[str, Any] = {
+            "address": "local",
+            "num_cpus": num_cpus,
+            "include_dashboard": False,
+            "object_store_memory": LOCAL_OBJECT_STORE_BYTES,
+            "_node_ip_address": "127.0.0.1",
             **quiet,
-        )
+        }
+        # Ray gives its raylet a fixed 30 s to register; a heavily loaded machine can miss that
+        # once (seen at load average 10 on 2 cores). One more try, then a one-line error.
+        for attempt in (1, 2):
+            try:
+                ray.init(**kwargs)
+                return
+            except Exception as e:  # noqa: BLE001 - Ray raises a bare Exception on this timeout
+                ray.shutdown()
+                if attempt == 2:
+                    raise RuntimeError(str(e)) from None
 
     try:
         if address == "local":
