@@ -13,16 +13,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-from rich.table import Table
 
 from graspctl.cli.common import guarded, stop_on_signals
 from graspctl.errors import ProfileError
@@ -157,6 +147,16 @@ def batch_cmd(
         workers=workers or available_cores(),
         ray_address=ray_address,
     )
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
     console = Console(stderr=True)
     columns = (
         TextColumn("{task.description}"),
@@ -198,6 +198,9 @@ def batch_cmd(
 
 
 def _print_tables(rows: list[dict[str, Any]]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
     from graspctl.batch.results import OUTCOMES, summarise
 
     summary = summarise(rows)

@@ -11,14 +11,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.table import Table
 
 from graspctl.cli.common import guarded
 from graspctl.errors import CalibrationError, GraspctlError
-from graspctl.frames import FINGERS
 
-if TYPE_CHECKING:  # the calibration maths (scipy) loads when a command runs, not for --help
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
+
+    # the calibration maths (scipy) loads when a command runs, not for --help
     from graspctl.calibration.fit import PadFit
     from graspctl.calibration.procedure import (
         FsrCalibrationRun,
@@ -54,6 +55,8 @@ def register(app: typer.Typer) -> None:
 
 
 def parse_pads(text: str | None) -> tuple[str, ...]:
+    from graspctl.frames import FINGERS
+
     if not text:
         return FINGERS
     pads = tuple(p.strip().lower() for p in text.split(",") if p.strip())
@@ -153,6 +156,8 @@ class LiveLine:
 
 
 def fit_table(fits: dict[str, PadFit]) -> Table:
+    from rich.table import Table
+
     t = Table(title="FSR calibration (error in newtons against the reference)")
     for col in ("pad", "model", "R2", "RMSE N", "max err N", "held-out RMSE N"):
         t.add_column(col, justify="right" if col not in ("pad", "model") else "left")
@@ -218,6 +223,8 @@ def calibrate_fsr_cmd(
     yes: Annotated[bool, typer.Option("--yes", "-y", help="No prompts.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No live display.")] = False,
 ) -> None:
+    from rich.console import Console
+
     from graspctl.rig.sim.press import MAX_PRESS_FORCE_N
 
     console = Console()
@@ -349,6 +356,7 @@ def tare_cmd(
     import dataclasses
 
     import numpy as np
+    from rich.console import Console
 
     from graspctl.calibration.procedure import tare
     from graspctl.calibration.store import build_tare_file, read_previous_tare, write_tare
@@ -374,6 +382,8 @@ def tare_cmd(
     finally:
         rig.close()
     rig_id = rig.name
+    from rich.table import Table
+
     t = Table(title=f"BioTac tare ({params.samples} readings per channel)")
     for col in ("finger", "PDC mean", "PDC std", "electrodes mean (min-max)", "TDC mean"):
         t.add_column(col)

@@ -6,10 +6,12 @@ import json
 from contextlib import nullcontext
 from datetime import datetime
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
+
+if TYPE_CHECKING:
+    pass
 
 from graspctl.cli.common import CalibrationProgress, guarded, stop_on_signals
 
@@ -93,6 +95,8 @@ def grasp_cmd(
         arm_host=arm_host,
         fsr_port=fsr_port,
     )
+    from rich.console import Console
+
     console = Console(stderr=True)
     show = not quiet and not as_json
     # Signals: until the trial loop runs, Ctrl-C/SIGTERM interrupt (one line, exit 130); during
