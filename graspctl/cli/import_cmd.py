@@ -64,6 +64,13 @@ def import_source(
         "/joint_states", "--joints-topic", help="Bag: JointState topic."
     ),
     object_label: str | None = typer.Option(None, "--object", help="Object label for the log."),
+    rig: str | None = typer.Option(
+        None,
+        "--rig",
+        help="Rig profile (name or YAML file) the recording was made with, stored in the log so "
+        "analyze uses its slip channel, window and threshold (default: none; analyze then uses "
+        "the defaults and says so).",
+    ),
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
     as_json: bool = typer.Option(False, "--json", help="Machine-readable result on stdout."),
 ) -> None:
@@ -85,6 +92,11 @@ def import_source(
     for name, v in (("--rate", rate), ("--pac-rate", pac_rate)):
         if v is not None and not (v > 0 and v < 1e7):
             raise ImportSourceError(f"{name} {v:g}: allowed: a positive number of Hz")
+    extra: dict[str, Any] = {"object": object_label} if object_label else {}
+    if rig is not None:  # before a long read: a wrong name fails at once
+        from graspctl.profiles import load_rig, profile_to_data
+
+        extra["profile"] = profile_to_data(load_rig(rig))  # ProfileError: one line, exit 2
     show = not as_json and sys.stderr.isatty() and source.stat().st_size >= _PROGRESS_MIN_BYTES
     with _progress(show, f"reading {source.name}") as progress:
         if kind == "bag":
@@ -109,7 +121,6 @@ def import_source(
                 pac_rate_hz=pac_rate,
                 progress=progress,
             )
-    extra = {"object": object_label} if object_label else None
     with _progress(show, f"writing {dest.name}") as progress:
         counts = write_log(imp, dest, extra, progress)
     t0, t1 = imp.span_ns()

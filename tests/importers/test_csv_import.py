@@ -162,3 +162,32 @@ def test_missing_file_and_bad_format(tmp_path: Path) -> None:
     write_csv(src)
     r = _run([str(src), "--format", "hdf5"])
     assert r.exit_code == 2 and "bag, csv" in r.stderr
+
+
+def test_rig_profile_is_stored_and_used_by_analyze(tmp_path: Path) -> None:
+    src = tmp_path / "rig.csv"
+    write_csv(src, electrodes=False)
+    r = _run([str(src), "--rig", "shadow", "--object", "mug", "--json"])
+    assert r.exit_code == 0, r.output
+    with open_log(src.with_suffix(".mcap")) as lg:
+        assert lg.metadata["profile"]["name"] == "shadow"
+        assert lg.metadata["object"] == "mug"
+    a = _analyze(src.with_suffix(".mcap"))
+    assert a["threshold_source"] == "profile" and a["object"] == "mug"
+    r = _run([str(src), "--rig", "no-such-rig", "--force"])
+    assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_readers_report_progress_to_the_end(tmp_path: Path) -> None:
+    from graspctl.importers.csv_biotac import read_csv
+    from graspctl.importers.model import write_log
+
+    src = tmp_path / "p.csv"
+    write_csv(src)
+    seen: list[tuple[int, int]] = []
+    imp = read_csv(src, progress=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1][0] == seen[-1][1] == src.stat().st_size
+    written: list[tuple[int, int]] = []
+    write_log(imp, tmp_path / "p.mcap", progress=lambda d, t: written.append((d, t)))
+    assert written[-1] == (400, 400)
+    assert all(a[0] <= b[0] for a, b in zip(written, written[1:], strict=False))

@@ -192,3 +192,47 @@ def test_existing_output_needs_force(tmp_path: Path) -> None:
     r = runner.invoke(app, ["import", str(bag)])
     assert r.exit_code == 2 and "--force" in r.stderr
     _import([str(bag), "--force"])
+
+
+def test_bag_with_an_older_biotac_layout_decodes_by_its_own_definition(tmp_path: Path) -> None:
+    """An older sr_robot_msgs/Biotac (pac0, pac1, pdc, tac, tdc: no pac[], no electrodes): the
+    bag's own definition decodes it; electrodes are marked absent, PAC is pac0/pac1."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    ts.register(
+        get_types_from_msg(
+            "int16 pac0\nint16 pac1\nint16 pdc\nint16 tac\nint16 tdc\n", "sr_robot_msgs/msg/Biotac"
+        )
+        | get_types_from_msg("Header header\nBiotac[5] tactiles\n", "sr_robot_msgs/msg/BiotacAll")
+    )
+    t = ts.types
+    bt, ba = t["sr_robot_msgs/msg/Biotac"], t["sr_robot_msgs/msg/BiotacAll"]
+    hdr_t, time_t = t["std_msgs/msg/Header"], t["builtin_interfaces/msg/Time"]
+    pdc = syn.pdc_counts()
+    bag = tmp_path / "old.bag"
+    with Writer(bag) as w:
+        c = w.add_connection("/rh/tactile", ba.__msgtype__, typestore=ts)
+        for i in range(len(pdc)):
+            st = START_NS + i * 10_000_000
+            m = ba(
+                header=hdr_t(seq=i, stamp=time_t(sec=st // 10**9, nanosec=st % 10**9), frame_id=""),
+                tactiles=[bt(pac0=2048 + i % 3, pac1=2050, pdc=int(pdc[i]), tac=1, tdc=2)] * 5,
+            )
+            w.write(c, st, ts.serialize_ros1(m, ba.__msgtype__))
+    res = _import([str(bag)])
+    assert res["channels"]["ff"] == {
+        "pdc": True, "tdc": True, "tac": True, "electrodes": False, "pac": True
+    }  # fmt: skip
+    with open_log(tmp_path / "old.mcap") as lg:
+        s = lg.biotac("ff")
+        np.testing.assert_array_equal(s.pdc, pdc)
+        assert s.electrodes.shape == (400, 0)
+        np.testing.assert_array_equal(s.pac[:4], [2048, 2050, 2049, 2050])
+    a = _analyze(tmp_path / "old.mcap")
+    assert a["slopes"]["ff"]["pdc"]["events"]
+    assert (
+        _analyze(tmp_path / "old.mcap", "-c", "electrodes")["slopes"]["ff"]["electrodes"]["signal"]
+        == "absent"
+    )
