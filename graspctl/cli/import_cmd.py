@@ -25,12 +25,21 @@ def register(app: typer.Typer) -> None:
 
 @guarded
 def import_source(
-    source: Path = typer.Argument(..., help="A ROS 1 bag (.bag) or a CSV of BioTac channels."),
+    source: Path = typer.Argument(
+        ..., metavar="SOURCE", help="A ROS 1 bag (.bag) or a CSV of BioTac channels."
+    ),
     out: Path | None = typer.Option(
-        None, "--out", "-o", help="The log to write (default: SOURCE with the suffix .mcap)."
+        None,
+        "--out",
+        "-o",
+        metavar="FILE",
+        help="The log to write (default: SOURCE with the suffix .mcap).",
     ),
     fmt: str = typer.Option(
-        "auto", "--format", help="bag, csv, or auto (by the suffix: .bag is a bag, else CSV)."
+        "auto",
+        "--format",
+        metavar="FORMAT",
+        help="bag, csv, or auto (by the suffix: .bag is a bag, else CSV).",
     ),
     rate: float | None = typer.Option(
         None,
@@ -42,6 +51,7 @@ def import_source(
     columns: str | None = typer.Option(
         None,
         "--columns",
+        metavar="NAMES",
         help="CSV column names, comma-separated, for a file without a header row, e.g. "
         "'time_s,pdc,e1,...,e24' (names as in the header: [finger_]pdc, tdc, tac, e1..e24, "
         "pac1..pacK, time_s, stamp_ns).",
@@ -49,6 +59,7 @@ def import_source(
     finger: str = typer.Option(
         "ff",
         "--finger",
+        metavar="FINGER",
         help="CSV: the finger of columns without a finger prefix (ff mf rf lf th).",
     ),
     pac_rate: float | None = typer.Option(
@@ -58,15 +69,18 @@ def import_source(
         help="PAC sample rate (default: bag 2000, Shadow's; CSV K pac columns x the frame rate).",
     ),
     tactile_topic: str = typer.Option(
-        "/rh/tactile", "--tactile-topic", help="Bag: BiotacAll topic."
+        "/rh/tactile", "--tactile-topic", metavar="TOPIC", help="Bag: BiotacAll topic."
     ),
     joints_topic: str = typer.Option(
-        "/joint_states", "--joints-topic", help="Bag: JointState topic."
+        "/joint_states", "--joints-topic", metavar="TOPIC", help="Bag: JointState topic."
     ),
-    object_label: str | None = typer.Option(None, "--object", help="Object label for the log."),
+    object_label: str | None = typer.Option(
+        None, "--object", metavar="LABEL", help="Object label for the log."
+    ),
     rig: str | None = typer.Option(
         None,
         "--rig",
+        metavar="RIG",
         help="Rig profile (name or YAML file) the recording was made with, stored in the log so "
         "analyze uses its slip channel, window and threshold (default: none; analyze then uses "
         "the defaults and says so).",

@@ -191,3 +191,21 @@ def test_readers_report_progress_to_the_end(tmp_path: Path) -> None:
     write_log(imp, tmp_path / "p.mcap", progress=lambda d, t: written.append((d, t)))
     assert written[-1] == (400, 400)
     assert all(a[0] <= b[0] for a, b in zip(written, written[1:], strict=False))
+
+
+def test_pac_columns_are_the_frames_samples(tmp_path: Path) -> None:
+    src = tmp_path / "pac.csv"
+    p = syn.pdc_counts()
+    pac = syn.pac_samples(len(p), k=4)
+    rows = [",".join(str(v) for v in (p[i], *pac[i])) for i in range(len(p))]
+    src.write_text("# rate_hz=100\nrf_pdc,rf_pac1,rf_pac2,rf_pac3,rf_pac4\n" + "\n".join(rows))
+    r = _run([str(src), "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["channels"]["rf"]["pac"] is True
+    with open_log(src.with_suffix(".mcap")) as lg:
+        s = lg.biotac("rf")
+        np.testing.assert_array_equal(s.pac, pac.reshape(-1))
+        assert s.pac_rate_hz[0] == 400.0  # 4 samples a frame at 100 Hz
+        assert s.pac_stamp_ns[3] == s.stamp_ns[0]  # the last sample at the frame stamp
+    a = _analyze(src.with_suffix(".mcap"), "-c", "pac_energy", "--threshold", "1000")
+    assert a["slopes"]["rf"]["pac_energy"]["signal"] == "ok"
