@@ -37,6 +37,7 @@ from graspctl.importers.model import (
 )
 
 TIME_S_NAMES = ("time_s", "t", "time")
+INT16_MIN, INT16_MAX = -32768, 32767  # the log's BioTac fields are int16 (as sr_robot_msgs)
 TIME_NS_NAMES = ("stamp_ns",)
 ALLOWED = (
     "[<finger>_]pdc, tdc, tac, e1..e24 (electrode1..24), pac1..pacK; time_s/t/time or stamp_ns"
@@ -200,6 +201,11 @@ def _numbers(
                 what = "an integer count" if c.kind != "time_s" else "a number of seconds"
                 raise ImportSourceError(
                     f"{src}:{lines[r]}: column {header[c.index].strip()!r}: {cell!r} is not {what}"
+                )
+            if c.kind not in ("time_s", "time_ns") and not INT16_MIN <= v <= INT16_MAX:
+                raise ImportSourceError(
+                    f"{src}:{lines[r]}: column {header[c.index].strip()!r}: {cell!r} is outside "
+                    f"{INT16_MIN}..{INT16_MAX}, the int16 a BioTac count is logged as"
                 )
             out[r, c.index] = v
     return out

@@ -130,6 +130,7 @@ def test_headerless_csv_with_columns_and_rate(tmp_path: Path) -> None:
         ("pdc,e1\n2540,3000\n", ["--rate", "100"], ["e2", "24"]),
         ("pdc\n2540\nabc\n", ["--rate", "100"], [":3:", "'pdc'", "'abc'", "not an integer"]),
         ("pdc\n2540\n\n2540.5\n", ["--rate", "100"], ["'2540.5'"]),
+        ("pdc\n2540\n70000\n", ["--rate", "100"], [":3:", "'70000'", "int16"]),
         ("pdc\n2540\n2541\n", [], ["rate", "--rate", "time_s"]),
         ("pdc,ff_pdc\n1,2\n", ["--rate", "100"], ["same channel"]),
         ("pdc\n1\n", ["--rate", "-5"], ["--rate", "positive"]),
