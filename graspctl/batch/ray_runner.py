@@ -128,7 +128,17 @@ def run_on_ray(
                 except (ray.exceptions.TaskCancelledError, ray.exceptions.RayTaskError):
                     if cancelled:
                         continue
-                    raise
+                    raise  # an exception inside the trial: a bug, with its traceback
+                except ray.exceptions.RayError as e:
+                    if cancelled:
+                        continue
+                    # The cluster lost the task (its worker was killed: out of memory, a node
+                    # gone): one line; the trials that finished are kept.
+                    first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+                    raise GraspctlError(
+                        f"Ray lost the trial {job.spec.object_label} s{job.spec.seed}: {first} "
+                        "(finished trials are kept; rerun with --resume)"
+                    ) from None
                 if data is not None and job.log_path is not None:
                     job.log_path.parent.mkdir(parents=True, exist_ok=True)
                     job.log_path.write_bytes(data)

@@ -161,6 +161,12 @@ def run_batch(
             from graspctl.batch.local import run_in_process
 
             run_in_process(jobs, stop, on_row)
+    except GraspctlError:
+        # The runner gave up (a worker died, the cluster lost a task): the summary still covers
+        # the trials that finished, so an interrupted big batch is not thrown away.
+        if options.out_dir is not None:
+            write_summary(options.out_dir, [results[s.key()] for s in specs if s.key() in results])
+        raise
     finally:
         if writer is not None:
             writer.__exit__(None, None, None)
