@@ -163,36 +163,54 @@ except ImportError:  # pragma: no cover - PyYAML built without libyaml
             self._init_limits()
 
 
+def read_bytes(path: Path, max_bytes: int = MAX_FILE_BYTES) -> bytes:
+    """``path.read_bytes()`` for user files: only a regular file (ProfileError for a device, pipe
+    or folder, checked before opening) of at most ``max_bytes`` (ProfileError beyond). A missing
+    or unreadable file raises FileNotFoundError / OSError as ``Path.read_bytes`` does, and a path
+    holding a NUL byte ValueError, so callers keep their own wording for those."""
+    src = str(path)
+    st = os.stat(path)
+    if stat.S_ISDIR(st.st_mode):
+        raise ProfileError(src, None, "is a folder; give a YAML file")
+    if not stat.S_ISREG(st.st_mode):
+        raise ProfileError(src, None, "not a regular file (a device, pipe or socket)")
+    if st.st_size > max_bytes:
+        raise ProfileError(src, None, f"{st.st_size} bytes; at most {max_bytes} are read")
+    # O_NONBLOCK: should the path be swapped for a pipe after the check, open does not wait.
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            raise ProfileError(src, None, "not a regular file (a device, pipe or socket)")
+        data = f.read(max_bytes + 1)
+    if len(data) > max_bytes:
+        raise ProfileError(src, None, f"more than {max_bytes} bytes; at most that many are read")
+    return data
+
+
 def read_text(path: Path, max_bytes: int = MAX_FILE_BYTES) -> str:
-    """The UTF-8 text of the regular file ``path``, at most ``max_bytes`` long."""
+    """The UTF-8 text of the regular file ``path``, at most ``max_bytes`` long; every failure is
+    one ProfileError."""
     src = str(path)
     try:
-        st = os.stat(path)
-        if stat.S_ISDIR(st.st_mode):
-            raise ProfileError(src, None, "is a folder; give a YAML file")
-        if not stat.S_ISREG(st.st_mode):
-            raise ProfileError(src, None, "not a regular file (a device, pipe or socket)")
-        if st.st_size > max_bytes:
-            raise ProfileError(src, None, f"{st.st_size} bytes; at most {max_bytes} are read")
-        # O_NONBLOCK: should the path be swapped for a pipe after the check, open does not wait.
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        with os.fdopen(fd, "rb") as f:
-            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
-                raise ProfileError(src, None, "not a regular file (a device, pipe or socket)")
-            data = f.read(max_bytes + 1)
+        data = read_bytes(path, max_bytes)
     except FileNotFoundError:
         raise ProfileError(src, None, "file not found") from None
     except ValueError:  # os.stat on a path holding a NUL byte
         raise ProfileError(src, None, "not a usable path (it holds a NUL byte)") from None
     except OSError as e:
         raise ProfileError(src, None, f"cannot read: {e.strerror or e}") from None
-    if len(data) > max_bytes:
-        raise ProfileError(src, None, f"more than {max_bytes} bytes; at most that many are read")
+    return decode(data, src)
+
+
+def decode(data: bytes, source: str) -> str:
+    """UTF-8 text (a leading BOM dropped); binary garbage is one ProfileError line."""
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise ProfileError(
-            src, None, f"not UTF-8 text (byte {e.start} is {data[e.start]:#04x}); give a YAML file"
+            source,
+            None,
+            f"not UTF-8 text (byte {e.start} is {data[e.start]:#04x}); give a YAML file",
         ) from None
 
 
@@ -233,4 +251,4 @@ def _one_line(text: str) -> str:
     return line if len(line) <= 200 else line[:197] + "..."
 
 
-__all__ = ["MAX_FILE_BYTES", "parse_yaml", "read_text", "read_yaml"]
+__all__ = ["MAX_FILE_BYTES", "decode", "parse_yaml", "read_bytes", "read_text", "read_yaml"]

@@ -293,8 +293,10 @@ def _write_atomic(path: Path, text: str) -> Path | None:
 
 
 def _load(cls: type[Any], path: Path) -> tuple[Any, str]:
+    from graspctl.yamlfile import read_bytes  # regular files only, size-capped (not /dev/zero)
+
     try:
-        raw = path.read_bytes()
+        raw = read_bytes(path)
     except FileNotFoundError:
         hint = {FSR_FILE: "graspctl calibrate-fsr", TARE_FILE: "graspctl tare"}.get(path.name)
         raise ProfileError(
