@@ -17,9 +17,9 @@ class TookTooLong(Exception):
 def bounded(seconds: float = 60.0, megabytes: float | None = 64.0) -> Iterator[None]:
     """Fail if the body runs past ``seconds`` (a hang, interrupted by SIGALRM) or its Python
     allocations peak above ``megabytes`` (tracemalloc; None: time only, for bodies that import
-    heavy modules, which tracemalloc slows many times over). The limits are generous: a case that
-    reads a profile takes milliseconds, yet a test machine shared by many jobs may run it 100x
-slower; only a hang or a blow-up comes near them."""
+    heavy modules, which tracemalloc slows many times over). The limits are generous: a case
+    that reads a profile takes milliseconds, yet a test machine shared by many jobs may run it
+    100x slower; only a hang or a blow-up comes near them."""
 
     def on_alarm(signum: int, frame: FrameType | None) -> None:
         raise TookTooLong(f"still running after {seconds} s")
