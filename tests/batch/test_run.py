@@ -103,3 +103,13 @@ def test_runner_giving_up_keeps_the_summary(
 def test_resume_needs_out_dir() -> None:
     with pytest.raises(GraspctlError, match="--resume: needs --out-dir"):
         run_batch(SPECS, load_rig("sim"), BatchOptions(resume=True), threading.Event())
+
+
+def test_ray_missing_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from graspctl.batch import ray_runner
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    with pytest.raises(GraspctlError, match=r"--ray needs Ray.*pip install 'graspctl\[ray\]'"):
+        ray_runner.connect("auto", 2)
