@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
-from graspctl.errors import RigError
+from graspctl.errors import CalibrationError, RigError
 
 if TYPE_CHECKING:
     from graspctl.calibration.procedure import PadProgress
@@ -118,8 +118,8 @@ def fsr_calibration_path(
         path: Path = make(profile, calibration_dir, on_progress)
         return path
     path = calibration_dir / FSR_FILE
-    if not path.is_file():
-        raise RigError(
+    if not path.is_file():  # a set-up step not done yet: a usage error (exit 2), not a fault
+        raise CalibrationError(
             f"{path}: no FSR calibration for rig {profile.name!r}; make one with "
             f"`graspctl calibrate-fsr --rig {profile.name} --port PORT`"
         )

@@ -53,9 +53,15 @@ def test_show_rig() -> None:
 def test_negative_seed_and_real_rig_are_one_clear_line() -> None:
     r = runner.invoke(app, ["grasp", "--seed", "-1", "--no-log", "-q"])
     assert r.exit_code == 2 and "Traceback" not in r.output
-    r = runner.invoke(app, ["grasp", "--rig", "shadow", "--no-log", "-q"])
-    assert r.exit_code == 5
-    assert r.output.strip().startswith("error: rig 'shadow': backend 'shadow' needs the ROS bridge")
+    # The real rig without its FSR calibration: a set-up step, named, before any connection.
+    r = runner.invoke(
+        app, ["grasp", "--rig", "shadow", "--no-log", "-q", "--calibration", "/nonexistent"]
+    )
+    assert r.exit_code == 2
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.output
+    assert "no FSR calibration for rig 'shadow'" in lines[0]
+    assert "graspctl calibrate-fsr --rig shadow" in lines[0]
 
 
 def test_analyze_negative_threshold_and_unwritable_render_are_one_line(tmp_path: Path) -> None:
