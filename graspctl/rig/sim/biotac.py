@@ -6,6 +6,11 @@ Numbers (SynTouch BioTac SP product manual and public recordings; docs/sensors.m
   pressure, linear at low force and saturating near 2 N. Modelled as
   ``dPDC = PDC_SAT * (1 - exp(-F_n / PDC_F0))``: ~1000 counts/N at first, 76 % of saturation at
   2 N, never past the 12-bit ceiling (idle + 1400 < 4095).
+- **Skin**: the fluid-filled skin compresses over tens of ms, so the fluid pressure (PDC, PAC)
+  and the electrodes follow the contact force through a first-order lag, ``SKIN_TAU_S``
+  (:meth:`BioTacBank.skin_force_into`): a step of force reaches 39 % in one 10 ms frame and
+  90 % in ~46 ms, where a rigid tip jumped to its level (and a 500-count impact spike) within
+  one frame (docs/sensors.md). The contact force itself (truth) is not lagged.
 - **PAC** (dynamic pressure): +-0.76 kPa at 0.37 Pa/count centred near 2048, band-pass
   10-1040 Hz, 2 kHz on the Shadow hand (two samples per 1 kHz cycle), delivered in batches with
   each ~100 Hz frame. Here: the fluid pressure above (in Pa, 36.5 Pa per PDC count) high-passed
@@ -55,6 +60,10 @@ ELEC_SIGMA_M = 0.005
 ELEC_F0_N = 1.0
 ELEC_SHEAR_PER_N = 60.0
 """Electrode change (counts) per newton of tangential force, for an electrode 1 radius off-axis."""
+SKIN_TAU_S = 0.02
+"""Time constant of the skin's compression: force -> felt force (fluid pressure, electrodes).
+10-90 % rise = 2.2 tau = 44 ms, inside the 20-60 ms a real BioTac's skin takes at a tip
+contact (docs/sensors.md)."""
 ELEC_NOISE_SCALE = 2.6
 ELEC_NOISE_DOF = 4.0
 
@@ -187,8 +196,23 @@ class BioTacBank:
             )
         )
         self._cool = [0.0] * n
+        self._skin_y = np.zeros(n)  # felt force per finger after the last physics step
         self._last_tdc_l = self.tdc_idle.tolist()
         self._tac_idle_l = self.tac_idle.tolist()
+
+    # --------------------------------------------------------------------------------- skin ---
+
+    def skin_force_into(self, normal_n: FloatArray, dt_s: float, out: FloatArray) -> None:
+        """The force the fluid feels, for consecutive physics steps ``normal_n`` (k, n) ``dt_s``
+        apart, into ``out`` (k, n): the contact force through the skin's first-order lag
+        (``SKIN_TAU_S``), state carried across calls. One ``lfilter`` call per batch.
+        """
+        a = 1.0 - math.exp(-dt_s / SKIN_TAU_S)
+        y, _ = signal.lfilter(
+            [a], [1.0, a - 1.0], normal_n, axis=0, zi=((1.0 - a) * self._skin_y)[None]
+        )
+        out[...] = y
+        self._skin_y = out[-1].copy()
 
     # ---------------------------------------------------------------------------------- PAC ---
 

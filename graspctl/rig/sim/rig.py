@@ -140,6 +140,7 @@ class _Engine:
         # batch (the PAC interpolates across the batch boundary).
         self._normal = np.zeros((_BUF_ROWS + 1, _NF))
         self._slip = np.zeros((_BUF_ROWS + 1, _NF))
+        self._felt = np.zeros((_BUF_ROWS + 1, _NF))  # normal force through the skin's lag
         self._aug = np.ones((_BUF_ROWS, _NF, 6))  # electrode inputs, see BioTacBank.slow_into
         self.fsr_period = 1e9 / sim.fsr_rate_hz
         self.bt_period = 1e9 / sim.biotac_rate_hz
@@ -274,6 +275,8 @@ class _Engine:
         sp *= fn
         np.add(sp[..., 0], sp[..., 1], out=slip)
         slip /= normal + 1e-12  # force-weighted
+        felt = self._felt[1 : k + 1]
+        self.bt.skin_force_into(normal, self.m.opt.timestep, felt)
         fv = rows[:, self.fsr_cols].reshape(k, _NF, 3)
         fsr_f = np.hypot(np.hypot(fv[..., 0], fv[..., 1]), fv[..., 2])
         self._emit_fsr(step0, k, t_end, fsr_f)
@@ -289,7 +292,7 @@ class _Engine:
             self.next_pac = p1 + 1
             w = self._pac_weights(p0, npac, step0, k)
             out = q[nslow:].reshape(_NF, npac).T
-            self.bt.pac_into(w @ self._normal[: k + 1], w @ self._slip[: k + 1], out)
+            self.bt.pac_into(w @ self._felt[: k + 1], w @ self._slip[: k + 1], out)
         if nbt:
             self.next_bt = b1 + 1
             stamps = self._stamps(b0, b1, self.bt_period)
@@ -298,6 +301,7 @@ class _Engine:
                 rows,
                 c,
                 normal,
+                felt,
                 sel,
                 q[nel:nslow].reshape(nbt, _NF, 3),
                 q[:nel].reshape(nbt, _NF, N_ELECTRODES),
@@ -319,6 +323,7 @@ class _Engine:
             self._emit_truth(stamps, rows, sel, normal, tangential, slip, fsr_f)
         self._normal[0] = self._normal[k]
         self._slip[0] = self._slip[k]
+        self._felt[0] = self._felt[k]
 
     def _pac_weights(self, j0: int, m: int, step0: int, k: int) -> npt.NDArray[np.float64]:
         """(m, k+1) linear interpolation of the per-step rows (row 0: the previous batch's last)
@@ -372,6 +377,7 @@ class _Engine:
         rows: npt.NDArray[np.float64],
         c: npt.NDArray[np.float64],
         normal: npt.NDArray[np.float64],
+        felt: npt.NDArray[np.float64],
         sel: slice | list[int],
         out_scalar: npt.NDArray[np.float64],
         out_elec: npt.NDArray[np.float64],
@@ -399,10 +405,13 @@ class _Engine:
         cp = loc[:, :, 0]
         aug[..., :3] = cp
         aug[..., 3] = (cp * cp).sum(-1)
-        lg = nrm * (1.0 / ELEC_F0_N)
-        lg[nrm <= 1e-6] = 1e-300  # no contact: no electrode feels it
+        # The sensor feels the force through its skin (felt: lagged); the contact point is where
+        # the force is now.
+        fl = felt[sel]
+        lg = fl * (1.0 / ELEC_F0_N)
+        lg[(nrm <= 1e-6) | (fl <= 1e-6)] = 1e-300  # no contact: no electrode feels it
         np.log(lg, out=aug[..., 5])
-        self.bt.slow_into(nrm, loc[:, :, 1, :2], aug, self.bt_period / 1e9, out_scalar, out_elec)
+        self.bt.slow_into(fl, loc[:, :, 1, :2], aug, self.bt_period / 1e9, out_scalar, out_elec)
         return tangential
 
     def _emit_bt(
