@@ -19,6 +19,7 @@ import graspctl
 from graspctl.calibration.procedure import PadProgress
 from graspctl.calibration.store import FsrCalibration, load_fsr_calibration
 from graspctl.control.grasp import GraspController
+from graspctl.errors import RecordingError
 from graspctl.paths import calibration_dir
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
 from graspctl.recording.api import NullRecorder, Recorder
@@ -166,7 +167,13 @@ def open_trial(
         finally:
             if rec is not None:
                 res = trial.result
-                rec.close(
-                    res.outcome.value if res else "aborted",
-                    res.summary() if res else {"reason": "trial did not complete"},
-                )
+                try:
+                    rec.close(
+                        res.outcome.value if res else "aborted",
+                        res.summary() if res else {"reason": "trial did not complete"},
+                    )
+                except RecordingError:
+                    # A trial that already ended on this log's write error has said so; its
+                    # footer cannot be written either (`graspctl recover` repairs the file).
+                    if res is None or res.outcome.value != "fault":
+                        raise

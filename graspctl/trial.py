@@ -27,9 +27,9 @@ from graspctl.control.grasp import (
     Outcome,
     Phase,
 )
-from graspctl.errors import GraspctlError, RigError
+from graspctl.errors import GraspctlError, RecordingError, RigError
 from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth
-from graspctl.recording.api import Recorder
+from graspctl.recording.api import NullRecorder, Recorder
 from graspctl.rig.base import Rig
 
 # Exit codes of `graspctl grasp`, one per outcome (documented in its --help).
@@ -212,6 +212,11 @@ def run_trial(
     except RigError as e:  # SensorAbsentError included
         out = _fault(rig, controller, recorder, str(e), now_or_last())
         reason = str(e)
+    except RecordingError as e:
+        # The log cannot be written (disk full, I/O error): the rig stops safely as on a rig
+        # fault, and nothing more goes to the broken log (what it holds stays readable).
+        out = _fault(rig, controller, NullRecorder(), f"log: {e}", now_or_last())
+        reason = f"the log could not be written: {e}"
     except KeyboardInterrupt:
         out = controller.abort(now_or_last(), "interrupted")
         reason = "interrupted"

@@ -65,3 +65,44 @@ def test_a_transport_fault_and_an_interrupt_end_the_trial_safely() -> None:
     stop.set()
     result, rig = _run(FakeScript(), stop=stop)
     assert result.outcome.value == "aborted"
+
+
+def test_a_log_that_cannot_be_written_mid_trial_stops_the_rig_as_a_fault() -> None:
+    """Disk full during the lift: the trial ends as a fault (exit 5), the arm is stopped and the
+    hand made safe, and the error names the cause; nothing more is sent to the broken log."""
+    from graspctl.control.grasp import GraspController
+    from graspctl.errors import RecordingError
+    from graspctl.profiles import load_rig
+    from graspctl.recording.api import NullRecorder
+    from graspctl.trial import run_trial
+
+    class FullDisk(NullRecorder):
+        calls = 0
+
+        def joints(self, state: object) -> None:  # type: ignore[override]
+            FullDisk.calls += 1
+            if FullDisk.calls > 300:  # ~3 s in: the wrap or the lift
+                raise RecordingError("/tmp/x.mcap: cannot write the log: No space left on device")
+
+    class Newtons:
+        def convert(self, frame: object) -> object:
+            from graspctl.frames import FsrForces
+
+            return FsrForces(frame.stamp_ns, {f: 0.0 for f in frame.counts})  # type: ignore[attr-defined]
+
+    profile = load_rig("sim")
+    rig = FakeRig(profile, FakeScript())
+    with rig:
+        result = run_trial(
+            rig,
+            GraspController(profile.control, profile.hand),
+            FullDisk(),
+            Newtons(),  # type: ignore[arg-type]
+            tick_hz=100.0,
+            max_duration_s=30.0,
+        )
+        assert result.outcome.value == "fault" and result.exit_code == 5
+        assert "No space left on device" in result.reason
+        z = rig.arm.read_arm().height_m
+        rig.clock.wait_until(rig.clock.now_ns() + 500_000_000)
+        assert rig.arm.read_arm().height_m == z  # the arm was stopped
