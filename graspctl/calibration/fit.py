@@ -14,12 +14,15 @@ Three models (docs/sensors.md, "FSR pads", explains why the first is poor at bot
 
 Each model is scored by k-fold *held-out* RMSE over contiguous blocks of the series (neighbouring
 samples of a ramp are nearly copies of each other, so a random or every-n-th split would grade a
-model on points it has in effect seen). The model with the lowest held-out RMSE is chosen. R2,
-RMSE and max error are also reported on the full fitting set.
+model on points it has in effect seen). The model with the lowest held-out RMSE is chosen
+(``auto``) unless one is forced (:func:`force_model`, ``calibrate-fsr --model``). R2, RMSE and max
+error are also reported on the full fitting set. :func:`model_formula` and :func:`model_units`
+state each law as text for the calibration file, so it can be read without this module.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -38,6 +41,44 @@ N_COEFFICIENTS: dict[str, int] = {"linear_counts": 2, "linear_conductance": 2, "
 
 DEFAULT_DIVIDER_R_OHM = 10_000.0
 DEFAULT_ADC_STEPS = 1024
+
+ModelChoice = Literal["auto", "linear_counts", "linear_conductance", "power_law"]
+MODEL_CHOICES: tuple[ModelChoice, ...] = ("auto", *MODELS)
+"""``auto``: the lowest held-out RMSE; a model name forces that law (see :func:`force_model`)."""
+
+COEFFICIENT_NAMES: dict[str, tuple[str, ...]] = {
+    "linear_counts": ("a", "b"),
+    "linear_conductance": ("a", "b"),
+    "power_law": ("k", "p"),
+}
+
+
+def conductance_formula(divider_r_ohm: float, adc_steps: int) -> str:
+    return f"G = 1e6*c/(R*({adc_steps}-c)) uS, R = {divider_r_ohm:g} ohm"
+
+
+def model_formula(
+    kind: ModelKind,
+    divider_r_ohm: float = DEFAULT_DIVIDER_R_OHM,
+    adc_steps: int = DEFAULT_ADC_STEPS,
+) -> str:
+    """The law in words a reader of ``fsr.yaml`` can evaluate by hand, as :meth:`FsrModel.predict`
+    computes it (``c``: counts, ``G``: pad conductance; a negative result reads as 0 N)."""
+    if kind == "linear_counts":
+        return "F = a + b * c"
+    law = "F = a + b * G" if kind == "linear_conductance" else "F = k * G**p"
+    return f"{law}, {conductance_formula(divider_r_ohm, adc_steps)}"
+
+
+def model_units(kind: ModelKind) -> dict[str, str]:
+    """Units of the law's quantities and of each coefficient (``coefficients`` order)."""
+    units = {"force": "N", "counts": "ADC counts"}
+    if kind == "linear_counts":
+        return {**units, "a": "N", "b": "N/count"}
+    units["conductance"] = "uS"
+    if kind == "linear_conductance":
+        return {**units, "a": "N", "b": "N/uS"}
+    return {**units, "k": "N/uS**p", "p": "dimensionless"}
 
 
 def conductance_us(
@@ -324,10 +365,35 @@ def fit_pad(
     )
 
 
+def force_model(fit: PadFit, kind: ModelChoice) -> PadFit:
+    """``fit`` with ``kind`` as its chosen law (``auto``: unchanged).
+
+    Every model is still fitted and scored, so the report shows what forcing one costs; a forced
+    law that could not be fitted is an error, never a silent fallback to another.
+    """
+    if kind == "auto" or kind == fit.chosen:
+        return fit
+    if kind not in fit.fits:
+        raise CalibrationError(
+            f"pad {fit.pad}: --model {kind} could not be fitted (see the warnings); fitted: "
+            f"{', '.join(fit.fits) or 'none'}"
+        )
+    auto = fit.best.quality.heldout_rmse_n
+    forced = fit.fits[kind].quality.heldout_rmse_n
+    note = (
+        f"pad {fit.pad}: model {kind} forced (--model); held-out RMSE {forced:.3f} N against "
+        f"{auto:.3f} N for {fit.chosen}, the automatic choice"
+    )
+    return dataclasses.replace(fit, chosen=kind, warnings=(*fit.warnings, note))
+
+
 __all__ = [
+    "COEFFICIENT_NAMES",
+    "MODEL_CHOICES",
     "MODELS",
     "FitQuality",
     "FsrModel",
+    "ModelChoice",
     "ModelFit",
     "ModelKind",
     "PadFit",
@@ -335,5 +401,8 @@ __all__ = [
     "check_series",
     "conductance_us",
     "fit_pad",
+    "force_model",
+    "model_formula",
+    "model_units",
     "saturation_force_n",
 ]

@@ -16,8 +16,11 @@ file it replaces as ``<name>.previous.yaml``; the change is described in plain l
     pads:
       ff:
         pad_id: sim/ff                   # which physical pad (rig + position, or a label)
-        model: power_law                 # chosen by held-out RMSE
-        coefficients: [k, p]             # see graspctl.calibration.fit for each model's formula
+        model: power_law                 # chosen by held-out RMSE, or forced (selection)
+        selection: auto                  # auto (held-out RMSE) or forced (calibrate-fsr --model)
+        coefficients: [1.93, 0.81]       # in the order the formula names them: [k, p]
+        formula: F = k * G**p, G = 1e6*c/(R*(1024-c)) uS, R = 10000 ohm
+        units: {force: N, counts: ADC counts, conductance: uS, k: N/uS**p, p: dimensionless}
         valid_force_n: [0.2, 20.0]       # reference force range the fit saw
         valid_counts: [250, 966]
         n_samples: 4381
@@ -26,6 +29,11 @@ file it replaces as ``<name>.previous.yaml``; the change is described in plain l
 
 :class:`FsrCalibration` is what a grasp trial uses: ``to_newtons`` and ``convert(FsrFrame)``,
 plus ``digest`` (sha256 of the file) for the trial's log.
+
+``formula``, ``units`` and ``selection`` are for the reader (what the coefficients mean without
+this code); ``model`` and ``coefficients`` are what is evaluated. Files written before these
+fields existed still load (they default to empty / ``auto``); a stated formula that is not the
+model's is refused, so the text can never contradict what a trial computes.
 """
 
 from __future__ import annotations
@@ -52,6 +60,8 @@ from graspctl.calibration.fit import (
     FitQuality,
     FsrModel,
     ModelKind,
+    model_formula,
+    model_units,
 )
 from graspctl.calibration.procedure import FsrCalibrationRun
 from graspctl.config import from_data, read_yaml, rng, to_data
@@ -70,11 +80,16 @@ FloatArray = npt.NDArray[np.float64]
 # ------------------------------------------------------------------------- file schema ---
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PadCalibration:
+    # kw_only: the defaulted reader's fields sit next to the coefficients they explain.
     pad_id: str
     model: ModelKind
+    selection: Literal["auto", "forced"] = "auto"
     coefficients: tuple[float, ...]
+    formula: str = ""
+    """Empty in files older than this field; else :func:`model_formula` of the model."""
+    units: dict[str, str] = field(default_factory=dict)
     valid_force_n: tuple[float, float]
     valid_counts: tuple[int, int]
     n_samples: int = field(metadata=rng(1, None))
@@ -113,6 +128,13 @@ class FsrCalibrationFile:
             return "schema_version", f"{self.schema_version} is not supported; use {SCHEMA_VERSION}"
         if not self.pads:
             return "pads", "no pads"
+        for pad, pc in self.pads.items():
+            want = model_formula(pc.model, self.divider_r_ohm, self.adc_steps)
+            if pc.formula and " ".join(pc.formula.split()) != want:
+                return (
+                    f"pads.{pad}.formula",
+                    f"is not model {pc.model}'s; use {want!r} (or omit it)",
+                )
         return None
 
 
@@ -214,12 +236,16 @@ def build_fsr_file(
     reference: str,
     pad_ids: Mapping[str, str] | None = None,
     created_utc: str | None = None,
+    selection: Literal["auto", "forced"] = "auto",
 ) -> FsrCalibrationFile:
     pads = {
         pad: PadCalibration(
             pad_id=(pad_ids or {}).get(pad, f"{rig.split()[0]}/{pad}"),
             model=fit.chosen,
+            selection=selection,
             coefficients=tuple(float(c) for c in fit.best.model.coefficients),
+            formula=model_formula(fit.chosen, run.divider_r_ohm, run.adc_steps),
+            units=model_units(fit.chosen),
             valid_force_n=(round(fit.valid_force_n[0], 4), round(fit.valid_force_n[1], 4)),
             valid_counts=fit.valid_counts,
             n_samples=fit.n_samples,
@@ -254,8 +280,9 @@ def build_tare_file(result_baseline: HandBaseline, *, rig: str, samples: int) ->
 # ------------------------------------------------------------------------ read / write ---
 
 
-def _plain(obj: Any) -> Any:
-    """to_data, with numpy scalars made plain (YAML writes NaN as .nan and reads it back)."""
+def plain_data(obj: Any) -> Any:
+    """to_data, with numpy scalars made plain (YAML writes NaN as .nan and reads it back; the
+    CLI's --json uses it too)."""
     data = to_data(obj)
 
     def fix(v: Any) -> Any:
@@ -375,7 +402,7 @@ def write_fsr_calibration(
             data = dataclasses.replace(data, pads={**data.pads, **carried})
             changes += (f"carried over from the previous file: {', '.join(carried)}",)
     text = "# graspctl FSR calibration (graspctl calibrate-fsr). Edit with care.\n"
-    text += yaml.safe_dump(_plain(data), sort_keys=False, width=100)
+    text += yaml.safe_dump(plain_data(data), sort_keys=False, width=100)
     previous = _write_atomic(path, text)
     return WriteResult(path, previous, changes)
 
@@ -394,7 +421,7 @@ def load_tare(path: Path | str = DEFAULT_DIR / TARE_FILE) -> HandBaseline:
 def write_tare(data: TareFile, out_dir: Path | str = DEFAULT_DIR) -> WriteResult:
     path = Path(out_dir) / TARE_FILE
     text = "# graspctl BioTac tare (graspctl tare): per-finger baselines, raw counts.\n"
-    text += yaml.safe_dump(_plain(data), sort_keys=False, width=100)
+    text += yaml.safe_dump(plain_data(data), sort_keys=False, width=100)
     previous = _write_atomic(path, text)
     return WriteResult(path, previous, ())
 
@@ -424,6 +451,7 @@ __all__ = [
     "load_fsr_calibration",
     "load_fsr_file",
     "load_tare",
+    "plain_data",
     "read_previous_tare",
     "write_fsr_calibration",
     "write_tare",

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import enum
+import json
+import math
 import os
 import tempfile
 import time
@@ -13,7 +16,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from graspctl.cli.common import guarded
-from graspctl.errors import CalibrationError, GraspctlError
+from graspctl.errors import CalibrationError, GraspctlError, SensorAbsentError
+from graspctl.paths import data_dir
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -30,15 +34,37 @@ if TYPE_CHECKING:
     from graspctl.rig.base import FsrPads, ReferenceForce, RigClock
 
 
+class ModelOption(enum.StrEnum):
+    """``--model``: graspctl.calibration.fit.MODEL_CHOICES (kept here so --help needs no scipy;
+    a test holds the two equal)."""
+
+    auto = "auto"
+    linear_counts = "linear_counts"
+    linear_conductance = "linear_conductance"
+    power_law = "power_law"
+
+
+def _out_help() -> str:
+    # The real default, resolved now ($GRASPCTL_DATA_DIR / $XDG_DATA_HOME are read here).
+    return (
+        f"Calibration folder; default: {data_dir() / 'calibration'}/<rig>/, the rig's folder in "
+        "the user data directory (see graspctl info)."
+    )
+
+
+_JSON_HELP = "Print the result as one JSON document on stdout; everything else goes to stderr."
+
+
 def register(app: typer.Typer) -> None:
     app.command(
         "calibrate-fsr",
         help=(
             "Calibrate the FSR pads against a reference force, pad by pad: fit a straight line "
             "in counts (the paper), a line in conductance and a power law, choose by held-out "
-            "error, write <out>/fsr.yaml (the old one is kept as fsr.previous.yaml). Default: "
-            "the simulated press, with the simulated hand's pads for --seed. --port: the "
-            "fsr_stream Arduino (and its HX711, or --gauge)."
+            "error (or --model), write <out>/fsr.yaml with each pad's formula and units (the old "
+            "one is kept as fsr.previous.yaml). Default: the simulated press, with the simulated "
+            "hand's pads for --seed. --port: the fsr_stream Arduino (and its HX711, or --gauge); "
+            "a port that is not there is reported with the serial ports found."
         ),
     )(calibrate_fsr_cmd)
     app.command(
@@ -54,17 +80,19 @@ def register(app: typer.Typer) -> None:
 # ----------------------------------------------------------------------------- helpers ---
 
 
-def parse_pads(text: str | None) -> tuple[str, ...]:
+def parse_pads(text: str | None, option: str = "--pads") -> tuple[str, ...]:
+    """Comma-separated finger names (a usage error, exit 2, names the option and the allowed)."""
     from graspctl.frames import FINGERS
 
     if not text:
         return FINGERS
     pads = tuple(p.strip().lower() for p in text.split(",") if p.strip())
+    what = "pad" if option == "--pads" else "finger"
     for p in pads:
         if p not in FINGERS:
-            raise CalibrationError(f"--pads: unknown pad {p!r}; use: {', '.join(FINGERS)}")
+            raise CalibrationError(f"{option}: unknown {what} {p!r}; use: {', '.join(FINGERS)}")
     if len(set(pads)) != len(pads):
-        raise CalibrationError(f"--pads: a pad is named twice in {text!r}")
+        raise CalibrationError(f"{option}: a {what} is named twice in {text!r}")
     return pads
 
 
@@ -101,20 +129,21 @@ def save_series(path: Path, series: dict[str, PadSeries]) -> Path | None:
 class OperatorGuide:
     """Prompts the operator pad by pad; with ``yes`` it only prints the instruction."""
 
-    def __init__(self, console: Console, yes: bool) -> None:
+    def __init__(self, console: Console, yes: bool, prompt_on_stderr: bool = False) -> None:
         self.console = console
         self.yes = yes
+        self.err = prompt_on_stderr  # --json: stdout holds the document and nothing else
 
     def begin(self, pad: str, instruction: str) -> None:
         self.console.print(f"[bold]{instruction}[/bold]")
         if not self.yes:
-            typer.prompt("Enter when ready", default="", show_default=False)
+            typer.prompt("Enter when ready", default="", show_default=False, err=self.err)
 
     def rejected(self, pad: str, reason: str) -> bool:
         self.console.print(f"[red]{reason}[/red]")
         if self.yes:
             return False
-        return typer.confirm(f"Press pad {pad.upper()} again?", default=True)
+        return typer.confirm(f"Press pad {pad.upper()} again?", default=True, err=self.err)
 
 
 class LiveLine:
@@ -179,6 +208,55 @@ def fit_table(fits: dict[str, PadFit]) -> Table:
 # ------------------------------------------------------------------------ calibrate-fsr ---
 
 
+def serial_ports_found() -> list[str]:
+    """The serial ports pyserial sees, ``device (description)``, sorted."""
+    try:
+        from serial.tools.list_ports import comports
+
+        ports = list(comports())
+    except (ImportError, OSError):  # pragma: no cover - platform without a port scanner
+        return []
+    out = []
+    for p in sorted(ports, key=lambda p: str(p.device)):
+        desc = str(p.description or "")
+        out.append(f"{p.device} ({desc})" if desc and desc not in ("n/a", p.device) else p.device)
+    return out
+
+
+def ports_found_text() -> str:
+    return ", ".join(serial_ports_found()) or "none found"
+
+
+def check_port_present(option: str, url: str) -> None:
+    """A device path that does not exist: one line naming it and the serial ports there are.
+
+    Exit 5 (SensorAbsentError), as when the rig opens it: graspctl cannot tell an unplugged
+    device from a mistyped one, and names every port it can see for either case. A pyserial
+    URL (socket://, rfc2217://, loop://) and Windows COM names are left for pyserial to open.
+    """
+    if "://" in url or os.name == "nt" or Path(url).exists():
+        return
+    raise SensorAbsentError(
+        f"{option}: no serial device at {url} (plugged in?); serial ports found: "
+        f"{ports_found_text()}"
+    )
+
+
+def json_safe(value: Any) -> Any:
+    """NaN/inf (an R2 of a flat series) become null: json.dumps would write invalid JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def print_json(document: dict[str, Any]) -> None:
+    typer.echo(json.dumps(json_safe(document), indent=1, allow_nan=False))
+
+
 @guarded
 def calibrate_fsr_cmd(
     port: Annotated[
@@ -199,35 +277,41 @@ def calibrate_fsr_cmd(
         typer.Option(help="Press up to this force, N (the paper: 50, also the maximum)."),
     ] = 20.0,
     pads: Annotated[
-        str | None, typer.Option(help="Pads to calibrate, e.g. ff,mf (default all).")
+        str | None,
+        typer.Option(help="Pads to calibrate, e.g. ff,mf; default: all five, ff,mf,rf,lf,th."),
     ] = None,
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "--out",
-            "--calibration",
-            help="Calibration folder; default: the rig's folder in the user data directory "
-            "(see graspctl info).",
-        ),
-    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", "--calibration", help=_out_help())] = None,
     seed: Annotated[
         int,
         typer.Option(
             min=0, help="Simulated press: the simulated pads' seed (the sim profile's pad_seed)."
         ),
     ] = 0,
-    rig_name: Annotated[str, typer.Option("--rig", help="Rig name recorded in the file.")] = "sim",
+    rig_name: Annotated[
+        str,
+        typer.Option(
+            "--rig", help="Rig name: recorded in the file, and the default folder's <rig>."
+        ),
+    ] = "sim",
     ramp_s: Annotated[
         float, typer.Option(help="Simulated press: seconds for each ramp (up, and down).")
     ] = 4.0,
+    model: Annotated[
+        ModelOption,
+        typer.Option(
+            help="The law to write: auto (lowest held-out error), or force one; linear_counts "
+            "is the paper's straight line in counts. Every law is still fitted and reported."
+        ),
+    ] = ModelOption.auto,
     yes: Annotated[bool, typer.Option("--yes", "-y", help="No prompts.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No live display.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help=_JSON_HELP)] = False,
 ) -> None:
     from rich.console import Console
 
     from graspctl.rig.sim.press import MAX_PRESS_FORCE_N
 
-    console = Console()
+    console = Console(stderr=as_json)
     pad_names = parse_pads(pads)
     if not 0 < max_force <= MAX_PRESS_FORCE_N:
         raise CalibrationError(
@@ -237,6 +321,10 @@ def calibrate_fsr_cmd(
         raise CalibrationError(f"--ramp-s {ramp_s:g}: use 0.2 to 120 s")
     if gauge is not None and port is None:
         raise CalibrationError("--gauge needs --port: the simulated press has its own load cell")
+    if port is not None:
+        check_port_present("--port", port)
+    if gauge is not None:
+        check_port_present("--gauge", gauge)
     from graspctl.calibration.procedure import PressPlan, calibrate_fsr
     from graspctl.paths import calibration_dir
 
@@ -252,6 +340,10 @@ def calibrate_fsr_cmd(
     guide: PadGuide
     with contextlib.ExitStack() as stack:
         if port is None:
+            if not quiet:
+                console.print(
+                    f"no --port: the simulated press (serial ports found: {ports_found_text()})"
+                )
             from graspctl.rig.sim.backend import SIM_PRESS_REFERENCE, sim_rig_identity
             from graspctl.rig.sim.press import PressProfile, SimPress
 
@@ -274,7 +366,7 @@ def calibrate_fsr_cmd(
             )
             stack.enter_context(arduino)
             fsr, clock = arduino, host
-            guide = OperatorGuide(console, yes)
+            guide = OperatorGuide(console, yes, prompt_on_stderr=as_json)
             rig_id = f"{rig_name} (arduino {port})"
             if gauge is None:
                 reference = arduino
@@ -301,13 +393,41 @@ def calibrate_fsr_cmd(
             where = f"; samples so far kept in {kept}" if kept else ""
             raise type(e)(f"{e}{where}") from None
 
-    _report_run(console, run, out, rig_id, ref_id)
+    run = _apply_model(run, model.value, out)
+    document = _report_run(console, run, out, rig_id, ref_id, forced=model != ModelOption.auto)
+    if as_json:
+        print_json(document)
+
+
+def _apply_model(run: FsrCalibrationRun, model: str, out: Path) -> FsrCalibrationRun:
+    """The run with ``--model`` as every pad's chosen law; the press is kept if one cannot be."""
+    import dataclasses
+
+    from graspctl.calibration.fit import force_model
+
+    if model == "auto":
+        return run
+    try:
+        fits = {pad: force_model(fit, model) for pad, fit in run.fits.items()}  # type: ignore[arg-type]
+    except CalibrationError as e:
+        kept = save_series(out / "fsr_series.npz", run.series)
+        where = f"; the press is kept in {kept}" if kept else ""
+        raise CalibrationError(f"{e}{where}") from None
+    warnings = tuple(w for f in fits.values() for w in f.warnings)
+    return dataclasses.replace(run, fits=fits, warnings=warnings)
 
 
 def _report_run(
-    console: Console, run: FsrCalibrationRun, out: Path, rig_id: str, ref_id: str
-) -> None:
-    from graspctl.calibration.store import build_fsr_file, write_fsr_calibration
+    console: Console,
+    run: FsrCalibrationRun,
+    out: Path,
+    rig_id: str,
+    ref_id: str,
+    *,
+    forced: bool = False,
+) -> dict[str, Any]:
+    """Print the fit, write the file and the series; the --json document of what was done."""
+    from graspctl.calibration.store import build_fsr_file, plain_data, write_fsr_calibration
 
     console.print(fit_table(run.fits))
     for pad, fit in run.fits.items():
@@ -319,14 +439,29 @@ def _report_run(
         )
     for w in run.warnings:
         console.print(f"[yellow]warning: {w}[/yellow]")
-    data = build_fsr_file(run, rig=rig_id, reference=ref_id)
+    data = build_fsr_file(
+        run, rig=rig_id, reference=ref_id, selection="forced" if forced else "auto"
+    )
     result = write_fsr_calibration(data, out)
-    save_series(out / "fsr_series.npz", run.series)
+    series = save_series(out / "fsr_series.npz", run.series)
     console.print(f"wrote {result.path}")
     if result.previous is not None:
         console.print(f"previous file kept as {result.previous}")
     for line in result.changes:
         console.print(f"  change: {line}")
+    return {
+        "kind": "fsr_calibration",
+        "file": str(result.path),
+        "previous": None if result.previous is None else str(result.previous),
+        "series": None if series is None else str(series),
+        "rig": rig_id,
+        "reference": ref_id,
+        "divider_r_ohm": data.divider_r_ohm,
+        "adc_steps": data.adc_steps,
+        "pads": {pad: plain_data(pc) for pad, pc in data.pads.items()},
+        "warnings": list(run.warnings),
+        "changes": list(result.changes),
+    }
 
 
 # -------------------------------------------------------------------------------- tare ---
@@ -334,17 +469,11 @@ def _report_run(
 
 @guarded
 def tare_cmd(
-    rig_name: Annotated[str, typer.Option("--rig", help="Rig profile (default: sim).")] = "sim",
+    rig_name: Annotated[
+        str, typer.Option("--rig", help="Rig profile (a name or a YAML file).")
+    ] = "sim",
     seed: Annotated[int, typer.Option(min=0, help="Simulator seed.")] = 0,
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "--out",
-            "--calibration",
-            help="Calibration folder; default: the rig's folder in the user data directory "
-            "(see graspctl info).",
-        ),
-    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", "--calibration", help=_out_help())] = None,
     samples: Annotated[
         int | None, typer.Option(help="Readings per channel (default: the profile's tare.samples).")
     ] = None,
@@ -352,6 +481,7 @@ def tare_cmd(
         str | None,
         typer.Option(help="Simulator fault injection: fingers whose BioTac reads as absent."),
     ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help=_JSON_HELP)] = False,
 ) -> None:
     import dataclasses
 
@@ -364,7 +494,8 @@ def tare_cmd(
     from graspctl.profiles import load_rig
     from graspctl.rig.factory import RigOptions, build_tactile
 
-    console = Console()
+    console = Console(stderr=as_json)
+    gone = parse_pads(absent, option="--absent") if absent else ()
     profile = load_rig(rig_name)
     params = profile.control.tare
     if samples is not None:
@@ -374,7 +505,6 @@ def tare_cmd(
     out = calibration_dir(profile.name, out)
     check_writable(out)
     previous = read_previous_tare(out)
-    gone = tuple(f.strip() for f in absent.split(",") if f.strip()) if absent else ()
     rig = build_tactile(profile, RigOptions(seed=seed, absent=gone))
     rig.connect()
     try:
@@ -402,3 +532,15 @@ def tare_cmd(
     console.print(f"wrote {written.path}")
     if written.previous is not None:
         console.print(f"previous tare kept as {written.previous}")
+    if as_json:
+        print_json(
+            {
+                "kind": "biotac_tare",
+                "file": str(written.path),
+                "previous": None if written.previous is None else str(written.previous),
+                "rig": rig_id,
+                "samples": params.samples,
+                "fingers": result.baseline.to_dict(),
+                "warnings": list(result.warnings),
+            }
+        )
