@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 from urllib.parse import urlparse
 
-from graspctl.errors import RigError
+from graspctl.errors import GraspctlError, RigError
 
 MASTER_POLL_S = 0.25
 """How often the watcher probes the master. Existing TCPROS links keep flowing without a master,
@@ -88,14 +88,15 @@ _node_started = False
 
 def resolve_master_uri(uri: str | None) -> str:
     uri = uri or os.environ.get("ROS_MASTER_URI")
+    # No master named, or a malformed one: a set-up mistake (exit 2), not a rig fault (exit 5).
     if not uri:
-        raise RigError(
+        raise GraspctlError(
             "no ROS master given: set ROS_MASTER_URI (e.g. http://127.0.0.1:11311) or "
             "pass --ros-master-uri"
         )
     u = urlparse(uri)
     if u.scheme != "http" or not u.hostname or not u.port:
-        raise RigError(f"ROS_MASTER_URI {uri!r}: give http://HOST:PORT")
+        raise GraspctlError(f"ROS_MASTER_URI {uri!r}: give http://HOST:PORT")
     return uri
 
 
