@@ -399,7 +399,7 @@ class _Engine:
         n0 = ci[..., 0, _NRM : _NRM + 3]  # normal of the strongest contact
         ft = x[:, :, 1]
         np.subtract(fnet, (fnet * n0).sum(-1)[..., None] * n0, out=ft)
-        tangential = np.sqrt((ft * ft).sum(-1))
+        tangential: npt.NDArray[np.float64] = np.sqrt((ft * ft).sum(-1))
         loc = x @ rot  # (nk, 5, 2, 3) in the distal frames
         aug = self._aug[:nk]
         cp = loc[:, :, 0]
