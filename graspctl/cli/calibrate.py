@@ -1,4 +1,9 @@
-"""`graspctl calibrate-fsr` and `graspctl tare`: thin commands over graspctl.calibration."""
+"""`graspctl calibrate-fsr` and `graspctl tare`: thin commands over graspctl.calibration.
+
+Over ~500 lines because the two commands share their helpers (pads parsing, writable check,
+--json output, serial port listing) and each option carries its help text; splitting them would
+put one command's helpers in another's module.
+"""
 
 from __future__ import annotations
 
