@@ -232,8 +232,13 @@ def summarise(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 # ------------------------------------------------------------------------------ Markdown ---
 
 
+def percent(x: float | None) -> str:
+    """0.735 -> '73.5', 0.85 -> '85', 1/3 -> '33.3'; None -> '-'."""
+    return "-" if x is None else f"{100 * x:.1f}".rstrip("0").rstrip(".")
+
+
 def _pct(x: float | None) -> str:
-    return "-" if x is None else f"{100 * x:.0f} %"
+    return "-" if x is None else f"{percent(x)} %"
 
 
 def _ci(ci: Sequence[float] | None) -> str:
@@ -275,10 +280,11 @@ def _table_md(table: Mapping[str, Any]) -> list[str]:
             f"{_recall(s)} true slip episodes ({_pct(s['recall'])}), {s['false_alarms']} false "
             f"alarms ({s['false_alarms_per_trial']:.2f} per trial); "
             + (
-                f"{s['drops_warned']}/{s['drops']} drops warned, lead time median "
-                f"{lead['median']:.2f} s (min {lead['min']:.2f}, max {lead['max']:.2f})."
+                f"{s['drops_warned']} of {s['drops']} objects lost after being held were warned, "
+                f"lead time median {lead['median']:.2f} s (min {lead['min']:.2f}, "
+                f"max {lead['max']:.2f})."
                 if lead
-                else f"{s['drops']} drops, none warned."
+                else f"{s['drops']} objects lost after being held, none warned."
             ),
         ]
     return lines

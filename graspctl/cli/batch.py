@@ -201,7 +201,7 @@ def _print_tables(rows: list[dict[str, Any]]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from graspctl.batch.results import OUTCOMES, summarise
+    from graspctl.batch.results import OUTCOMES, percent, summarise
 
     summary = summarise(rows)
     tables = summary.get("settings") or [{"label": None, **summary}]
@@ -209,16 +209,19 @@ def _print_tables(rows: list[dict[str, Any]]) -> None:
     for t in tables:
         title = f"{t['overall']['trials']} simulated trials"
         table = Table(title=f"{title}: {t['label']}" if t["label"] else title)
-        for col in ("object", "success %", "95% CI", "paper %", *OUTCOMES):
-            table.add_column(col, justify="left" if col == "object" else "right")
+        # Only the outcomes that occurred: the table stays readable in 80 columns.
+        seen = [o for o in OUTCOMES if t["overall"]["outcomes"].get(o)]
+        table.add_column("object", no_wrap=True)
+        for col in ("success %", "95% CI", "paper %", *seen):
+            table.add_column(col, justify="right")
 
-        def cells(b: dict[str, Any]) -> list[str]:
+        def cells(b: dict[str, Any], seen: list[str] = seen) -> list[str]:
             ci = b["ci95"]
             return [
-                f"{100 * b['success_rate']:.0f}" if b["success_rate"] is not None else "-",
+                percent(b["success_rate"]),
                 f"{100 * ci[0]:.0f}-{100 * ci[1]:.0f}" if ci else "-",
-                f"{100 * b['paper_rate']:.0f}" if b["paper_rate"] is not None else "-",
-                *(str(b["outcomes"].get(o, 0)) for o in OUTCOMES),
+                percent(b["paper_rate"]),
+                *(str(b["outcomes"].get(o, 0)) for o in seen),
             ]
 
         for name, b in t["objects"].items():

@@ -81,6 +81,9 @@ def test_summary_schema_and_numbers() -> None:
 def test_paper_overall_only_over_its_ten_objects() -> None:
     rows = [_row(name, 0, "success") for name in PAPER_TABLE_I]
     assert summarise(rows)["overall"]["paper_rate"] == pytest.approx(0.735)
+    assert "| **all** | 10 | 10 | 100 % | 100 % | 72-100 % | 73.5 % |" in summary_markdown(
+        summarise([r | {"attempts": 1} for r in rows])
+    )
     assert summarise(rows[:9])["overall"]["paper_rate"] is None
 
 
@@ -125,7 +128,7 @@ def test_markdown_table_rows() -> None:
     assert lines[header + 1].startswith("|---|")
     assert lines[header + 2] == "| bottle | 2 | 1 | 50 % | 9-91 % | 85 % | - | - |"
     assert lines[header + 3] == "| apple | 1 | 0 | 0 % | 0-79 % | 75 % | - | - |"
-    assert lines[header + 4].startswith("| **all** | 3 | 1 | 33 % |")
+    assert lines[header + 4].startswith("| **all** | 3 | 1 | 33.3 % |")
 
 
 def test_results_file_round_trip_and_torn_line(tmp_path: Path) -> None:
