@@ -201,6 +201,12 @@ RECORD_HEADER = MESSAGE_HEADER_SIZE
 
 
 def record_dtype(slots: Sequence[Slot], shape: Shape) -> np.dtype:
+    """dtype of a whole Message record of this shape (cached: the reader asks per block)."""
+    return _record_dtype(tuple(slots), tuple(shape))
+
+
+@lru_cache(maxsize=512)
+def _record_dtype(slots: tuple[Slot, ...], shape: Shape) -> np.dtype:
     """dtype of a whole MCAP Message record (header + CDR payload) of one shape: the header
     fields as :data:`graspctl.recording.container.MESSAGE_HEADER_FIELDS` lays them out."""
     payload = layout(slots, shape, record_base=RECORD_HEADER)

@@ -38,7 +38,6 @@ from graspctl.recording.container import (
     ChannelInfo,
     ContainerReader,
     CorruptRecord,
-    message_lengths,
 )
 from graspctl.recording.series import (
     ArmSeries,
@@ -244,7 +243,7 @@ class GraspctlLog:
                 except CorruptRecord as e:
                     self._c.bad(c, str(e))
                     continue
-                for ch, (t, _o) in offs.items():
+                for ch, (t, _o, _n) in offs.items():
                     counts[ch] = counts.get(ch, 0) + len(t)
             self._counts = counts
         return {self.channels[ch].topic: n for ch, n in self._counts.items() if ch in self.channels}
@@ -289,13 +288,12 @@ class GraspctlLog:
         self, c: Any, data: bytes, wanted: set[int]
     ) -> dict[int, list[tuple[np.ndarray, Block | list[bytes]]]]:
         got: dict[int, list[tuple[np.ndarray, Block | list[bytes]]]] = {}
-        for ch, (times, offsets) in self._c.message_offsets(c, data, wanted).items():
+        for ch, (times, offsets, sizes) in self._c.message_offsets(c, data, wanted).items():
             if times.size and (int(times.min()) < c.start_ns or int(times.max()) > c.end_ns):
                 raise CorruptRecord("messages stamped outside the chunk's time range")
             info = self.channels.get(ch)
             if info is None:
                 continue  # a channel the file never defined: not ours to guess
-            sizes = message_lengths(data, offsets)
             if info.message_encoding == "cdr":
                 got[ch] = list(self._decode_cdr(info, data, times, offsets, sizes))
             else:
@@ -525,11 +523,10 @@ class GraspctlLog:
             except CorruptRecord as e:
                 self._c.bad(c, str(e))
                 continue
-            for ch, (times, offsets) in offs.items():
+            for ch, (times, offsets, sizes) in offs.items():
                 if ch not in self.channels:
                     continue
                 topic = self.channels[ch].topic
-                sizes = message_lengths(data, offsets)
                 for t, o, n in zip(times.tolist(), offsets.tolist(), sizes.tolist(), strict=True):
                     yield topic, t, data[o + RECORD_HEADER : o + n]
 

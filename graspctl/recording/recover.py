@@ -74,12 +74,12 @@ def _recover(log: ContainerReader, src: Path, dst: Path) -> dict[str, object]:
                     continue
                 if any(
                     t.size and (int(t.min()) < ref.start_ns or int(t.max()) > ref.end_ns)
-                    for t, _o in index.values()
+                    for t, _o, _n in index.values()
                 ):
                     log.bad(ref, "holds messages stamped outside its time range")
                     continue
-                index = {ch: v for ch, v in index.items() if ch in log.channels}
-                out.add_raw_chunk(log.chunk_record(ref), ref, index)
+                kept_index = {ch: (t, o) for ch, (t, o, _n) in index.items() if ch in log.channels}
+                out.add_raw_chunk(log.chunk_record(ref), ref, kept_index)
                 kept += 1
             info: dict[str, object] = {
                 "source": str(src),

@@ -159,7 +159,8 @@ def rewrite_chunks(
         for k, ref in enumerate(c.chunks):
             raw0 = c.chunk_data(ref)
             assert raw0 is not None
-            index = walk_messages(raw0)
+            walked = walk_messages(raw0)
+            index = {ch: (t, o) for ch, (t, o, _n) in walked.items()}
             info = {c.channels[ch].topic: v for ch, v in index.items()}
             raw = bytearray(raw0)
             mutate(k, raw, info)

@@ -55,7 +55,7 @@ CHUNKS = _chunk_topics()
 def _without_chunk(k: int) -> dict[str, int]:
     """The golden log's message counts with chunk ``k`` left out."""
     counts = dict(CLEAN["digest"]["counts"])
-    for topic, (times, _o) in CHUNKS[k].items():
+    for topic, (times, _o, _n) in CHUNKS[k].items():
         counts[topic] -= len(times)
     return {t: n for t, n in counts.items() if n}
 

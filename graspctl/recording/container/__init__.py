@@ -32,7 +32,7 @@ from graspctl.recording.container.layout import (
     MessageOffsets,
     Op,
     chunk_record,
-    message_lengths,
+    message_headers,
     record,
     walk_messages,
 )
@@ -60,7 +60,7 @@ __all__ = [
     "MessageOffsets",
     "Op",
     "chunk_record",
-    "message_lengths",
+    "message_headers",
     "record",
     "walk_messages",
 ]

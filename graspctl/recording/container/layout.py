@@ -184,7 +184,8 @@ class Cursor:
         self.i = i
         self.end = len(b) if end is None else min(end, len(b))
 
-    def _take(self, n: int) -> int:
+    def take(self, n: int) -> int:
+        """Claim the next ``n`` bytes; their start. CorruptRecord if they are not there."""
         i = self.i
         if n < 0 or i + n > self.end:
             raise CorruptRecord(f"field of {n} bytes at {i} runs past the record end {self.end}")
@@ -192,19 +193,19 @@ class Cursor:
         return i
 
     def u16(self) -> int:
-        i = self._take(2)
+        i = self.take(2)
         return int.from_bytes(self.b[i : i + 2], "little")
 
     def u32(self) -> int:
-        i = self._take(4)
+        i = self.take(4)
         return int.from_bytes(self.b[i : i + 4], "little")
 
     def u64(self) -> int:
-        i = self._take(8)
+        i = self.take(8)
         return int.from_bytes(self.b[i : i + 8], "little")
 
     def raw(self, n: int) -> bytes:
-        i = self._take(n)
+        i = self.take(n)
         return bytes(self.b[i : i + n])
 
     def text(self) -> str:
@@ -215,7 +216,7 @@ class Cursor:
 
     def map_str(self) -> dict[str, str]:
         n = self.u32()
-        stop = self._take(n) + n
+        stop = self.take(n) + n
         out: dict[str, str] = {}
         sub = Cursor(self.b, stop - n, stop)
         while sub.i < stop:
@@ -227,7 +228,7 @@ class Cursor:
         n = self.u32()
         if n % 10:
             raise CorruptRecord(f"a map of u16 -> u64 of {n} bytes (not a multiple of 10)")
-        i = self._take(n)
+        i = self.take(n)
         a = np.frombuffer(self.b, np.dtype([("k", "<u2"), ("v", "<u8")]), n // 10, i)
         return dict(zip(a["k"].tolist(), a["v"].tolist(), strict=True))
 
@@ -265,8 +266,10 @@ class ChunkRef:
     index_length: int = 0
 
 
-MessageOffsets = dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]]
-"""channel -> (log times, record offsets in the uncompressed chunk)."""
+MessageOffsets = dict[
+    int, tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]
+]
+"""channel -> (log times, record offsets in the uncompressed chunk, whole record sizes)."""
 
 
 HEADER_DTYPE = np.dtype(
@@ -281,8 +284,9 @@ HEADER_DTYPE = np.dtype(
 
 def walk_messages(data: bytes, wanted: set[int] | None = None) -> MessageOffsets:
     """The Message records of an uncompressed chunk, record by record: channel -> (log times,
-    offsets). CorruptRecord if a record runs past the chunk's end or is not a known record."""
-    acc: dict[int, tuple[list[int], list[int]]] = {}
+    offsets, sizes). CorruptRecord if a record runs past the chunk's end or is not a known
+    record."""
+    acc: dict[int, tuple[list[int], list[int], list[int]]] = {}
     pos, n = 0, len(data)
     unpack = PREFIX.unpack_from
     while pos < n:
@@ -296,24 +300,30 @@ def walk_messages(data: bytes, wanted: set[int] | None = None) -> MessageOffsets
                 raise CorruptRecord(f"a Message record at byte {pos} shorter than its header")
             _op, _ln, ch, _seq, t, _pt = MESSAGE_HEADER.unpack_from(data, pos)
             if wanted is None or ch in wanted:
-                ts, os_ = acc.setdefault(ch, ([], []))
+                ts, os_, ls = acc.setdefault(ch, ([], [], []))
                 ts.append(t)
                 os_.append(pos)
+                ls.append(PREFIX.size + ln)
         elif op not in (Op.SCHEMA, Op.CHANNEL):
             raise CorruptRecord(f"a record of opcode 0x{op:02x} inside the chunk at byte {pos}")
         pos += PREFIX.size + ln
     return {
-        ch: (np.array(t, np.uint64).astype(np.int64), np.array(o, np.int64))
-        for ch, (t, o) in acc.items()
+        ch: (np.array(t, np.uint64).astype(np.int64), np.array(o, np.int64), np.array(n, np.int64))
+        for ch, (t, o, n) in acc.items()
     }
 
 
-def message_lengths(data: bytes, offsets: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
-    """Whole record sizes of the Message records at ``offsets`` (already bounds-checked)."""
+def message_headers(data: bytes, offsets: npt.NDArray[np.int64]) -> np.ndarray:
+    """The 31-byte Message record headers at ``offsets`` (each within ``data``: checked by the
+    caller) as a HEADER_DTYPE array: one row copy each through a strided view, not 31 index
+    computations per record."""
     buf = np.frombuffer(data, np.uint8)
-    lidx = offsets[:, None] + np.arange(1, 9)
-    ln: npt.NDArray[np.int64] = buf[lidx].copy().view("<u8").reshape(-1).astype(np.int64)
-    return ln + PREFIX.size
+    if buf.shape[0] < MESSAGE_HEADER_SIZE or offsets.size == 0:
+        return np.zeros(0, HEADER_DTYPE)
+    rows = np.lib.stride_tricks.as_strided(
+        buf, (buf.shape[0] - MESSAGE_HEADER_SIZE + 1, MESSAGE_HEADER_SIZE), (1, 1), writeable=False
+    )
+    return np.ascontiguousarray(rows[offsets]).view(HEADER_DTYPE).reshape(-1)
 
 
 def write_records(f: IO[bytes], records: Sequence[bytes]) -> None:

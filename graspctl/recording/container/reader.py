@@ -24,7 +24,6 @@ from graspctl.recording.container.layout import (
     DATA_OPS,
     FOOTER_BODY,
     FOOTER_SIZE,
-    HEADER_DTYPE,
     INDEX_ENTRY,
     MAGIC,
     MAX_CHUNK_BYTES,
@@ -37,6 +36,7 @@ from graspctl.recording.container.layout import (
     Cursor,
     MessageOffsets,
     Op,
+    message_headers,
     walk_messages,
 )
 
@@ -56,6 +56,7 @@ class ContainerReader:
         self.truncated = False
         self.bad_chunks = 0
         self.data_crc_ok = True
+        self.index_trusted = False  # the Message Index records passed the data section CRC
         self.scan_end = 0
         self.channels: dict[int, ChannelInfo] = {}
         self.chunks: list[ChunkRef] = []
@@ -143,7 +144,9 @@ class ContainerReader:
         if op != Op.DATA_END or ln != 4:
             return
         (crc,) = struct.unpack_from("<I", self._mm, end + PREFIX.size)
-        if crc and _crc32_prefix(self._mm, end) != crc:
+        if crc and _crc32_prefix(self._mm, end) == crc:
+            self.index_trusted = True
+        elif crc:
             self.data_crc_ok = False
             self.warnings.append(
                 f"{self.path}: data section fails its CRC (damage outside the checked chunks: "
@@ -431,34 +434,43 @@ class ContainerReader:
     def _indexed(self, c: ChunkRef, data: bytes, want: set[int]) -> MessageOffsets:
         out: MessageOffsets = {}
         assert c.index_offsets is not None
-        buf = np.frombuffer(data, np.uint8)
         n_data = len(data)
+        lo = min(c.index_offsets.values(), default=0)
+        blob = self.read(lo, c.index_length)  # all of the chunk's Message Index records
         for ch, off in c.index_offsets.items():
             if ch not in want:
                 continue
-            b = Cursor(self.read(off, 15), 0)
+            b = Cursor(blob, off - lo)
             op, ln, ch2, n = b.raw(1)[0], b.u64(), b.u16(), b.u32()
             if op != Op.MESSAGE_INDEX or ch2 != ch or ln != 6 + n or n % 16:
                 raise CorruptRecord(f"no Message Index for channel {ch} at byte {off}")
-            e = np.frombuffer(self.read(off + 15, n), INDEX_ENTRY)
+            e = np.frombuffer(blob, INDEX_ENTRY, n // 16, b.take(n))
             times = e["time"].astype(np.int64)
             offs = e["offset"].astype(np.int64)
+            sizes = np.zeros(0, np.int64)
             if offs.size:
-                # every entry must point at a whole Message record of this channel and time
+                # every entry must point at a whole Message record of this channel and time,
+                # and no two at the same bytes (a decode's memory is then the chunk's size)
                 if int(offs.max()) > n_data - MESSAGE_HEADER_SIZE or int(offs.min()) < 0:
                     raise CorruptRecord("an entry points outside the chunk")
-                hdr = buf[offs[:, None] + np.arange(MESSAGE_HEADER_SIZE)].view(HEADER_DTYPE)
-                hdr = hdr.reshape(-1)
-                if (
-                    np.any(hdr["_op"] != Op.MESSAGE)
+                hdr = message_headers(data, offs)
+                ln_ = hdr["_len"]
+                if np.any(ln_ > n_data) or np.any(ln_ < MESSAGE_HEADER_SIZE - PREFIX.size):
+                    raise CorruptRecord("an entry points at a record of impossible length")
+                # The index's own bytes are CRC-checked when Data End has a CRC (graspctl
+                # logs): then that the entries name their records is certain; else checked.
+                if not self.index_trusted and (
+                    np.any(hdr["_op"] != int(Op.MESSAGE))
                     or np.any(hdr["_channel"] != ch)
                     or np.any(hdr["_log_time"].astype(np.int64) != times)
-                    or np.any(hdr["_len"] > n_data)
-                    or np.any(hdr["_len"] < MESSAGE_HEADER_SIZE - PREFIX.size)
-                    or np.any(offs + PREFIX.size + hdr["_len"].astype(np.int64) > n_data)
                 ):
                     raise CorruptRecord("an entry disagrees with the record it points at")
-            out[ch] = (times, offs)
+                sizes = ln_.astype(np.int64) + PREFIX.size
+                order = np.argsort(offs, kind="stable")
+                ends = offs[order] + sizes[order]
+                if int(ends[-1]) > n_data or np.any(offs[order][1:] < ends[:-1]):
+                    raise CorruptRecord("entries point at overlapping records")
+            out[ch] = (times, offs, sizes)
         return out
 
 
