@@ -6,7 +6,7 @@ they do not: a BioTac frame shaped like Shadow's ``sr_robot_msgs/Biotac`` (pac0,
 tac, tdc, electrodes) plus every PAC sample of the frame, FSR pads, arm state/command and the
 simulator's truth, and the controller's per-tick state. All CDR channels carry the ``ros2msg`` schema text with its dependencies,
 so Foxglove plots them and ROS 2 tools (and ``mcap_ros2``) decode them. Low-rate events, the
-tare baseline (written when it changes) and the trial outcome are JSON (DESIGN.md section 5).
+tare baseline (written when it changes) and the trial outcome are JSON (docs/log-format.md).
 A recorder fed plain dicts as controller state (synthetic logs, older graspctl) writes
 /controller/state as JSON; readers accept both.
 
