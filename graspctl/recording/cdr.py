@@ -3,8 +3,8 @@
 Why not encode message by message: at the simulated rig's rates the recorder sees ~1,600
 messages per simulated second and must stay within a few per cent of the control loop
 (docs/log-format.md, "Why it is built this way": struct ~0.8 M msg/s, numpy over a batch
-~3.8 M msg/s). So a message definition is compiled, for one concrete *shape* (the lengths of its sequences and strings),
-into a numpy dtype whose fields sit at their exact CDR offsets. Encoding N messages of that
+~3.8 M msg/s). So a message definition is compiled, for one concrete *shape* (the lengths of
+its sequences and strings), into a numpy dtype whose fields sit at their exact CDR offsets. Encoding N messages of that
 shape is then "fill N rows, ``tobytes()``"; decoding is ``np.frombuffer`` with the same dtype.
 The same layout function serves both directions, so writer and reader cannot disagree.
 
