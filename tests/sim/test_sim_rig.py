@@ -108,7 +108,12 @@ def test_idle_channels_within_documented_ranges(rig_profile, bottle) -> None:  #
         el = np.stack([f.electrodes for f in bt if f.finger == finger])
         assert el.shape[1] == N_ELECTRODES
         assert el.min() >= 2750 and el.max() <= 3750  # idle 2800-3700 plus noise tails
-        assert el.std(axis=0).max() < 10  # steady when nothing touches
+        # Steady when nothing touches. The electrode noise is Student-t (docs/sensors.md: ~5
+        # counts spread, 1 % of changes beyond ~17), so single tail samples of 50-80 counts are
+        # part of the model: measure the spread robustly (MAD) and bound the tail separately.
+        dev = np.abs(el - np.median(el, axis=0))
+        assert (1.4826 * np.median(dev, axis=0)).max() < 10
+        assert dev.max() < 150
         assert el.mean(axis=0).std() > 100  # electrodes differ from one another
     tdc = np.array([f.tdc for f in bt])
     assert tdc.min() >= 2440 and tdc.max() <= 2570
