@@ -149,8 +149,8 @@ class ContainerReader:
         elif crc:
             self.data_crc_ok = False
             self.warnings.append(
-                f"{self.path}: data section fails its CRC (damage outside the checked chunks: "
-                "metadata, schemas or indexes may be wrong)"
+                f"{self.path}: data section fails its CRC: bytes are damaged (chunks are checked "
+                "one by one as they are read; metadata, schemas and indexes may be wrong)"
             )
 
     def _parse_summary(self, data: bytes, base: int) -> None:
