@@ -62,6 +62,10 @@ INDEX_ENTRY = np.dtype([("time", "<u8"), ("offset", "<u8")])
 MAX_CHUNK_BYTES = 128 * 1024 * 1024
 """Largest uncompressed chunk read (graspctl writes ~1 s of data, well under 10 MiB; MCAP's
 own writers default to 1 MiB). Bounds what one corrupt size field can make the reader take."""
+MAX_COMPRESSION_RATIO = 1000
+"""Largest uncompressed/compressed ratio a chunk may claim (graspctl's chunks compress ~3x):
+bounds how much work a small crafted file can demand (a walk over 128 MiB of tiny records
+per 1 kB chunk, otherwise)."""
 COMPRESSIONS = ("", "zstd", "lz4")
 DATA_OPS = frozenset(int(o) for o in Op) - {int(Op.FOOTER)}
 CHUNK_CANDIDATE = re.compile(rb"\x06[\s\S]{5}\x00\x00\x00[\s\S]{28}[\x00\x03\x04]\x00\x00\x00")

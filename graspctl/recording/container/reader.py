@@ -27,6 +27,7 @@ from graspctl.recording.container.layout import (
     INDEX_ENTRY,
     MAGIC,
     MAX_CHUNK_BYTES,
+    MAX_COMPRESSION_RATIO,
     MESSAGE_HEADER_SIZE,
     PREFIX,
     Attachment,
@@ -381,6 +382,10 @@ class ContainerReader:
             raise CorruptRecord("header disagrees with its index entry")
         if b.i + csize != len(rec):
             raise CorruptRecord("compressed size disagrees with the record length")
+        if usize > MAX_COMPRESSION_RATIO * csize + 65536:
+            raise CorruptRecord(
+                f"claims {usize} bytes from {csize} (over {MAX_COMPRESSION_RATIO}x)"
+            )
         data = rec[b.i :]
         raw = self._decompress(comp, data, usize)
         if len(raw) != usize:
