@@ -154,7 +154,10 @@ class _State:
         pad, tip = self.forces()
         force = np.array([pad.get(f, 0.0) for f in FINGERS])
         self.fsr.append(
-            FsrFrame(self.t_ns, dict(zip(FINGERS, self.pads.counts(force, self.rng).tolist())))
+            FsrFrame(
+                self.t_ns,
+                dict(zip(FINGERS, self.pads.counts(force, self.rng).tolist(), strict=True)),
+            )
         )
         stops = self.script.tactile_stops_at_s
         if self.steps % BIOTAC_EVERY == 0 and (stops is None or self.t_ns < stops * 1e9):

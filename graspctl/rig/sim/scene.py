@@ -217,7 +217,8 @@ def palm_to_world(tilt_deg: tuple[float, float]) -> np.ndarray:
     a, b = (math.radians(t) for t in tilt_deg)
     rz = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
     ry = np.array([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
-    return PALM_TO_WORLD @ rz @ ry
+    rotation: np.ndarray = PALM_TO_WORLD @ rz @ ry
+    return rotation
 
 
 def trial_seed_sequence(obj_name: str, seed: int, stream: int = 0) -> np.random.SeedSequence:
