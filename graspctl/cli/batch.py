@@ -25,20 +25,35 @@ def register(app: typer.Typer) -> None:
     app.command("batch")(batch_cmd)
 
 
+MAX_SEEDS = 100_000
+"""More seeds than this per object is a typo (0-30000000 would plan 30 M trials per object and
+allocate GBs before any check), not a batch."""
+
+
 def _parse_seeds(spec: str) -> list[int]:
-    """'0-9' or '1,4,7' or '3' -> seeds."""
+    """'0-9' or '1,4,7' or '3' -> seeds, each >= 0, at most MAX_SEEDS in all."""
     seeds: list[int] = []
+    bad = f"{spec!r} is not a seed list; use e.g. 0-9 or 1,4,7"
     try:
         for part in spec.split(","):
             if "-" in part.strip()[1:]:
-                lo, hi = part.split("-", 1)
-                seeds.extend(range(int(lo), int(hi) + 1))
+                lo_s, hi_s = part.split("-", 1)
+                lo, hi = int(lo_s), int(hi_s)
+                if lo < 0 or hi < lo:
+                    raise ProfileError(
+                        "--seeds", None, f"{part.strip()!r}: give LOW-HIGH, 0 <= LOW <= HIGH"
+                    )
+                if hi - lo + 1 + len(seeds) > MAX_SEEDS:
+                    raise ProfileError(
+                        "--seeds", None, f"{spec!r}: at most {MAX_SEEDS} seeds per object"
+                    )
+                seeds.extend(range(lo, hi + 1))
             else:
                 seeds.append(int(part))
     except ValueError:
-        raise ProfileError(
-            "--seeds", None, f"{spec!r} is not a seed list; use e.g. 0-9 or 1,4,7"
-        ) from None
+        raise ProfileError("--seeds", None, bad) from None
+    if len(spec) > 100_000 or len(seeds) > MAX_SEEDS:
+        raise ProfileError("--seeds", None, f"at most {MAX_SEEDS} seeds per object")
     if not seeds or min(seeds) < 0:
         raise ProfileError("--seeds", None, f"{spec!r}: give seeds >= 0, e.g. 0-9 or 1,4,7")
     return list(dict.fromkeys(seeds))
