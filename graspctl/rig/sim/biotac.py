@@ -196,7 +196,7 @@ class BioTacBank:
             )
         )
         self._cool = [0.0] * n
-        self._skin_y = np.zeros(n)  # felt force per finger after the last physics step
+        self._skin_z = [0.0] * n  # skin lag state: (1 - a) * felt force after the last step
         self._last_tdc_l = self.tdc_idle.tolist()
         self._tac_idle_l = self.tac_idle.tolist()
 
@@ -205,14 +205,24 @@ class BioTacBank:
     def skin_force_into(self, normal_n: FloatArray, dt_s: float, out: FloatArray) -> None:
         """The force the fluid feels, for consecutive physics steps ``normal_n`` (k, n) ``dt_s``
         apart, into ``out`` (k, n): the contact force through the skin's first-order lag
-        (``SKIN_TAU_S``), state carried across calls. One ``lfilter`` call per batch.
+        (``SKIN_TAU_S``), state carried across calls.
+
+        ``y[i] = a x[i] + (1 - a) y[i-1]`` written as ``scipy.signal.lfilter([a], [1, a - 1])``
+        evaluates it (transposed direct form II: ``y = z + a x``, ``z = -(a - 1) y``), in the same
+        operations and order, so the numbers are that filter's to the bit; in Python floats,
+        because a batch is a handful of steps and five fingers, where lfilter's call overhead
+        was most of the cost.
         """
         a = 1.0 - math.exp(-dt_s / SKIN_TAU_S)
-        y, _ = signal.lfilter(
-            [a], [1.0, a - 1.0], normal_n, axis=0, zi=((1.0 - a) * self._skin_y)[None]
-        )
-        out[...] = y
-        self._skin_y = out[-1].copy()
+        r = -(a - 1.0)  # lfilter's -a1; equal to 1 - a (rounding is symmetric)
+        z = self._skin_z
+        rows = []
+        for x in normal_n.tolist():
+            y = [zi + a * xi for zi, xi in zip(z, x, strict=True)]
+            z = [r * yi for yi in y]
+            rows.append(y)
+        out[...] = rows
+        self._skin_z = z
 
     # ---------------------------------------------------------------------------------- PAC ---
 
