@@ -183,3 +183,23 @@ def test_batch_table_and_bad_seed_list(tmp_path: Path) -> None:
     r = runner.invoke(app, ["batch", "--seeds", "zero"])
     assert r.exit_code == 2
     assert "--seeds: 'zero' is not a seed list" in r.output
+
+
+def test_pregrasp_gap_follows_the_objects_turn() -> None:
+    """The arm brings the palm up to the object's near side as turned: a football lying across the
+    palm's normal (yaw 90 deg) presents its 50 mm half-width, not the 85 mm of its long axis, and
+    a box turned 45 deg its corner."""
+    import math
+
+    from graspctl.profiles import load_object
+    from graspctl.rig.sim.scene import _near_half_width
+
+    football = load_object("football")
+    hx, hy = (v / 2 for v in (football.shape.size_m or ())[:2])
+    assert _near_half_width(football, 0.0) == pytest.approx(hx)
+    assert _near_half_width(football, math.pi / 2) == pytest.approx(hy)
+    assert hy < _near_half_width(football, math.pi / 4) < hx
+    box = load_object("jello_box")
+    bx, by = (v / 2 for v in (box.shape.size_m or ())[:2])
+    assert _near_half_width(box, math.pi / 4) == pytest.approx((bx + by) / math.sqrt(2))
+    assert _near_half_width(box, math.pi) == pytest.approx(bx)

@@ -168,13 +168,24 @@ class Placement:
     upright side-on pose (:func:`palm_tilt_deg`)."""
 
 
-def _near_half_width(obj: ObjectProfile) -> float:
+def _near_half_width(obj: ObjectProfile, yaw_rad: float = 0.0) -> float:
+    """Distance from the object's vertical axis to its side facing the palm (world ``-x``),
+    with the object turned by ``yaw_rad``: what an arm bringing the palm up to the object's near
+    side sees. A box's or ellipsoid's extent towards the palm depends on the yaw; the profile's
+    x half-size alone put the palm 30 mm off a football lying across the palm's normal (the
+    fingers then curled in the gap: limit_without_pad on every finger, never lifted)."""
     s = obj.shape
     if s.kind in ("cylinder", "sphere", "stemmed_glass"):
         assert s.radius_m is not None
         return s.radius_m
     assert s.size_m is not None
-    return s.size_m[0] / 2
+    hx, hy = s.size_m[0] / 2, s.size_m[1] / 2
+    c, sn = abs(math.cos(yaw_rad)), abs(math.sin(yaw_rad))
+    if s.kind == "ellipsoid":
+        # Support function of an ellipse with semi-axes hx, hy turned by the yaw.
+        return math.hypot(hx * c, hy * sn)
+    # Box: the footprint's corner furthest towards the palm.
+    return hx * c + hy * sn
 
 
 def _knuckle_z() -> float:
@@ -252,7 +263,7 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
     palm_face = 0.012
     gap = PALM_STANDOFF_M + NORMAL_ERROR_FRACTION * abs(off[0])
     z_along = min(GRASP_Z_PALM_M - off[1], _knuckle_z() + MAX_ALONG_ERROR_PAST_KNUCKLE_M)
-    y_p = -(palm_face + gap + _near_half_width(obj))
+    y_p = -(palm_face + gap + _near_half_width(obj, yaw))
     grasp_in_palm = np.array([GRASP_X_PALM_M, y_p, z_along])
     obj_xy = (0.0, 0.0)
     nominal_obj = np.array([obj_xy[0], obj_xy[1], h])
