@@ -9,8 +9,9 @@ on <= 1.05x the same trial with it off):
   handed to a worker thread, which encodes them in batches (one numpy structured array per
   channel and message shape, laid out as complete MCAP Message records, see
   :mod:`graspctl.recording.cdr`; controller state too; JSON only for events, the tare
-  baseline and the outcome), compresses the chunk with zstd and writes it. The worker yields the GIL after every batch (``time.sleep(0)``), so the loop
-  never waits more than one batch for it; zstd and file writes release the GIL anyway.
+  baseline and the outcome), compresses the chunk with zstd and writes it. The worker yields
+  the GIL after every batch (``time.sleep(0)``), so the loop never waits more than one batch
+  for it; zstd and file writes release the GIL anyway.
   A crash therefore loses at most about a second (1 MiB chunks would lose ~10 s of BioTac
   data at these rates; a flush per second <= 1 s) plus the chunk being encoded.
 - Holding a second of frames (~55 GC-tracked objects per 100 Hz tick) makes CPython's cyclic
