@@ -360,6 +360,8 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
             fs = finger_slopes(
                 t, x, finger=f, channel=ch, window_s=window_s, threshold=threshold,
                 min_samples=min_samples, origin_ns=origin, direction=direction,
+                confirm_windows=sp.confirm_windows if ch == sp.channel else 0,
+                confirm_slope=sp.confirm_slope,
             )  # fmt: skip
             slopes[(f, ch)] = fs
             checks.append(check_signal(t, x, fs, span, t0))

@@ -115,6 +115,8 @@ def finger_slopes(
     min_samples: int,
     origin_ns: int = 0,
     direction: SlipDirection = "both",
+    confirm_windows: int = 0,
+    confirm_slope: float = 0.0,
 ) -> FingerSlopes:
     """Windows, slope changes and slip events of one finger's signal, with the core's maths and
     event rule (``direction``: which changes count, control.slip.direction)."""
@@ -124,5 +126,7 @@ def finger_slopes(
         consecutive = np.diff(w.start_ns) == w.window_ns
         d = np.diff(w.slope)
         delta[1:] = np.where(consecutive, d, np.nan)
-    ev = slip_events(w, threshold, finger, channel, window_s, direction)
+    ev = slip_events(
+        w, threshold, finger, channel, window_s, direction, confirm_windows, confirm_slope
+    )
     return FingerSlopes(finger, channel, window_s, threshold, min_samples, origin_ns, w, delta, ev)

@@ -273,6 +273,8 @@ class GraspController:
                         sp.min_samples,
                         self._stamp,
                         sp.direction,
+                        sp.confirm_windows,
+                        sp.confirm_slope,
                     )
             # Which fingers are watched from here on: what a log replay needs to redo this.
             watched = [fi.name for fi in self._fingers.values() if fi.detector is not None]

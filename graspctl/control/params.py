@@ -95,12 +95,18 @@ class SlipParams:
     Re-measure on a real rig with ``graspctl analyze``."""
     min_samples: int = field(default=3, metadata=rng(2, 100000))
     clip_signal: bool = False
-    direction: Literal["both", "falling", "rising"] = "both"
-    """Which slope changes are slip (graspctl.control.slip.SlipDirection): ``both`` is the
-    paper's rule; ``falling`` only a signal being released (separates slip from loading)."""
     """Clip the pdc/electrode slip signal to [0, 1] like the contact signal S (the paper's
     literal normalisation). Off by default: a grip pressing PDC more than ``window_counts`` above
     its baseline then reads a flat 1, and a flat signal hides every slip."""
+    direction: Literal["both", "falling", "rising"] = "both"
+    """Which slope changes are slip (graspctl.control.slip.SlipDirection): ``both`` is the
+    paper's rule; ``falling`` only a signal being released (separates slip from loading)."""
+    confirm_windows: int = field(default=0, metadata=rng(0, 100))
+    """A slope change is slip only if this many following windows keep the signal moving the
+    same way, faster than ``confirm_slope`` (0: the paper's one-comparison rule). Each adds one
+    window of latency."""
+    confirm_slope: float = field(default=0.0, metadata=rng(0, 1e9))
+    """Slope (same units as the signal per second) a confirming window must exceed."""
 
 
 @dataclass(frozen=True)

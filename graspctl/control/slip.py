@@ -22,6 +22,7 @@ The same maths serves two callers and must give the same numbers:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -148,6 +149,19 @@ def _is_slip(delta: float, slope: float, threshold: float, direction: str) -> bo
     return abs(delta) > threshold
 
 
+def _confirms(slope: float, trigger_slope: float, confirm_slope: float, direction: str) -> bool:
+    """A window after a slope change confirms it when the signal keeps moving the same way:
+    falling below ``-confirm_slope`` (falling), rising above it (rising), or for ``both`` past it
+    with the triggering window's sign. NaN never confirms."""
+    if not math.isfinite(slope):
+        return False
+    if direction == "falling":
+        return slope < -confirm_slope
+    if direction == "rising":
+        return slope > confirm_slope
+    return abs(slope) > confirm_slope and (slope > 0) == (trigger_slope > 0)
+
+
 def slip_events(
     windows: SlopeWindows,
     threshold: float,
@@ -155,10 +169,17 @@ def slip_events(
     channel: str,
     window_s: float,
     direction: SlipDirection = "both",
+    confirm_windows: int = 0,
+    confirm_slope: float = 0.0,
 ) -> list[SlipEvent]:
     """Slip wherever consecutive windows k-1, k (both present, finite slopes) differ by more
     than ``threshold`` in slope (in ``direction``, see :data:`SlipDirection`). A gap (an empty
-    window) breaks the chain: no comparison."""
+    window) breaks the chain: no comparison.
+
+    ``confirm_windows`` > 0: the change counts only if each of the next that many consecutive
+    windows confirms it (:func:`_confirms`); the event then belongs to the last of them. A grip
+    settling at the lift onset gives one window's kink and levels off; a slide keeps releasing
+    the fingertip (SlipParams.confirm_windows)."""
     w = window_ns(window_s)
     if len(windows) < 2:
         return []
@@ -174,9 +195,17 @@ def slip_events(
             beyond = np.abs(delta) > threshold
         hit = consecutive & np.isfinite(delta) & beyond
     out: list[SlipEvent] = []
+    n = len(windows)
     for i in np.flatnonzero(hit):
         j = int(i) + 1
-        start = int(windows.start_ns[j])
+        last = j + confirm_windows
+        if last >= n or any(
+            windows.start_ns[c] - windows.start_ns[c - 1] != w
+            or not _confirms(float(windows.slope[c]), float(s1[i]), confirm_slope, direction)
+            for c in range(j + 1, last + 1)
+        ):
+            continue
+        start = int(windows.start_ns[last])
         out.append(
             SlipEvent(
                 finger=finger,
@@ -214,6 +243,8 @@ class SlipDetector:
         min_samples: int,
         origin_ns: int,
         direction: SlipDirection = "both",
+        confirm_windows: int = 0,
+        confirm_slope: float = 0.0,
     ) -> None:
         if min_samples < 2:
             raise ValueError("min_samples must be at least 2 (a slope needs two points)")
@@ -224,6 +255,10 @@ class SlipDetector:
         self.min_samples = min_samples
         self.origin_ns = int(origin_ns)
         self.direction = direction
+        self.confirm_windows = int(confirm_windows)
+        self.confirm_slope = float(confirm_slope)
+        self._pending: list[tuple[SlipEvent, int]] = []
+        """Slope changes waiting for confirmation: (the change as an event, windows still due)."""
         self._w = window_ns(window_s)
         self._open: _Window | None = None
         self._prev_k: int | None = None
@@ -290,23 +325,36 @@ class SlipDetector:
         sw = window_slopes(t, xv, self.window_s, self.min_samples, self.origin_ns)
         slope = float(sw.slope[0])
         events: list[SlipEvent] = []
-        if self._prev_k is not None and win.k == self._prev_k + 1:
+        consecutive = self._prev_k is not None and win.k == self._prev_k + 1
+        start = int(sw.start_ns[0])
+        still: list[tuple[SlipEvent, int]] = []
+        for ev, due in self._pending if consecutive else ():
+            if _confirms(slope, ev.slope, self.confirm_slope, self.direction):
+                if due == 1:
+                    events.append(
+                        dataclasses.replace(ev, stamp_ns=start + self._w, window_start_ns=start)
+                    )
+                else:
+                    still.append((ev, due - 1))
+        self._pending = still
+        if consecutive:
             delta = slope - self._prev_slope
             if math.isfinite(delta):
                 self._last_delta = delta
                 if _is_slip(delta, slope, self.threshold, self.direction):
-                    start = int(sw.start_ns[0])
-                    events.append(
-                        SlipEvent(
-                            finger=self.finger,
-                            channel=self.channel,
-                            stamp_ns=start + self._w,
-                            window_start_ns=start,
-                            slope_prev=self._prev_slope,
-                            slope=slope,
-                            delta=delta,
-                        )
+                    change = SlipEvent(
+                        finger=self.finger,
+                        channel=self.channel,
+                        stamp_ns=start + self._w,
+                        window_start_ns=start,
+                        slope_prev=self._prev_slope,
+                        slope=slope,
+                        delta=delta,
                     )
+                    if self.confirm_windows > 0:
+                        self._pending.append((change, self.confirm_windows))
+                    else:
+                        events.append(change)
         self._prev_k = win.k
         self._prev_slope = slope
         self._last_slope = slope

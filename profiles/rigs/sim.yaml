@@ -25,8 +25,12 @@ control:
   # noise floor twice over. Re-measure on a real rig with `graspctl analyze`.
   # direction falling: only a signal being released is slip (loading at the lift onset is not);
   # 20 random-seed trials: 5.5 -> 2.4 false alarms per trial, recall of > 2 mm slides 28/28.
+  # confirm_windows 1, confirm_slope 1.0: the window after the change must still fall faster
+  # than 1 S/s (a grip settling at the lift onset kinks once and levels off; a slide keeps
+  # releasing). Offline on 12 logs (seeds 77785-77786, the ten): false alarms 90 -> 17, slides
+  # after the lift found 20/25 -> 18/25, the drop's lead 2.7 -> 2.3 s.
   slip: {window_s: 0.1, channel: pdc, threshold: 1.0, min_samples: 3, clip_signal: false,
-         direction: falling}
+         direction: falling, confirm_windows: 1, confirm_slope: 1.0}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}

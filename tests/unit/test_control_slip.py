@@ -228,3 +228,45 @@ def test_falling_separates_release_from_loading() -> None:
     assert n_events("load", "falling") == 0
     assert n_events("release", "falling") >= 1  # a release (slip) still alarms
     assert n_events("release", "rising") == 0
+
+
+# --------------------------------------------------------------- confirmed slip events ---
+
+
+def _settle_or_slide(kind: str, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """100 Hz, noisy: flat 0.5 s, then a one-window dip (a grip settling: falls 3 S/s for
+    0.1 s, then level) or a slide (falls 3 S/s for 0.4 s)."""
+    t = np.arange(120, dtype=np.int64) * 10_000_000
+    s = (t - 500_000_000) * 1e-9
+    span = 0.1 if kind == "settle" else 0.4
+    x = 2.0 - 3.0 * np.clip(s, 0.0, span)
+    x += np.random.default_rng(seed).normal(0.0, 0.003, t.shape[0])
+    return t, x
+
+
+def _events(t: np.ndarray, x: np.ndarray, confirm: int, online: bool) -> list[object]:
+    if not online:
+        w = window_slopes(t, x, 0.1, 3)
+        return list(slip_events(w, 1.0, "ff", "pdc", 0.1, "falling", confirm, 1.0))
+    det = SlipDetector("ff", "pdc", 0.1, 1.0, 3, 0, "falling", confirm, 1.0)
+    out = [e for i in range(t.shape[0]) for e in det.push(t[i : i + 1], x[i : i + 1])]
+    return out + det.flush()
+
+
+def test_confirmation_drops_a_settling_kink_and_keeps_a_slide() -> None:
+    for seed in range(5):
+        settle, slide = _settle_or_slide("settle", seed), _settle_or_slide("slide", seed)
+        assert len(_events(*settle, 0, False)) == 1  # the one-comparison rule alarms on both
+        assert len(_events(*slide, 0, False)) == 1
+        assert _events(*settle, 1, False) == []
+        (ev,) = _events(*slide, 1, False)
+        assert ev.window_start_ns == 600_000_000  # type: ignore[attr-defined]  # a window later
+        assert ev.slope < -1.0  # type: ignore[attr-defined]  # the change's own slopes kept
+
+
+@pytest.mark.parametrize("confirm", [0, 1, 2, 3])
+def test_confirmation_online_matches_offline(confirm: int) -> None:
+    for kind in ("settle", "slide"):
+        for seed in range(3):
+            t, x = _settle_or_slide(kind, seed)
+            assert _events(t, x, confirm, True) == _events(t, x, confirm, False)
