@@ -81,7 +81,14 @@ def test_stopped_tactile_stream_faults_the_trial(ros_env: RosEnv) -> None:
 def test_killed_standin_and_ctrl_c(ros_env: RosEnv) -> None:
     s = start_standin(ros_env)
     g = start_grasp(ros_env)
-    time.sleep(12)  # connected and into the trial (connect takes a few seconds here)
+    # Kill the rig once the trial runs: the log file appears after the rig has connected (a
+    # fixed sleep lost that race on a loaded machine, where connecting took over 12 s).
+    log = ros_env.tmp / "trial.mcap"
+    deadline = time.monotonic() + 90
+    while not (log.exists() and log.stat().st_size > 0) and time.monotonic() < deadline:
+        assert g.poll() is None, "the trial ended before it started"
+        time.sleep(0.2)
+    time.sleep(2.0)  # into the trial
     s.kill()  # the whole rig vanishes at once
     s.wait(timeout=10)
     rc, summary, err = _finish(g)
