@@ -409,6 +409,10 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
             tolerance_s=opts.tolerance_s,
         )  # fmt: skip
     warnings.extend(c.warning(str(log.path)) for c in checks if not c.ok)
+    # The reader checks chunks as it reads them: warnings it added during the reads above (a
+    # chunk skipped for a bad CRC, a damaged record) are reported too, not only the early ones.
+    seen = set(warnings)
+    warnings.extend(w for w in log.warnings if w not in seen)
     med = np.concatenate(all_rates) if all_rates else np.zeros(0)
     label = meta.get("object")
     if isinstance(label, dict):

@@ -206,3 +206,24 @@ def test_fuzz_reader_and_recover_bounded(mode: str) -> None:
     n = "60" if os.environ.get("CI") else "25"
     p = _run("fuzz", mode, n, "12", timeout=600)
     assert p.returncode == 0 and "ok" in p.stdout, (p.stdout + p.stderr)[-4000:]
+
+
+def test_analyze_names_the_chunk_it_skipped(tmp_path: Path) -> None:
+    """`analyze` reports the reader's warning for a chunk with a bad CRC (found during the
+    reads, after the log was opened) and counts it in --json."""
+    from typer.testing import CliRunner
+
+    from graspctl.cli import app
+
+    c = B.ContainerReader(B.GOLDEN)
+    ref = c.chunks[3]
+    c.close()
+    d = bytearray(B.GOLDEN.read_bytes())
+    d[ref.offset + ref.length - 5] ^= 0x10  # inside the compressed data
+    p = tmp_path / "flip.mcap"
+    p.write_bytes(bytes(d))
+    r = CliRunner().invoke(app, ["analyze", str(p), "--json"])
+    doc = json.loads(r.stdout[r.stdout.index("{") :])
+    entry = doc["logs"][0]
+    assert entry["bad_chunks_skipped"] == 1
+    assert any(f"chunk at byte {ref.offset}" in w for w in entry["warnings"]), entry["warnings"]
