@@ -225,7 +225,14 @@ def test_slip_replay_from_log_matches_controller() -> None:
     t, x = channel_value(frames, st_.baseline["ff"], c.slip.channel, c.tare)
     w = window_slopes(t, x, c.slip.window_s, c.slip.min_samples, st_.lift_started_ns)
     replay = slip_events(
-        w, c.slip.threshold, "ff", c.slip.channel, c.slip.window_s, c.slip.direction
+        w,
+        c.slip.threshold,
+        "ff",
+        c.slip.channel,
+        c.slip.window_s,
+        c.slip.direction,
+        c.slip.confirm_windows,
+        c.slip.confirm_slope,
     )
     online = [e for e in events(outs, "slip") if e.finger == "ff"]
     assert online
