@@ -1,5 +1,12 @@
-"""Control loop speed with logging on, and tick jitter under --realtime.
+"""Control loop speed against bare physics, with logging on, and tick jitter under --realtime.
 
+0. The whole simulated trial (real controller, every sensor at its native rate, no log) against
+   bare ``mj_step`` for the same steps: the same model and seed, the trial's controls (every
+   actuator's target and the lift's range, per tick) replayed with no sensor processing and no
+   controller. Process CPU time (``time.process_time``: steadier than wall time on a shared
+   machine), trial and bare replay alternated; prints each pair's ratio and their median (target
+   <= 1.2x), and the trial's split: physics (inside the rig's step loop), the sensor pipeline
+   (``_Engine.process``) and the rest (controller, trial loop, FSR conversion).
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x).
@@ -17,9 +24,14 @@ import tempfile
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
+from graspctl.profiles import load_object, load_rig
+from graspctl.rig.sim import SimRig
 from graspctl.session import TrialSetup, open_trial
+
+Controls = list[tuple[int, np.ndarray, np.ndarray]]
 
 CPU_S: list[float] = []
 
@@ -34,17 +46,102 @@ def one(setup: TrialSetup) -> float:
     return res.wall_s
 
 
+def trial_cpu(setup: TrialSetup) -> tuple[float, float, float, int, Controls]:
+    """One trial, no log: (CPU s of the run, of its rig steps, of its sensor pipeline, steps,
+    the controls at every wait)."""
+    pt = time.process_time
+    split = [0.0, 0.0]
+    with open_trial(setup) as trial:
+        rig = trial.rig
+        assert isinstance(rig, SimRig)
+        eng = rig._eng()
+        m, d, a = eng.m, eng.d, eng.arm_z_act
+        process, advance_to = eng.process, eng.advance_to
+        log: Controls = []
+
+        def timed_process() -> None:
+            t0 = pt()
+            process()
+            split[1] += pt() - t0
+
+        def recording_wait(t_ns: int) -> None:
+            log.append((t_ns, d.ctrl.copy(), m.actuator_actrange[a].copy()))
+            t0 = pt()
+            advance_to(t_ns)
+            split[0] += pt() - t0
+
+        eng.process = timed_process  # type: ignore[method-assign]
+        rig.clock.wait_until = recording_wait  # type: ignore[method-assign]
+        c0 = pt()
+        res = trial.run()
+        cpu = pt() - c0
+        steps = eng.steps
+    assert res.outcome.value == "success", res.summary()
+    return cpu, split[0] - split[1], split[1], steps, log
+
+
+def bare_cpu(setup: TrialSetup, log: Controls) -> tuple[float, int]:
+    """CPU s of bare ``mj_step`` over the same steps with the trial's controls."""
+    pt = time.process_time
+    with SimRig(load_rig(setup.rig_name), load_object(setup.object_name), setup.seed) as rig:
+        m, d = rig.physics
+        eng = rig._eng()
+        a, dt_ns = eng.arm_z_act, eng.dt_ns
+        step = mujoco.mj_step
+        steps = 0
+        spent = 0.0
+        for t_ns, ctrl, actrange in log:
+            d.ctrl[:] = ctrl
+            m.actuator_actrange[a] = actrange
+            n = -(-(t_ns - steps * dt_ns) // dt_ns)
+            if n <= 0:
+                continue
+            t0 = pt()
+            for _ in range(n):
+                step(m, d)
+            spent += pt() - t0
+            steps += n
+    return spent, steps
+
+
+def bare_physics(setup: TrialSetup, repeats: int) -> None:
+    """Part 0: the whole trial against bare mj_step, alternated, CPU time."""
+    ratios, parts = [], []
+    for _ in range(repeats):
+        cpu, phys, sens, steps, log = trial_cpu(setup)
+        bare, bsteps = bare_cpu(setup, log)
+        assert bsteps == steps, (bsteps, steps)
+        ratios.append(cpu / bare)
+        parts.append((phys / bare, sens / bare, (cpu - phys - sens) / bare, cpu, bare))
+    med = statistics.median
+    ticks = len(log)
+    print(f"whole trial, no log ({ticks} ticks, {steps} steps) against bare mj_step, CPU time:")
+    print(f"  trial {med(p[3] for p in parts):.3f} s, bare {med(p[4] for p in parts):.3f} s")
+    print(
+        f"  split / bare: physics {med(p[0] for p in parts):.2f}, sensors "
+        f"{med(p[1] for p in parts):.2f}, controller+loop {med(p[2] for p in parts):.2f}"
+    )
+    print(
+        f"  ratio trial / bare: {med(ratios):.2f}x (median of {repeats}: "
+        f"{', '.join(f'{r:.2f}' for r in ratios)}; target <= 1.2x)"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--realtime-s", type=float, default=5.0)
     ap.add_argument("--object", default="bottle")
+    ap.add_argument("--only-physics", action="store_true", help="part 0 only")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         cal = d / "calibration"
         base = TrialSetup(object_name=args.object, seed=0, calibration_dir=cal)
         one(base)  # warm-up: imports, calibration cache, model compile
+        bare_physics(base, args.repeats)
+        if args.only_physics:
+            return
         off: list[float] = []
         on: list[float] = []
         cpu_off: list[float] = []

@@ -72,6 +72,9 @@ _SLOT = 16  # per contact: found1 force3 pos3 normal3 tangent3 linvel3
 _F, _POS, _NRM, _LV = 1, 4, 7, 13  # field offsets within a slot
 _BT_CH = 3 + N_ELECTRODES  # PDC, TDC, TAC, electrodes
 _BUF_ROWS = 256
+_sum = np.add.reduce
+"""``ndarray.sum`` without its Python wrapper: the same reduction, the same bits, ~1 us less
+a call (this pipeline makes a few dozen numpy calls per 10 ms tick; their overhead is its cost)."""
 SETTLE_S = 0.3
 """Physics run before t = 0 so the object rests on the table and the hand holds its pose."""
 MAX_LIFT_SPEED_MPS = 0.5
@@ -138,9 +141,11 @@ class _Engine:
         self.nbuf = 0
         # Per-step normal force and slip speed; row 0 carries the last step of the previous
         # batch (the PAC interpolates across the batch boundary).
-        self._normal = np.zeros((_BUF_ROWS + 1, _NF))
-        self._slip = np.zeros((_BUF_ROWS + 1, _NF))
-        self._felt = np.zeros((_BUF_ROWS + 1, _NF))  # normal force through the skin's lag
+        # One array for the three, so that carrying row k to row 0 is one copy.
+        self._nsf = np.zeros((3, _BUF_ROWS + 1, _NF))
+        self._normal = self._nsf[0]
+        self._slip = self._nsf[1]
+        self._felt = self._nsf[2]  # normal force through the skin's lag
         self._aug = np.ones((_BUF_ROWS, _NF, 6))  # electrode inputs, see BioTacBank.slow_into
         self.fsr_period = 1e9 / sim.fsr_rate_hz
         self.bt_period = 1e9 / sim.biotac_rate_hz
@@ -321,9 +326,8 @@ class _Engine:
                 counts[:nel].reshape(nbt, _NF, N_ELECTRODES),
             )
             self._emit_truth(stamps, rows, sel, normal, tangential, slip, fsr_f)
-        self._normal[0] = self._normal[k]
-        self._slip[0] = self._slip[k]
-        self._felt[0] = self._felt[k]
+        nsf = self._nsf
+        nsf[:, 0] = nsf[:, k]
 
     def _pac_weights(self, j0: int, m: int, step0: int, k: int) -> npt.NDArray[np.float64]:
         """(m, k+1) linear interpolation of the per-step rows (row 0: the previous batch's last)
@@ -359,7 +363,7 @@ class _Engine:
         self._fsr_acc.append(f)
         if t_end - self._fsr_acc_t >= 100_000_000:
             acc = np.concatenate(self._fsr_acc)
-            mean_f = acc.sum(0) / acc.shape[0]
+            mean_f = _sum(acc, 0) / acc.shape[0]
             eff = self.fsr_stream.effective_force_n(mean_f[None], (t_end - self._fsr_acc_t) / 1e9)
             ratio = np.where(mean_f > 1e-6, eff[0] / np.maximum(mean_f, 1e-9), 1.0)
             self._fsr_u = self.fsr_table.u_scale(ratio)
@@ -392,19 +396,19 @@ class _Engine:
         d = self.d
         rot = d.xmat[self.distal_ids].reshape(_NF, 3, 3)  # local -> world, rows = world axes
         x = np.empty((nk, _NF, 2, 3))  # [contact point - origin, tangential force], world
-        pos_w = (fn[..., None] * ci[..., _POS : _POS + 3]).sum(-2)
+        pos_w = _sum(fn[..., None] * ci[..., _POS : _POS + 3], -2)
         pos_w /= (nrm + 1e-12)[..., None]
         np.subtract(pos_w, d.xpos[self.distal_ids], out=x[:, :, 0])
         fnet = rows[sel][:, self.net_cols].reshape(nk, _NF, 3)
         n0 = ci[..., 0, _NRM : _NRM + 3]  # normal of the strongest contact
         ft = x[:, :, 1]
-        np.subtract(fnet, (fnet * n0).sum(-1)[..., None] * n0, out=ft)
-        tangential: npt.NDArray[np.float64] = np.sqrt((ft * ft).sum(-1))
+        np.subtract(fnet, _sum(fnet * n0, -1)[..., None] * n0, out=ft)
+        tangential: npt.NDArray[np.float64] = np.sqrt(_sum(ft * ft, -1))
         loc = x @ rot  # (nk, 5, 2, 3) in the distal frames
         aug = self._aug[:nk]
         cp = loc[:, :, 0]
         aug[..., :3] = cp
-        aug[..., 3] = (cp * cp).sum(-1)
+        _sum(cp * cp, -1, out=aug[..., 3])
         # The sensor feels the force through its skin (felt: lagged); the contact point is where
         # the force is now.
         fl = felt[sel]
