@@ -9,10 +9,11 @@ Run: ``.venv/bin/python benchmarks/bench_sim.py [--object bottle] [--seed 0] [--
 2. The same model from the same seed, the recorded controls replayed tick by tick, physics only:
    ``mj_step`` the same number of times, no sensor processing. Same contacts, same load.
 
-Prints both wall times and their ratio (target <= 1.15), and the full trial's wall time split:
+Prints both process CPU times (``time.process_time``: steadier than wall time on a shared
+machine) and their ratio (target <= 1.15), and the full trial's CPU time split:
 physics (``mj_step`` and the per-step row copy inside ``wait_until``), sensors (the rig's batched
 sensor pipeline, ``_Engine.process``) and the Python loop (the scripted controller, reading the
-frames, the recording). Timings on a shared machine wobble: each figure is the median of
+frames, the recording). Timings on a shared machine still wobble: each figure is the median of
 ``--repeat`` runs, and the ratio is taken run by run (full and bare back to back) before the
 median.
 """
@@ -41,7 +42,7 @@ def _params() -> ScriptParams:
 
 @dataclass
 class Split:
-    """Where the full trial's wall time went (seconds)."""
+    """Where the full trial's CPU time went (seconds)."""
 
     advance: float = 0.0  # all of wait_until: physics + sensors
     sensors: float = 0.0  # the sensor pipeline inside it
@@ -56,7 +57,7 @@ def full_trial(
         eng = rig._eng()
         a = eng.arm_z_act
         if split is not None:
-            pc = time.perf_counter
+            pc = time.process_time
             process, advance_to = eng.process, eng.advance_to
 
             def timed_process() -> None:
@@ -80,14 +81,14 @@ def full_trial(
             orig(t_ns)
 
         clock.wait_until = recording_wait  # type: ignore[method-assign]
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         run_scripted(rig, _params(), keep_frames=False)
         while clock.now_ns() < TRIAL_S * 1e9:  # pad to exactly TRIAL_S, still reading
             clock.wait_until(clock.now_ns() + 10_000_000)
             rig.tactile.read_biotac()
             rig.fsr.read_fsr()
             rig.truth.read_truth()  # type: ignore[union-attr]
-        wall = time.perf_counter() - t0
+        wall = time.process_time() - t0
         steps = rig._eng().steps
     return wall, steps, log
 
@@ -108,10 +109,10 @@ def bare_replay(
             n = -(-(t_ns - steps * dt_ns) // dt_ns)
             if n <= 0:
                 continue
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             for _ in range(n):
                 mujoco.mj_step(m, d)
-            spent += time.perf_counter() - t0
+            spent += time.process_time() - t0
             steps += n
     return spent, steps
 
@@ -139,9 +140,9 @@ def main() -> None:
     loop = med([f - s.advance for f, s in zip(fulls, splits, strict=True)])
     print(f"object {args.object}, seed {args.seed}, {TRIAL_S:.0f} s simulated, {steps} steps")
     print(
-        f"full rig, all sensors read every 10 ms: {wall:.3f} s wall ({TRIAL_S / wall:.1f}x real time)"
+        f"full rig, all sensors read every 10 ms: {wall:.3f} s CPU ({TRIAL_S / wall:.1f}x real time)"
     )
-    print(f"bare mj_step, same steps ({bsteps}), same controls: {bare:.3f} s wall")
+    print(f"bare mj_step, same steps ({bsteps}), same controls: {bare:.3f} s CPU")
     print(f"full trial split ({ticks} ticks; per tick; / bare):")
     for name, v in (("physics", phys), ("sensors", sens), ("python loop", loop)):
         print(f"  {name:12s} {v:.3f} s  {v / ticks * 1e6:6.0f} us  {v / bare:.2f}")
