@@ -100,10 +100,14 @@ def flatten(name: str, definitions: Mapping[str, str], prefix: str = "") -> list
                     raise ValueError("fixed arrays of strings are not supported")
                 slots.append(Slot(path, typ, "fixed", int(arr)))
         else:
-            if arr is not None:
-                raise ValueError(f"arrays of nested messages are not supported: {path}")
+            if arr == "":
+                raise ValueError(f"sequences of nested messages are not supported: {path}")
             full = resolve_type(typ, pkg, definitions)
-            slots.extend(flatten(full, definitions, prefix=f"{path}."))
+            if arr is None:
+                slots.extend(flatten(full, definitions, prefix=f"{path}."))
+            else:  # a fixed array of messages (BiotacAll's Biotac[5]): unrolled, path[k].
+                for k in range(int(arr)):
+                    slots.extend(flatten(full, definitions, prefix=f"{path}[{k}]."))
     return slots
 
 
@@ -312,3 +316,49 @@ def read_shape(slots: Sequence[Slot], payload: bytes | memoryview) -> Shape:
         if off > end:
             raise CdrError("CDR payload shorter than its fields")
     return tuple(shape)
+
+
+# --------------------------------------------------------------- string-only messages ---
+# The low-rate "document" messages (events, baseline, outcome: std_msgs/Header then strings)
+# are encoded one by one: a few per second, each with its own string lengths, so a batch
+# layout would buy nothing.
+
+
+def _put_string(out: bytearray, b: bytes) -> None:
+    out += b"\x00" * ((-(len(out) - 4)) % 4)
+    out += (len(b) + 1).to_bytes(4, "little")
+    out += b
+    out += b"\x00"
+
+
+def encode_doc(stamp_ns: int, frame_id: bytes, strings: Sequence[bytes]) -> bytes:
+    """CDR payload of ``std_msgs/Header header`` followed by string fields."""
+    out = bytearray(ENCAPSULATION_CDR_LE)
+    out += (stamp_ns // 1_000_000_000).to_bytes(4, "little", signed=True)
+    out += (stamp_ns % 1_000_000_000).to_bytes(4, "little")
+    _put_string(out, frame_id)
+    for s in strings:
+        _put_string(out, s)
+    return bytes(out)
+
+
+def decode_doc(payload: bytes, n_strings: int) -> tuple[int, bytes, list[bytes]]:
+    """(header stamp ns, frame_id, the strings) of a payload :func:`encode_doc` wrote;
+    CdrError if a length does not fit the payload."""
+    if payload[:2] != ENCAPSULATION_CDR_LE[:2] or len(payload) < 12:
+        raise CdrError("not a little-endian plain CDR header message")
+    sec = int.from_bytes(payload[4:8], "little", signed=True)
+    nsec = int.from_bytes(payload[8:12], "little")
+    off = 12
+    got: list[bytes] = []
+    for _ in range(n_strings + 1):
+        off += (-(off - 4)) % 4
+        if off + 4 > len(payload):
+            raise CdrError("a string length past the payload end")
+        n = int.from_bytes(payload[off : off + 4], "little")
+        off += 4
+        if n < 1 or off + n > len(payload):
+            raise CdrError(f"a string of {n} bytes at byte {off}, {len(payload) - off} left")
+        got.append(payload[off : off + n - 1])
+        off += n
+    return sec * 1_000_000_000 + nsec, got[0], got[1:]

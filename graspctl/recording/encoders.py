@@ -11,7 +11,10 @@ encoders): messages of one channel and one shape (sequence and string lengths) a
 structured array laid out as whole Message records (header + CDR payload), filled column by
 column from the frames and written with one ``tobytes()``. A channel's constant parts (record
 header, encapsulation, length prefixes, names and frame ids) are kept in a cached template.
-JSON only for events, the tare baseline and the outcome (and controller state given as dicts).
+Events, the tare baseline and the outcome (and controller state given as dicts) are CDR too,
+one message at a time (:func:`~graspctl.recording.cdr.encode_doc`): strings after a header,
+their free-form part as JSON text. Log and publish times are the header stamps plus
+:attr:`BatchEncoder.log_offset_ns` (the trial's wall-clock start).
 
 One module for every message type's encoder (over the ~500-line guide): they share the batch
 machinery and the channel table, and splitting them would spread one layout over files.
@@ -44,7 +47,13 @@ from graspctl.frames import (
     SimTruth,
 )
 from graspctl.recording import schemas as S
-from graspctl.recording.cdr import MESSAGE_OPCODE, RECORD_HEADER, fill_constants, record_dtype
+from graspctl.recording.cdr import (
+    MESSAGE_OPCODE,
+    RECORD_HEADER,
+    encode_doc,
+    fill_constants,
+    record_dtype,
+)
 from graspctl.recording.container import MESSAGE_HEADER, ChannelRecords
 
 _NS = 1_000_000_000
@@ -103,6 +112,7 @@ class Pending:
     """One chunk's raw frames, handed from the loop to the worker (kept by reference)."""
 
     biotac: list[BioTacFrame] = field(default_factory=list)
+    biotac_ticks: list[int] = field(default_factory=list)  # frames per biotac() call
     fsr: list[tuple[FsrFrame, FsrForces | None]] = field(default_factory=list)
     joints: list[JointState] = field(default_factory=list)
     hand_cmd: list[HandCommand] = field(default_factory=list)
@@ -142,6 +152,7 @@ class BatchEncoder:
         self._yield_between = yield_between
         self.counted: dict[str, int] = {}  # messages encoded, per topic
         self.last_ns = 0  # latest stamp encoded
+        self.log_offset_ns = 0  # added to every stamp for the MCAP log/publish times
         self._schema_ids: dict[str, int] = {}
         self._channel_ids: dict[str, int] = {}
         self._new: list[NewSchema | NewChannel] = []
@@ -154,7 +165,7 @@ class BatchEncoder:
         """One chunk's worth: the definitions first seen in it, and the records per channel."""
         out: dict[int, _Encoded] = {}
         if p.biotac:
-            self._encode_biotac(out, p.biotac)
+            self._encode_biotac(out, p.biotac, p.biotac_ticks)
         if p.fsr:
             self._encode_fsr(out, p.fsr)
         if p.joints:
@@ -174,16 +185,19 @@ class BatchEncoder:
         if p.ctrl:
             self._encode_controller(out, p.ctrl)
         if p.json:
-            self._encode_json(out, p.json)
+            self._encode_docs(out, p.json)
         if p.bulk:
             self._encode_bulk(out, p.bulk)
         new, self._new = self._new, []
         return new, out
 
     def _encode_bulk(self, out: dict[int, _Encoded], bulk: list[tuple[str, Any, Any]]) -> None:
+        tactile: list[tuple[int, np.ndarray, dict[str, np.ndarray]]] = []
         for kind, key, data in bulk:
             if kind == "biotac":
                 self._biotac_batch(out, str(key), data)
+                if key in S.TACTILE_FINGERS:  # /rh/tactile: the fingers' frames of one stamp
+                    tactile.append((S.TACTILE_FINGERS.index(key), data["stamp"], data))
             elif kind == "fsr":
                 st, counts, force = data
                 names = tuple(key)
@@ -196,6 +210,8 @@ class BatchEncoder:
                     a["velocity_mps"] = v
 
                 self._batch(out, S.TOPIC_ARM_STATE, S.ARM_STATE, (0, 0, 0, 0, 0), st, fill)
+        if tactile:
+            self._tactile_all(out, tactile)
 
     def _channel(
         self, topic: str, schema: str, schema_enc: str, schema_data: bytes, msg_enc: str
@@ -237,6 +253,11 @@ class BatchEncoder:
         ``consts``: (field, value) pairs the same in every message of the batch (names,
         frame ids): written once into the channel's cached template record."""
         ch = self._ros_channel(topic, msg)
+        frame = _FRAME_BYTES.get(topic)
+        if frame is not None:  # the topic's frame_id, one more constant of the template
+            k = _frame_slot(msg)
+            shape = (*shape[:k], len(frame), *shape[k + 1 :])
+            consts = (*consts, ("header.frame_id", frame))
         key = (ch, shape, consts)
         tmpl = self._templates.get(key)
         if tmpl is None:
@@ -265,14 +286,15 @@ class BatchEncoder:
         seq0 = self._seq[ch]
         arr["_seq"] = np.arange(seq0, seq0 + n, dtype=np.uint32)
         self._seq[ch] = seq0 + n
-        arr["_log_time"] = stamps
-        arr["_publish_time"] = stamps
+        log_times = stamps + self.log_offset_ns if self.log_offset_ns else stamps
+        arr["_log_time"] = log_times
+        arr["_publish_time"] = log_times
         arr["header.stamp.sec"] = stamps // _NS
         arr["header.stamp.nanosec"] = stamps % _NS
         fill(arr)
         enc = out.setdefault(ch, _Encoded())
         enc.parts.append(arr.tobytes())
-        enc.times.append(stamps)
+        enc.times.append(log_times)
         enc.sizes.append(np.full(n, dt.itemsize, dtype=np.int64))
         if self._yield_between:
             _yield()
@@ -283,12 +305,20 @@ class BatchEncoder:
             raise RecordingError(f"BioTac {name} value outside the int16 range of the log format")
         return a
 
-    def _encode_biotac(self, out: dict[int, _Encoded], frames: list[BioTacFrame]) -> None:
-        groups: dict[tuple[str, int, int], list[BioTacFrame]] = {}
-        for f in frames:
-            groups.setdefault((f.finger, f.electrodes.shape[0], f.pac.shape[0]), []).append(f)
+    def _encode_biotac(
+        self, out: dict[int, _Encoded], frames: list[BioTacFrame], ticks: Sequence[int] = ()
+    ) -> None:
+        """Per-finger topics, then /rh/tactile: one BiotacAll per biotac() call (``ticks``:
+        frames per call), a finger seen twice in one call going to a second message; by
+        equal stamps when the calls are not known."""
+        keys = _tick_keys(frames, ticks)
+        groups: dict[tuple[str, int, int], list[int]] = {}
+        for i, f in enumerate(frames):
+            groups.setdefault((f.finger, f.electrodes.shape[0], f.pac.shape[0]), []).append(i)
         get = attrgetter("stamp_ns", "pdc", "tdc", "tac", "pac_start_ns")
-        for (finger, n_el, n_pac), fs in groups.items():
+        tactile: list[tuple[int, np.ndarray, dict[str, np.ndarray]]] = []
+        for (finger, n_el, n_pac), idx in groups.items():
+            fs = [frames[i] for i in idx]
             n = len(fs)
             ints = np.fromiter(chain.from_iterable(map(get, fs)), np.int64, 5 * n).reshape(n, 5)
             cols = {
@@ -307,6 +337,62 @@ class BatchEncoder:
             }
             self._i16("pdc/tdc/tac", ints[:, 1:4])
             self._biotac_batch(out, finger, cols, checked=True)
+            if finger in S.TACTILE_FINGERS:
+                k = cols["stamp"] if keys is None else keys[idx]
+                tactile.append((S.TACTILE_FINGERS.index(finger), k, cols))
+        if tactile:
+            self._tactile_all(out, tactile)
+
+    def _tactile_all(
+        self, out: dict[int, _Encoded], parts: list[tuple[int, np.ndarray, dict[str, np.ndarray]]]
+    ) -> None:
+        """sr_robot_msgs/BiotacAll on /rh/tactile from per-finger columns: ``parts`` are
+        (slot in tactiles[5], message key per frame, that finger's columns); frames with one
+        key form one message, stamped with the latest of them. Slots without a frame stay
+        zero with empty pac and electrodes (never an invented reading)."""
+        uniq, inv = np.unique(np.concatenate([k for _s, k, _c in parts]), return_inverse=True)
+        m = uniq.shape[0]
+        n_pac = np.zeros((m, 5), np.int64)
+        n_el = np.zeros((m, 5), np.int64)
+        stamp = np.full(m, -1, np.int64)
+        where = []
+        pos = 0
+        for s, k, c in parts:
+            idx = inv[pos : pos + k.shape[0]]
+            pos += k.shape[0]
+            n_pac[idx, s] = c["pac"].shape[1]
+            n_el[idx, s] = c["electrodes"].shape[1]
+            np.maximum.at(stamp, idx, c["stamp"])
+            where.append(idx)
+        shapes, ginv = np.unique(np.concatenate([n_pac, n_el], axis=1), axis=0, return_inverse=True)
+        ginv = ginv.reshape(-1)
+        for g, row in enumerate(shapes.tolist()):
+            msgs = np.flatnonzero(ginv == g)
+            rank = np.full(m, -1, np.int64)
+            rank[msgs] = np.arange(msgs.shape[0])
+
+            def fill(a: np.ndarray, rank: np.ndarray = rank) -> None:
+                for (s, _k, c), idx in zip(parts, where, strict=True):
+                    r = rank[idx]
+                    sel = r >= 0
+                    if not sel.any():
+                        continue
+                    r = r[sel]
+                    p = f"tactiles[{s}]."
+                    for name in ("pdc", "tac", "tdc"):
+                        a[p + name][r] = c[name][sel]
+                    pac = c["pac"][sel]
+                    if pac.shape[1]:
+                        a[p + "pac"][r] = pac
+                        a[p + "pac0"][r] = pac[:, 0]
+                        if pac.shape[1] > 1:
+                            a[p + "pac1"][r] = pac[:, 1]
+                    if c["electrodes"].shape[1]:
+                        a[p + "electrodes"][r] = c["electrodes"][sel]
+
+            shape = (0, 0, 0, *chain.from_iterable(
+                (0, 0, row[k], 0, 0, 0, row[5 + k]) for k in range(5)))  # fmt: skip
+            self._batch(out, S.TOPIC_TACTILE, S.BIOTAC_ALL, shape, stamp[msgs], fill)
 
     def _biotac_batch(
         self, out: dict[int, _Encoded], finger: str, c: dict[str, np.ndarray],
@@ -314,7 +400,7 @@ class BatchEncoder:
     ) -> None:  # fmt: skip
         n_el = c["electrodes"].shape[1]
         n_pac = c["pac"].shape[1]
-        fid = finger.encode()
+        fid = S.finger_frame(finger).encode()
 
         def fill(a: np.ndarray) -> None:
             a["pdc"] = c["pdc"] if checked else self._i16("pdc", c["pdc"])
@@ -533,7 +619,7 @@ class BatchEncoder:
             groups.setdefault(key, []).append((stamp, st))
         self._last_baseline_obj = last_b
         if baselines:
-            self._encode_json(out, baselines)
+            self._encode_docs(out, baselines)
         for key, sts in groups.items():
             phase, outcome, reason, fingers, *status = key
             self._controller_batch(
@@ -607,54 +693,89 @@ class BatchEncoder:
         )
         self._batch(out, S.TOPIC_CONTROLLER_STATE, S.CONTROLLER_STATE, shape, stamps, fill, consts)
 
-    _JSON_SCHEMA_OF = {
-        S.TOPIC_CONTROLLER_STATE: "graspctl/ControllerState",
-        S.TOPIC_EVENTS: "graspctl/ControlEvent",
-        S.TOPIC_OUTCOME: "graspctl/TrialOutcome",
-        S.TOPIC_BASELINE: "graspctl/TareBaseline",
-    }
-
-    def _json_channel(self, topic: str) -> int:
-        ch = self._channel_ids.get(topic)
-        if ch is None:
-            schema = self._JSON_SCHEMA_OF[topic]
-            ch = self._channel(topic, schema, "jsonschema", S.JSON_SCHEMAS[schema].encode(), "json")
-        return ch
-
-    def _encode_json(self, out: dict[int, _Encoded], items: list[tuple[str, int, Any]]) -> None:
+    def _encode_docs(self, out: dict[int, _Encoded], items: list[tuple[str, int, Any]]) -> None:
+        """Events, baselines, outcomes and dict controller states: one CDR message each
+        (header, then strings; see :data:`graspctl.recording.schemas.DOC_TOPICS`)."""
         parts: dict[int, list[bytes]] = {}
         times: dict[int, list[int]] = {}
         sizes: dict[int, list[int]] = {}
         pack = MESSAGE_HEADER.pack
-        expanded: list[tuple[str, int, bytes]] = []
-        for k, (topic, stamp, obj) in enumerate(items):
+        expanded: list[tuple[str, int, Any]] = []
+        for topic, stamp, obj in items:
             if topic == S.TOPIC_CONTROLLER_STATE and "baseline" in obj:
                 b = obj["baseline"]
                 if b is not None and b != self._last_baseline:
                     self._last_baseline = b
-                    expanded.append((S.TOPIC_BASELINE, stamp, dumps({"baseline": b})))
+                    expanded.append((S.TOPIC_BASELINE, stamp, {"baseline": b}))
                 obj = {key: v for key, v in obj.items() if key != "baseline"}
-            expanded.append((topic, stamp, dumps(obj)))
-            if k % 4 == 3 and self._yield_between:
-                _yield()
-        for topic, stamp, payload in expanded:
+            expanded.append((topic, stamp, obj))
+        off = self.log_offset_ns
+        for k, (topic, stamp, obj) in enumerate(expanded):
             if stamp < 0:
                 raise RecordingError(f"{self.path}: {topic}: negative timestamp {stamp} ns")
+            msg, keys = S.DOC_TOPICS[topic]
+            strings = [_doc_field(obj, key) for key in keys]
+            payload = encode_doc(stamp, _FRAME_BYTES[topic], strings)
             self.counted[topic] = self.counted.get(topic, 0) + 1
             self.last_ns = max(self.last_ns, stamp)
-            ch = self._json_channel(topic)
+            ch = self._ros_channel(topic, msg)
             seq = self._seq[ch]
             self._seq[ch] = seq + 1
+            t = stamp + off
             rec = pack(MESSAGE_OPCODE, RECORD_HEADER - 9 + len(payload), ch, seq & 0xFFFFFFFF,
-                       stamp, stamp) + payload  # fmt: skip
+                       t, t) + payload  # fmt: skip
             parts.setdefault(ch, []).append(rec)
-            times.setdefault(ch, []).append(stamp)
+            times.setdefault(ch, []).append(t)
             sizes.setdefault(ch, []).append(len(rec))
+            if k % 4 == 3 and self._yield_between:
+                _yield()
         for ch, ps in parts.items():
             enc = out.setdefault(ch, _Encoded())
             enc.parts.append(b"".join(ps))
             enc.times.append(np.array(times[ch], dtype=np.int64))
             enc.sizes.append(np.array(sizes[ch], dtype=np.int64))
+
+
+def _doc_field(obj: Any, key: str) -> bytes:
+    """One string field of a document message: JSON text for the object-valued keys."""
+    if key == "":
+        return dumps(obj)
+    v = obj.get(key) if isinstance(obj, Mapping) else None
+    if key in S.JSON_KEYS:
+        return dumps({} if v is None else v)
+    return b"" if v is None else _enum_str(v).encode()
+
+
+_FRAME_BYTES = {t: f.encode() for t, f in S.FRAME_OF_TOPIC.items()}
+
+
+def _frame_slot(msg: str) -> int:
+    return _FRAME_SLOT.setdefault(msg, [sl.path for sl in S.slots(msg)].index("header.frame_id"))
+
+
+_FRAME_SLOT: dict[str, int] = {}
+
+
+def _tick_keys(frames: Sequence[BioTacFrame], ticks: Sequence[int]) -> np.ndarray | None:
+    """Message key per frame for /rh/tactile: the biotac() call it came in (times 64, plus
+    how often its finger was already seen in that call); None when ``ticks`` does not
+    account for the frames (callers then key by stamp)."""
+    if sum(ticks) != len(frames) or not ticks:
+        return None
+    keys: list[int] = []
+    i = 0
+    for t, n in enumerate(ticks):
+        base = t * 64
+        if n <= 5 and len({f.finger for f in frames[i : i + n]}) == n:
+            keys.extend([base] * n)
+        else:
+            seen: dict[str, int] = {}
+            for f in frames[i : i + n]:
+                d = seen.get(f.finger, 0)
+                seen[f.finger] = d + 1
+                keys.append(base + min(d, 63))
+        i += n
+    return np.array(keys, dtype=np.int64)
 
 
 def _mode_str(mode: Any) -> str:

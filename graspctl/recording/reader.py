@@ -14,6 +14,12 @@ never used. Truncated logs (a crash mid-write: no summary, no footer) are scanne
 record; every complete chunk is kept and :attr:`GraspctlLog.warnings` says where the log ends.
 :func:`~graspctl.recording.recover.recover` rewrites such a log into a valid, indexed file.
 
+Times: every time this reader returns is trial time, the header stamps' clock: a format-2
+log's MCAP log times are wall clock (trial stamp + ``trial_start_unix_ns``), and the reader
+subtracts that offset (:attr:`GraspctlLog.start_unix_ns`) from them, so analysis sees the same
+numbers for old and new logs. Document topics (events, baseline, outcome, dict controller
+state) come back as the dicts format 1 stored as JSON, whichever encoding the log has.
+
 Errors: a file that is missing, not MCAP, or MCAP but not a graspctl log, or that cannot be
 read at all, raises :class:`~graspctl.errors.RecordingError` with one line naming the file.
 """
@@ -31,7 +37,14 @@ import numpy as np
 
 from graspctl.errors import RecordingError
 from graspctl.recording import schemas as S
-from graspctl.recording.cdr import RECORD_HEADER, CdrError, Slot, read_shape, record_dtype
+from graspctl.recording.cdr import (
+    RECORD_HEADER,
+    CdrError,
+    Slot,
+    decode_doc,
+    read_shape,
+    record_dtype,
+)
 from graspctl.recording.container import (
     MAGIC,
     Attachment,
@@ -129,6 +142,8 @@ class GraspctlLog:
         self._by_topic = {c.topic: c for c in self.channels.values()}
         self._cache: dict[int, list[tuple[np.ndarray, Block | list[bytes]]]] = {}
         self._counts = self._c.counts
+        self.start_unix_ns = 0
+        """The trial's start in wall-clock ns (log time - trial time); 0 in format-1 logs."""
         try:
             self._check_format()
         except RecordingError:
@@ -156,6 +171,10 @@ class GraspctlLog:
                 f"{self.path}: graspctl log format {fmt} is newer than this graspctl reads "
                 f"({S.FORMAT_VERSION})"
             )
+        start = meta.get(S.START_KEY, "0")
+        if not start.isdigit() or len(start) > 19:
+            raise RecordingError(f"{self.path}: unreadable {S.START_KEY} {start[:24]!r}")
+        self.start_unix_ns = int(start)
 
     @property
     def warnings(self) -> list[str]:
@@ -197,7 +216,7 @@ class GraspctlLog:
         raw = self._c.metadata.get(S.METADATA_NAME, {})
         out: dict[str, Any] = {}
         for k, v in raw.items():
-            if k in ("graspctl_format", "format", "recorder", "created_unix_ns"):
+            if k in ("graspctl_format", "format", "recorder", "created_unix_ns", S.START_KEY):
                 continue
             try:
                 out[k] = json.loads(v)
@@ -253,7 +272,8 @@ class GraspctlLog:
         ok = [c for c in self._c.chunks if not self._c.is_bad(c)]
         if not ok:
             return (0, 0)
-        return (min(c.start_ns for c in ok), max(c.end_ns for c in ok))
+        off = self.start_unix_ns
+        return (min(c.start_ns for c in ok) - off, max(c.end_ns for c in ok) - off)
 
     # ----------------------------------------------------------------------- bulk reading ---
 
@@ -294,7 +314,9 @@ class GraspctlLog:
             info = self.channels.get(ch)
             if info is None:
                 continue  # a channel the file never defined: not ours to guess
-            if info.message_encoding == "cdr":
+            if self.start_unix_ns:
+                times = times - self.start_unix_ns  # trial time, the header stamps' clock
+            if info.message_encoding == "cdr" and info.schema_name not in S.DOC_TYPES:
                 got[ch] = list(self._decode_cdr(info, data, times, offsets, sizes))
             else:
                 payloads = [
@@ -392,20 +414,29 @@ class GraspctlLog:
         return [(t, b) for t, b in self._cache[info.id] if isinstance(b, Block)]
 
     def json_messages(self, topic: str) -> list[tuple[int, Any]]:
-        """(log time, decoded JSON) of a JSON topic, sorted by time."""
+        """(trial time, dict) of a document topic, sorted by time: the JSON object of a
+        format-1 log, or the same dict rebuilt from a format-2 CDR message (its strings per
+        :data:`~graspctl.recording.schemas.DOC_TOPICS`; an event's ``stamp_ns`` from its
+        header stamp, an empty ``finger`` as None)."""
         info = self._by_topic.get(topic)
         if info is None:
             return []
         self._load_channels([info.id])
+        keys = None
+        if info.message_encoding == "cdr":
+            doc = S.DOC_TOPICS.get(topic)
+            if doc is None or doc[0] != info.schema_name:
+                return []
+            keys = doc[1]
         out: list[tuple[int, Any]] = []
         for times, payloads in self._cache[info.id]:
             if isinstance(payloads, Block):
                 continue
             for t, p in zip(times.tolist(), payloads, strict=True):
                 try:
-                    out.append((t, json.loads(p)))
+                    out.append((t, json.loads(p) if keys is None else _doc(topic, keys, p)))
                 except (ValueError, RecursionError):
-                    self.warnings.append(f"{self.path}: {topic}: undecodable JSON message at {t}")
+                    self.warnings.append(f"{self.path}: {topic}: undecodable message at {t}")
         out.sort(key=lambda x: x[0])
         return out
 
@@ -481,7 +512,7 @@ class GraspctlLog:
         info = self._by_topic.get(S.TOPIC_CONTROLLER_STATE)
         if info is None:
             return []
-        if info.message_encoding != "cdr":
+        if info.message_encoding != "cdr" or info.schema_name == S.CONTROLLER_STATE_JSON:
             return self.json_messages(S.TOPIC_CONTROLLER_STATE)
         out: list[tuple[int, dict[str, Any]]] = []
         for times, b in self.blocks(S.TOPIC_CONTROLLER_STATE):
@@ -527,8 +558,28 @@ class GraspctlLog:
                 if ch not in self.channels:
                     continue
                 topic = self.channels[ch].topic
+                off = self.start_unix_ns
                 for t, o, n in zip(times.tolist(), offsets.tolist(), sizes.tolist(), strict=True):
-                    yield topic, t, data[o + RECORD_HEADER : o + n]
+                    yield topic, t - off, data[o + RECORD_HEADER : o + n]
+
+
+def _doc(topic: str, keys: tuple[str, ...], payload: bytes) -> Any:
+    """The dict form of one document message (ValueError if it does not decode)."""
+    stamp, _frame, strings = decode_doc(payload, len(keys))
+    d: dict[str, Any] = {}
+    for key, raw in zip(keys, strings, strict=True):
+        if key == "":  # the whole object (it holds the fields beside it too)
+            whole = json.loads(raw)
+            if not isinstance(whole, dict):
+                raise ValueError("not a JSON object")
+            d = whole
+        elif key in S.JSON_KEYS:
+            d[key] = json.loads(raw)
+        else:
+            d[key] = raw.decode()
+    if topic == S.TOPIC_EVENTS:
+        d = {"stamp_ns": stamp, **d, "finger": d.get("finger") or None}
+    return d
 
 
 def open_log(path: Path | str) -> GraspctlLog:

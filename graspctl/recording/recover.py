@@ -49,7 +49,10 @@ def _recover(log: ContainerReader, src: Path, dst: Path) -> dict[str, object]:
         raise RecordingError(f"{dst}: cannot write: {e.strerror or e}") from None
     try:
         with f:
-            out = ContainerWriter(f, "", f"graspctl {graspctl.__version__} (recovered)")
+            # ros2 only when every channel is CDR (format 2); a format-1 log keeps no profile
+            ros2 = all(c.message_encoding == "cdr" for c in log.channels.values())
+            profile = S.PROFILE if ros2 and log.channels else ""
+            out = ContainerWriter(f, profile, f"graspctl {graspctl.__version__} (recovered)")
             schema_ids: dict[str, int] = {}
             for c in sorted(log.channels.values(), key=lambda c: c.id):
                 if c.schema_name and c.schema_name not in schema_ids:

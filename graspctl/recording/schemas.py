@@ -5,29 +5,38 @@ Standard ROS 2 types where they fit (``sensor_msgs/msg/JointState``,
 they do not: a BioTac frame shaped like Shadow's ``sr_robot_msgs/Biotac`` (pac0, pac1, pdc,
 tac, tdc, electrodes) plus every PAC sample of the frame, FSR pads, arm state/command and the
 simulator's truth, and the controller's per-tick state. All CDR channels carry the ``ros2msg`` schema text with its dependencies,
-so Foxglove plots them and ROS 2 tools (and ``mcap_ros2``) decode them. Low-rate events, the
-tare baseline (written when it changes) and the trial outcome are JSON (docs/log-format.md).
-A recorder fed plain dicts as controller state (synthetic logs, older graspctl) writes
-/controller/state as JSON; readers accept both.
+so Foxglove plots them and ROS 2 tools (rosbags, ``ros2 bag``, ``mcap_ros2``) decode them: the
+header profile is ``ros2`` and every channel is CDR (format 2). Low-rate events, the tare
+baseline (written when it changes) and the trial outcome are CDR messages whose free-form part
+is a JSON string field (``detail_json`` ...); a recorder fed plain dicts as controller state
+(synthetic logs) writes them as ``graspctl_msgs/msg/ControllerStateJson``. Format-1 logs (JSON
+channels, log times from 0) keep reading. graspctl's own definitions ship as ``.msg`` files in
+``graspctl/recording/msg/graspctl_msgs/msg/`` (a test keeps them equal to :data:`DEFINITIONS`).
+
+Times (docs/log-format.md, "Times"): header stamps are the trial's monotonic nanoseconds, as
+the rig and controller stamp them (what analysis uses); the MCAP log/publish times are those
+plus the trial's start in wall-clock ns (``trial_start_unix_ns`` in the ``graspctl`` metadata),
+so ROS tools and Foxglove show the real date. The reader subtracts it again.
 
 Topics (rates are the simulated rig's defaults):
 
 ====================  =================================  =========  ======================
 topic                 schema                             rate       from
 ====================  =================================  =========  ======================
-/rh/tactile/<finger>  graspctl_msgs/msg/Biotac           ~100 Hz    one per finger
+/rh/tactile           sr_robot_msgs/msg/BiotacAll        ~100 Hz    Shadow's message
+/rh/tactile/<finger>  graspctl_msgs/msg/Biotac           ~100 Hz    one per finger + PAC timing
 /fsr                  graspctl_msgs/msg/Fsr              ~500 Hz    counts + newtons
 /joint_states         sensor_msgs/msg/JointState         ~100 Hz
 /hand/command         sensor_msgs/msg/JointState         tick       position = target
 /arm/command          graspctl_msgs/msg/ArmCommand       tick
 /arm/state            graspctl_msgs/msg/ArmState         tick
-/controller/state     graspctl_msgs/msg/ControllerState  tick       JSON in older logs
-/controller/events    JSON                               on event   kind, finger, detail
-/controller/baseline  JSON                               on change  the tare baseline
+/controller/state     graspctl_msgs/msg/ControllerState  tick       (or ControllerStateJson)
+/controller/events    graspctl_msgs/msg/ControlEvent     on event   kind, finger, detail_json
+/controller/baseline  graspctl_msgs/msg/TareBaseline     on change  the tare baseline
 /truth/contacts       graspctl_msgs/msg/TruthContacts    ~100 Hz    sim only
 /truth/object_pose    geometry_msgs/msg/PoseStamped      ~100 Hz    sim only
 /truth/object         graspctl_msgs/msg/TruthObject      ~100 Hz    sim only
-/trial/outcome        JSON                               once       written by close()
+/trial/outcome        graspctl_msgs/msg/TrialOutcome     once       written by close()
 ====================  =================================  =========  ======================
 """
 
@@ -38,13 +47,18 @@ from functools import cache, lru_cache
 from graspctl.recording.cdr import PRIMITIVES, Slot, flatten, parse_msg, resolve_type
 
 FORMAT_NAME = "graspctl-log"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""1: JSON channels, log times = trial stamps; 2: all CDR, profile ros2, wall-clock log times."""
 METADATA_NAME = "graspctl"
 """Name of the MCAP Metadata record written at open(); its ``graspctl_format`` key marks a
 graspctl log. The other keys are the trial's metadata, each value JSON-encoded."""
 OUTCOME_METADATA_NAME = "graspctl.outcome"
-PROFILE = "graspctl"  # MCAP header profile
+PROFILE = "ros2"  # MCAP header profile (rosbags refuses any other)
+START_KEY = "trial_start_unix_ns"
+"""``graspctl`` metadata key: the trial's start (stamp 0) in wall-clock ns; log time = stamp +
+this. Absent in format-1 logs (offset 0)."""
 
+TOPIC_TACTILE = "/rh/tactile"
 TOPIC_BIOTAC_PREFIX = "/rh/tactile/"
 TOPIC_FSR = "/fsr"
 TOPIC_JOINTS = "/joint_states"
@@ -62,6 +76,38 @@ TOPIC_OUTCOME = "/trial/outcome"
 
 def biotac_topic(finger: str) -> str:
     return f"{TOPIC_BIOTAC_PREFIX}{finger}"
+
+
+# ---------------------------------------------------------------------------- frame ids ---
+# Shadow's link names (sr_description, prefix rh_): the palm for hand-wide messages, each
+# finger's distal link for its BioTac, "world" for the arm and the simulator's truth.
+
+FRAME_WORLD = "world"
+FRAME_PALM = "rh_palm"
+TACTILE_FINGERS = ("ff", "mf", "rf", "lf", "th")
+"""The order of sr_robot_msgs/BiotacAll's ``tactiles[5]`` (Shadow's: FF MF RF LF TH)."""
+
+
+def finger_frame(finger: str) -> str:
+    return f"rh_{finger}distal"
+
+
+FRAME_OF_TOPIC: dict[str, str] = {
+    TOPIC_TACTILE: FRAME_PALM,
+    TOPIC_FSR: FRAME_PALM,
+    TOPIC_JOINTS: FRAME_PALM,
+    TOPIC_HAND_COMMAND: FRAME_PALM,
+    TOPIC_CONTROLLER_STATE: FRAME_PALM,
+    TOPIC_EVENTS: FRAME_PALM,
+    TOPIC_BASELINE: FRAME_PALM,
+    TOPIC_OUTCOME: FRAME_PALM,
+    TOPIC_ARM_COMMAND: FRAME_WORLD,
+    TOPIC_ARM_STATE: FRAME_WORLD,
+    TOPIC_TRUTH_CONTACTS: FRAME_WORLD,
+    TOPIC_TRUTH_POSE: FRAME_WORLD,
+    TOPIC_TRUTH_OBJECT: FRAME_WORLD,
+}
+"""header.frame_id per topic (the per-finger BioTac topics use :func:`finger_frame`)."""
 
 
 # ------------------------------------------------------------------ message definitions ---
@@ -149,6 +195,47 @@ DEFINITIONS: dict[str, str] = {
         "uint32[] n_tightens\n"
         "uint32 attempt  # 1 for the first grasp, +1 per re-grasp (absent from older logs)\n"
     ),
+    "sr_robot_msgs/msg/Biotac": (
+        "# One BioTac frame, Shadow's field layout (sr_robot_msgs/Biotac).\n"
+        "int16 pac0\n"
+        "int16 pac1\n"
+        "int16[] pac\n"
+        "int16 pdc\n"
+        "int16 tac\n"
+        "int16 tdc\n"
+        "int16[] electrodes\n"
+    ),
+    "sr_robot_msgs/msg/BiotacAll": (
+        "# Shadow's all-fingers tactile message (sr_robot_msgs/BiotacAll) on /rh/tactile.\n"
+        "# tactiles in the order ff mf rf lf th; a finger without a frame at this instant\n"
+        "# (absent sensor) has empty pac and electrodes and zeros elsewhere.\n"
+        "std_msgs/Header header\n"
+        "Biotac[5] tactiles\n"
+    ),
+    "graspctl_msgs/msg/ControlEvent": (
+        "# One grasp-controller event (phase change, contact, slip, tighten, outcome ...).\n"
+        "std_msgs/Header header  # stamp: the control tick of the event\n"
+        "string kind\n"
+        "string finger  # empty when the event is not about one finger\n"
+        "string detail_json  # the event's free-form detail, a JSON object\n"
+    ),
+    "graspctl_msgs/msg/TareBaseline": (
+        "# The tare baseline the controller uses (written when it changes).\n"
+        "std_msgs/Header header\n"
+        "string baseline_json  # HandBaseline.to_dict() as a JSON object\n"
+    ),
+    "graspctl_msgs/msg/TrialOutcome": (
+        "# How the trial ended (one message, written when the log is closed).\n"
+        "std_msgs/Header header\n"
+        "string outcome  # success, drop, ..., aborted, unknown\n"
+        "string summary_json  # the trial summary, a JSON object\n"
+    ),
+    "graspctl_msgs/msg/ControllerStateJson": (
+        "# Controller state given as a plain mapping (synthetic logs, tools), as JSON.\n"
+        "std_msgs/Header header\n"
+        "string phase  # the state's phase (also in state_json), for plots\n"
+        "string state_json  # a JSON object in ControllerState.to_dict() form\n"
+    ),
     "graspctl_msgs/msg/TruthObject": (
         "std_msgs/Header header\n"
         "float64 height_m  # lift above its resting height\n"
@@ -166,6 +253,24 @@ TRUTH_CONTACTS = "graspctl_msgs/msg/TruthContacts"
 TRUTH_OBJECT = "graspctl_msgs/msg/TruthObject"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 CONTROLLER_STATE = "graspctl_msgs/msg/ControllerState"
+BIOTAC_ALL = "sr_robot_msgs/msg/BiotacAll"
+CONTROL_EVENT = "graspctl_msgs/msg/ControlEvent"
+TARE_BASELINE = "graspctl_msgs/msg/TareBaseline"
+TRIAL_OUTCOME = "graspctl_msgs/msg/TrialOutcome"
+CONTROLLER_STATE_JSON = "graspctl_msgs/msg/ControllerStateJson"
+
+DOC_TOPICS: dict[str, tuple[str, tuple[str, ...]]] = {
+    TOPIC_EVENTS: (CONTROL_EVENT, ("kind", "finger", "detail")),
+    TOPIC_BASELINE: (TARE_BASELINE, ("baseline",)),
+    TOPIC_OUTCOME: (TRIAL_OUTCOME, ("outcome", "summary")),
+    TOPIC_CONTROLLER_STATE: (CONTROLLER_STATE_JSON, ("phase", "")),
+}
+"""The low-rate "document" topics: their CDR type and which keys of the reader's dict form
+(format 1's JSON object) each string field after the header holds; a name that was an object
+is stored as JSON text ("detail" -> detail_json); "" is the whole object."""
+DOC_TYPES = frozenset(t for t, _k in DOC_TOPICS.values())
+JSON_KEYS = frozenset({"detail", "baseline", "summary", ""})
+"""Keys of :data:`DOC_TOPICS` stored as JSON text."""
 
 CONTROLLER_FINGER_FIELDS: tuple[tuple[str, str], ...] = (
     ("status", "string"),
@@ -244,20 +349,3 @@ def slots_from_schema(name: str, text: str) -> tuple[Slot, ...]:
     if current:
         defs[current] = "\n".join(lines)
     return tuple(flatten(name, defs))
-
-
-JSON_SCHEMAS: dict[str, str] = {
-    "graspctl/ControllerState": '{"type": "object", "title": "graspctl controller state"}',
-    "graspctl/ControlEvent": (
-        '{"type": "object", "title": "graspctl control event", "properties": {'
-        '"stamp_ns": {"type": "integer"}, "kind": {"type": "string"}, '
-        '"finger": {"type": ["string", "null"]}, "detail": {"type": "object"}}}'
-    ),
-    "graspctl/TareBaseline": (
-        '{"type": "object", "title": "graspctl tare baseline (HandBaseline.to_dict())"}'
-    ),
-    "graspctl/TrialOutcome": (
-        '{"type": "object", "title": "graspctl trial outcome", "properties": {'
-        '"outcome": {"type": "string"}, "summary": {"type": "object"}}}'
-    ),
-}

@@ -8,8 +8,8 @@ on <= 1.05x the same trial with it off):
 - about once per second of *trial time* (or every ``max_pending`` messages) the lists are
   handed to a worker thread, which encodes them in batches (one numpy structured array per
   channel and message shape, laid out as complete MCAP Message records, see
-  :mod:`graspctl.recording.cdr`; controller state too; JSON only for events, the tare
-  baseline and the outcome), compresses the chunk with zstd and writes it. The worker yields
+  :mod:`graspctl.recording.cdr`; controller state too; events, the tare baseline and the
+  outcome one CDR message each, their free-form part as JSON text), compresses the chunk with zstd and writes it. The worker yields
   the GIL after every batch (``time.sleep(0)``), so the loop never waits more than one batch
   for it; zstd and file writes release the GIL anyway.
   A crash therefore loses at most about a second (1 MiB chunks would lose ~10 s of BioTac
@@ -30,8 +30,11 @@ Rooms: this module buffers, decides when a chunk is due and runs the worker;
 hand-written rather than ``mcap.writer.Writer``: measured faster on a trial's load).
 
 The file is a standard chunked, indexed MCAP (message indexes after each chunk, chunk /
-attachment / metadata indexes and statistics in the summary), readable by ``mcap``'s own
-reader, ``mcap_ros2`` and Foxglove. Messages inside a chunk are grouped by channel rather than
+attachment / metadata indexes and statistics in the summary), header profile ``ros2``, every
+channel CDR with its ``ros2msg`` schema: readable by ``mcap``'s own reader, ``mcap_ros2``,
+rosbags (and so ``ros2 bag`` after conversion) and Foxglove. Log and publish times are wall
+clock: the header stamps (trial time, monotonic) plus the trial's start, ``time.time_ns()`` at
+``open()``, stored as ``trial_start_unix_ns``; the reader subtracts it again. Messages inside a chunk are grouped by channel rather than
 interleaved by time; MCAP readers order by the message indexes, which are sorted.
 
 Metadata record ``graspctl`` (written at ``open()`` so a crashed log still has it): key
@@ -159,13 +162,18 @@ class TrialRecorder:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.path, "wb")  # noqa: SIM115 - lives until close()
             self._opened = True
-            out = self._container(self._file, "", f"graspctl {graspctl.__version__}", self._level)
+            out = self._container(
+                self._file, S.PROFILE, f"graspctl {graspctl.__version__}", self._level
+            )
             self._out = out
+            start = time.time_ns()
+            self._enc.log_offset_ns = start
             meta = {
                 "graspctl_format": str(S.FORMAT_VERSION),
                 "format": S.FORMAT_NAME,
                 "recorder": f"graspctl {graspctl.__version__}",
-                "created_unix_ns": str(time.time_ns()),
+                "created_unix_ns": str(start),
+                S.START_KEY: str(start),
             }
             meta.setdefault("software_version", json.dumps(graspctl.__version__))
             for k, v in self._metadata.items():
@@ -259,6 +267,8 @@ class TrialRecorder:
         for f in p.biotac:
             t = S.biotac_topic(f.finger)
             out[t] = out.get(t, 0) + 1
+        if p.biotac_ticks:  # one BiotacAll per call (more if a finger repeats in one)
+            out[S.TOPIC_TACTILE] = out.get(S.TOPIC_TACTILE, 0) + len(p.biotac_ticks)
         for topic, items in (
             (S.TOPIC_FSR, p.fsr),
             (S.TOPIC_JOINTS, p.joints),
@@ -284,6 +294,7 @@ class TrialRecorder:
         if not frames:
             return
         self._p.biotac.extend(frames)
+        self._p.biotac_ticks.append(len(frames))
         self._pending += len(frames)
         s = frames[-1].stamp_ns
         if s >= self._flush_at or self._pending >= self._max_pending:
@@ -421,7 +432,8 @@ class TrialRecorder:
     def event(
         self, stamp_ns: int, kind: str, finger: str | None, detail: Mapping[str, Any]
     ) -> None:
-        """Record one control event (JSON); ``detail`` is kept by reference like the state."""
+        """Record one control event (graspctl_msgs/msg/ControlEvent, ``detail`` as JSON text);
+        ``detail`` is kept by reference like the state."""
         self._add_json(
             S.TOPIC_EVENTS,
             stamp_ns,

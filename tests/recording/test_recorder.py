@@ -39,18 +39,23 @@ NS = 1_000_000_000
 
 
 def _oracle(path: Path) -> dict[str, list[tuple[int, object]]]:
+    """mcap_ros2's decoding of every message, with its log time made trial time again (the
+    log time is wall clock: trial stamp + trial_start_unix_ns)."""
     factory = DecoderFactory()
     out: dict[str, list[tuple[int, object]]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
+        assert reader.get_header().profile == "ros2"
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        start = int(meta[S.METADATA_NAME][S.START_KEY])
+        assert start > 1_600_000_000 * NS  # wall clock, not 1970
         for schema, channel, message in reader.iter_messages(log_time_order=True):
-            if channel.message_encoding == "json":
-                dec: object = json.loads(message.data)
-            else:
-                fn = factory.decoder_for(channel.message_encoding, schema)
-                assert fn is not None
-                dec = fn(message.data)
-            out.setdefault(channel.topic, []).append((message.log_time, dec))
+            assert channel.message_encoding == "cdr" and schema is not None
+            assert schema.encoding == "ros2msg"
+            fn = factory.decoder_for(channel.message_encoding, schema)
+            assert fn is not None
+            assert message.publish_time == message.log_time
+            out.setdefault(channel.topic, []).append((message.log_time - start, fn(message.data)))
     return out
 
 
@@ -82,7 +87,8 @@ def test_every_channel_decodes_with_mcap_ros2_to_what_was_written(tmp_path: Path
     frames, fsrs, joints, truths = [], [], [], []
     for k in range(150):
         t = k * 10_000_000 + 1
-        fr = [_frame(rng, f, t, 20 if k % 7 else 19) for f in FINGERS]
+        # rf misses every 11th call: its /rh/tactile slot is empty there
+        fr = [_frame(rng, f, t, 20 if k % 7 else 19) for f in FINGERS if k % 11 or f != "rf"]
         rec.biotac(fr)
         frames += fr
         for j in range(5):
@@ -124,7 +130,7 @@ def test_every_channel_decodes_with_mcap_ros2_to_what_was_written(tmp_path: Path
         assert len(dec) == len(mine)
         for (lt, m), x in zip(dec, mine, strict=True):
             assert lt == x.stamp_ns == _stamp(m.header)
-            assert m.header.frame_id == f
+            assert m.header.frame_id == S.finger_frame(f)
             assert (m.pdc, m.tdc, m.tac) == (x.pdc, x.tdc, x.tac)
             assert list(m.electrodes) == x.electrodes.tolist()
             assert list(m.pac) == x.pac.tolist()
@@ -163,15 +169,36 @@ def test_every_channel_decodes_with_mcap_ros2_to_what_was_written(tmp_path: Path
             tr.object_in_contact,
             tr.object_held,
         )
-    state = got[S.TOPIC_CONTROLLER_STATE][0][1]
+    # /rh/tactile: Shadow's BiotacAll, one per biotac() call, fingers in ff mf rf lf th order
+    tactile = got[S.TOPIC_TACTILE]
+    stamps = sorted({x.stamp_ns for x in frames})
+    assert [lt for lt, _m in tactile] == stamps
+    by = {(x.finger, x.stamp_ns): x for x in frames}
+    for lt, m in tactile:
+        assert _stamp(m.header) == lt and m.header.frame_id == S.FRAME_PALM
+        assert len(m.tactiles) == 5
+        for f, t in zip(S.TACTILE_FINGERS, m.tactiles, strict=True):
+            x = by.get((f, lt))
+            if x is None:  # no frame of this finger in that call: empty, never invented
+                assert (list(t.electrodes), list(t.pac), t.pdc) == ([], [], 0)
+                continue
+            assert (t.pdc, t.tdc, t.tac, t.pac0, t.pac1) == (
+                x.pdc, x.tdc, x.tac, int(x.pac[0]), int(x.pac[1]))  # fmt: skip
+            assert list(t.pac) == x.pac.tolist() and list(t.electrodes) == x.electrodes.tolist()
+    assert {m.header.frame_id for _lt, m in got[S.TOPIC_FSR]} == {S.FRAME_PALM}
+    assert {m.header.frame_id for _lt, m in got[S.TOPIC_TRUTH_POSE]} == {S.FRAME_WORLD}
+    state = json.loads(got[S.TOPIC_CONTROLLER_STATE][0][1].state_json)
     assert state == {"phase": "lift", "x": 1.5, "nan": None}  # NaN -> null: strict JSON
-    assert got[S.TOPIC_OUTCOME][0][1]["outcome"] == "success"
+    assert got[S.TOPIC_OUTCOME][0][1].outcome == "success"
+    assert json.loads(got[S.TOPIC_OUTCOME][0][1].summary_json) == {"held": True}
+    ev = got[S.TOPIC_EVENTS][0][1]
+    assert (ev.kind, ev.finger, json.loads(ev.detail_json)) == ("phase", "", {"phase": "lift"})
     with open(path, "rb") as f:
         reader = make_reader(f)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         atts = list(reader.iter_attachments())
         stats = reader.get_summary().statistics  # type: ignore[union-attr]
-    assert meta[S.METADATA_NAME]["graspctl_format"] == "1"
+    assert meta[S.METADATA_NAME]["graspctl_format"] == "2"
     assert json.loads(meta[S.METADATA_NAME]["object"]) == "bottle"
     assert meta[S.OUTCOME_METADATA_NAME]["outcome"] == "success"
     assert [(a.name, a.data) for a in atts] == [("fsr_cal.yaml", b"model: power_law\n")]
@@ -236,7 +263,7 @@ def test_channel_rates_and_counts_on_a_synthetic_trial(tmp_path: Path) -> None:
     assert all(len(m.pac) == 20 for _lt, m in got["/rh/tactile/ff"])
     # the baseline went to its own channel, once
     assert counts[S.TOPIC_BASELINE] == 1
-    assert "baseline" not in got[S.TOPIC_CONTROLLER_STATE][-1][1]
+    assert "baseline" not in json.loads(got[S.TOPIC_CONTROLLER_STATE][-1][1].state_json)
 
 
 def test_flushed_about_once_a_second_so_a_crash_loses_at_most_a_second(tmp_path: Path) -> None:

@@ -1,0 +1,3 @@
+std_msgs/Header header
+float64 height_m  # above the trial start
+float64 velocity_mps
