@@ -198,6 +198,10 @@ def run_trial(
                         "arm": arm,
                         "pdc": dict(last_pdc),
                         "truth": last_truth,
+                        # this tick's frames and latest forces (the live Foxglove view), by
+                        # reference: no copy on the hot path
+                        "biotac": frames,
+                        "fsr": last_forces,
                     },
                 )
             ticks += 1

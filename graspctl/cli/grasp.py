@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 if TYPE_CHECKING:
-    pass
+    from graspctl.trial import Display
 
 from graspctl.cli.common import CalibrationProgress, guarded, stop_on_signals
 
@@ -78,6 +78,23 @@ def grasp_cmd(
         bool, typer.Option("--json", help="Print a machine-readable summary on stdout.")
     ] = False,
     no_log: Annotated[bool, typer.Option("--no-log", help="Do not write an MCAP log.")] = False,
+    foxglove: Annotated[
+        bool,
+        typer.Option(
+            "--foxglove",
+            help="Serve the running trial live to Foxglove over WebSocket (the log's topics plus "
+            "/tf and /robot_description). Needs the extra graspctl[foxglove]. Add --realtime to "
+            "watch at wall-clock speed.",
+        ),
+    ] = False,
+    foxglove_address: Annotated[
+        str | None,
+        typer.Option(
+            "--foxglove-address",
+            metavar="HOST:PORT",
+            help="Where --foxglove serves (implies --foxglove); default 127.0.0.1:8765.",
+        ),
+    ] = None,
 ) -> None:
     from graspctl.paths import RUNS_DIR
     from graspctl.session import TrialSetup, open_trial
@@ -107,6 +124,12 @@ def grasp_cmd(
         stop_on_signals() as stop,
     ):
         progress.stop()
+        live = None
+        if foxglove or foxglove_address is not None:
+            from graspctl.live.foxglove_sink import DEFAULT_ADDRESS, start_for_trial
+
+            live = start_for_trial(trial, foxglove_address or DEFAULT_ADDRESS)
+            console.print(f"foxglove: serving ws://{live.host}:{live.port}")
         dash = None
         if show:
             from graspctl.cli.dashboard import TrialDashboard
@@ -115,8 +138,13 @@ def grasp_cmd(
                 trial.rig_profile.hand, trial.title, console=console,
                 control=trial.rig_profile.control,  # hold countdown, slip unit and threshold
             )  # fmt: skip
-        with dash if dash is not None else nullcontext():
-            result = trial.run(stop=stop, display=dash)
+        display: Display | None = dash
+        if live is not None:
+            from graspctl.live.foxglove_sink import FanOutDisplay
+
+            display = FanOutDisplay(dash, live)
+        with dash if dash is not None else nullcontext(), live or nullcontext():
+            result = trial.run(stop=stop, display=display)
             if dash is not None:
                 dash.verdict = f"verdict: {result.outcome.value.upper()}  ({result.reason})"
     summary = result.summary() | {"log": str(out) if out else None, "seed": seed}
