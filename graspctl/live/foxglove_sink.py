@@ -148,7 +148,6 @@ class FoxgloveLiveSink:
                 TOPIC_ROBOT_DESCRIPTION, schema=_STRING_SCHEMA, message_encoding="json",
                 context=ctx,
             )  # fmt: skip
-        self._urdf_sent_to = False
         self._next_urdf_ns = -(2**62)
 
     @property
@@ -247,14 +246,12 @@ class FoxgloveLiveSink:
     ) -> int:
         n = 0
         urdf = self._ch["urdf"]
-        if urdf.has_sinks():
-            # The description changes never, but a client that connects mid-trial must get it:
-            # once a second is cheap (12 kB) and needs no per-client bookkeeping.
-            if not self._urdf_sent_to or now >= self._next_urdf_ns:
-                urdf.log({"data": self._urdf}, log_time=ns)
-                self._urdf_sent_to = True
-                self._next_urdf_ns = now + 1_000_000_000
-                n += 1
+        # The description never changes, but a client that connects mid-trial must get it:
+        # once a second is cheap (12 kB) and needs no per-client bookkeeping.
+        if now >= self._next_urdf_ns and urdf.has_sinks():
+            urdf.log({"data": self._urdf}, log_time=ns)
+            self._next_urdf_ns = now + 1_000_000_000
+            n += 1
         tf = self._ch["tf"]
         hand = self._hand
         if hand is not None and now >= self._next_tf_ns and tf.has_sinks():
