@@ -350,7 +350,9 @@ def test_foxglove_layout_plots_fields_that_exist(tmp_path: Path) -> None:
         topic, field = re.match(r"^(/[^.]+)\.([A-Za-z0-9_]+)", p).groups()  # type: ignore[union-attr]
         assert topic in topics, p
         schema = topics[topic]
-        if schema in S.DEFINITIONS:
+        # A synthetic log's controller state is ControllerStateJson (a JSON string field); the
+        # layout's per-field check on a real trial's log is tests/live/test_layout.py.
+        if schema in S.DEFINITIONS and not schema.endswith("Json"):
             assert any(s.path.split(".")[0] == field for s in S.slots(schema)), p
 
 
