@@ -16,7 +16,13 @@ from graspctl.recording.recover import recover
 
 GOLDEN = Path(__file__).parent / "golden"
 EXPECTED = json.loads((GOLDEN / "expected.json").read_text())
-WHOLE = ["trial.mcap", "trial_pre_attempt.mcap", "json_states.mcap"]
+WHOLE = [
+    "trial.mcap",
+    "trial_pre_attempt.mcap",
+    "json_states.mcap",
+    "trial_v2.mcap",  # format 2
+    "json_states_v2.mcap",
+]
 
 
 @pytest.mark.parametrize("name", WHOLE)

@@ -6,7 +6,13 @@ What each file holds is computed here from the *input* (the frames fed to the re
 by reading the file back, and stored in ``expected.json``; tests/recording/test_golden.py
 compares the reader's output with it.
 
-    .venv/bin/python tests/recording/golden/make_golden.py   # only to add a new golden file
+    .venv/bin/python tests/recording/golden/make_golden.py        # format-2 files only
+    .venv/bin/python tests/recording/golden/make_golden.py --v1   # what made format 1 (needs
+                                                                   # the writer of c8fa505)
+
+Without ``--v1`` only the format-2 files are (re)written and added to ``expected.json``; the
+format-1 files below were made by this script at commit c8fa505 and stay frozen (today's writer
+writes format 2 and cannot remake them).
 
 Files (a few KB each: a short two-finger trial at reduced rates):
 
@@ -15,7 +21,9 @@ Files (a few KB each: a short two-finger trial at reduced rates):
 - ``trial_pre_attempt.mcap``: the same trial with the ControllerState definition as graspctl
   wrote it before the ``attempt`` field (the reader decodes with the log's own schema);
 - ``json_states.mcap``: controller state as JSON dicts (synthetic logs, older graspctl);
-- ``truncated.mcap``: the trial cut off mid-chunk without a summary (a crash), 3 chunks whole.
+- ``truncated.mcap``: the trial cut off mid-chunk without a summary (a crash), 3 chunks whole;
+- ``trial_v2.mcap``, ``json_states_v2.mcap``: format 2 (issue 13: profile ros2, all CDR,
+  /rh/tactile BiotacAll, frame_ids, wall-clock log times) of ``trial`` and ``json_states``.
 """
 
 from __future__ import annotations
@@ -173,6 +181,13 @@ def main() -> None:
         expected[name] = _expected(ticks, sts)
         expected[name]["message_counts"] = dict(rec.message_counts)  # the writer's count
 
+    if "--v1" not in sys.argv:
+        path = HERE / "expected.json"
+        expected = json.loads(path.read_text())
+        write("trial_v2.mcap", states)
+        write("json_states_v2.mcap", None)
+        path.write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
+        return
     write("trial.mcap", states)
     write("json_states.mcap", None)
     # the ControllerState definition before `attempt`, as older graspctl wrote it
