@@ -66,8 +66,26 @@ def render_cmd(
         bool,
         typer.Option("--scripted", help="Render the scripted grasp instead of the controller's."),
     ] = False,
+    log: Annotated[
+        Path | None,
+        typer.Option(
+            "--log",
+            help="Draw a recorded simulated trial instead: its joints, arm height and the "
+            "object's true pose at each --times (seconds from the log's start), in the scene "
+            "rebuilt from the log's own profiles and seed (--object/--seed/--rig ignored).",
+        ),
+    ] = None,
 ) -> None:
     from graspctl.errors import RigError
+
+    ts = _parse_times(times)
+    cams = [c.strip() for c in camera.split(",") if c.strip()]
+    if log is not None:
+        from graspctl.rig.sim.log_render import render_log
+
+        for p in render_log(log, ts, out, cams, width, height):
+            typer.echo(str(p))
+        return
     from graspctl.profiles import load_object, load_rig
     from graspctl.rig.sim import SimRig
     from graspctl.rig.sim.render import FrameGrabber
@@ -77,8 +95,6 @@ def render_cmd(
     if rig_p.backend != "sim":
         raise RigError(f"rig {rig_p.name!r} is not simulated: render needs the sim backend")
     obj = load_object(object_name)
-    ts = _parse_times(times)
-    cams = [c.strip() for c in camera.split(",") if c.strip()]
     prefix = f"{obj.name}_s{seed}"
     if scripted:
         with SimRig(rig_p, obj, seed=seed) as rig:
