@@ -273,7 +273,16 @@ def analyze_log(path: Path | str, opts: AnalyzeOptions | None = None) -> LogAnal
     for ch in opts.channels or ():
         if ch not in SLIP_CHANNELS:
             raise RecordingError(f"unknown channel {ch!r}; use one of {', '.join(SLIP_CHANNELS)}")
-    with open_log(path) as log:
+    try:
+        log = open_log(path)
+    except RecordingError:
+        # An MCAP graspctl did not write (a ROS 2 bag of /rh/tactile): import it on the fly.
+        from graspctl.importers.foreign import analyze_imported, is_foreign_mcap
+
+        if not is_foreign_mcap(Path(path)):
+            raise
+        return analyze_imported(Path(path), lambda p: analyze_log(p, opts))
+    with log:
         return _analyze(log, opts)
 
 

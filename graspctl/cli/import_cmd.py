@@ -1,4 +1,5 @@
-"""`graspctl import SOURCE`: a ROS 1 bag or a CSV of BioTac channels into a graspctl log."""
+"""`graspctl import SOURCE`: a ROS 1 bag, a ROS 2 bag (MCAP, .db3 or bag folder) or a CSV of BioTac
+channels into a graspctl log."""
 
 # ruff: noqa: B008  (typer declares options as call defaults)
 
@@ -15,7 +16,7 @@ import typer
 
 from graspctl.cli.common import guarded
 
-FORMATS = ("auto", "bag", "csv")
+FORMATS = ("auto", "bag", "rosbag2", "csv")
 _PROGRESS_MIN_BYTES = 2_000_000  # smaller files import in well under a second: no bar
 
 
@@ -26,20 +27,25 @@ def register(app: typer.Typer) -> None:
 @guarded
 def import_source(
     source: Path = typer.Argument(
-        ..., metavar="SOURCE", help="A ROS 1 bag (.bag) or a CSV of BioTac channels."
+        ...,
+        metavar="SOURCE",
+        help="A ROS 1 bag (.bag), a ROS 2 bag (.mcap or .db3 file, or a bag folder with "
+        "metadata.yaml) or a CSV of BioTac channels.",
     ),
     out: Path | None = typer.Option(
         None,
         "--out",
         "-o",
         metavar="FILE",
-        help="The log to write (default: SOURCE with the suffix .mcap).",
+        help="The log to write (default: SOURCE with the suffix .mcap; an .mcap SOURCE gives "
+        "SOURCE.graspctl.mcap).",
     ),
     fmt: str = typer.Option(
         "auto",
         "--format",
         metavar="FORMAT",
-        help="bag, csv, or auto (by the suffix: .bag is a bag, else CSV).",
+        help="bag (ROS 1), rosbag2, csv, or auto (.bag: bag; .mcap, .db3 or a folder with "
+        "metadata.yaml: rosbag2; else csv).",
     ),
     rate: float | None = typer.Option(
         None,
@@ -66,7 +72,7 @@ def import_source(
         None,
         "--pac-rate",
         metavar="HZ",
-        help="PAC sample rate (default: bag 2000, Shadow's; CSV K pac columns x the frame rate).",
+        help="PAC sample rate (default: bags 2000, Shadow's; CSV K pac columns x the frame rate).",
     ),
     tactile_topic: str = typer.Option(
         "/rh/tactile", "--tactile-topic", metavar="TOPIC", help="Bag: BiotacAll topic."
@@ -88,17 +94,25 @@ def import_source(
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
     as_json: bool = typer.Option(False, "--json", help="Machine-readable result on stdout."),
 ) -> None:
-    """Import a real recording: ROS 1 bag (/rh/tactile sr_robot_msgs/BiotacAll, /joint_states)
-    or CSV. Channels the source lacks are marked absent per finger and channel, never filled in;
+    """Import a real recording: a ROS 1 or ROS 2 bag (/rh/tactile sr_robot_msgs/BiotacAll,
+    /joint_states) or a CSV. Channels the source lacks are marked absent per finger and channel, never filled in;
     `graspctl analyze` then reads the log."""
     from graspctl.importers.model import ImportSourceError, write_log
 
     if fmt not in FORMATS:
         raise ImportSourceError(f"--format {fmt!r}: allowed: {', '.join(FORMATS)}")
-    if not source.is_file():
+    from graspctl.importers.rosbag2 import is_graspctl_log, is_rosbag2
+
+    if not source.exists():
         raise ImportSourceError(f"{source}: no such file")
-    kind = fmt if fmt != "auto" else ("bag" if source.suffix.lower() == ".bag" else "csv")
-    dest = out if out is not None else source.with_suffix(".mcap")
+    if is_graspctl_log(source):
+        raise ImportSourceError(
+            f"{source}: already a graspctl log; give it to graspctl analyze as it is"
+        )
+    kind = fmt if fmt != "auto" else _kind(source, is_rosbag2(source))
+    if source.is_dir() and kind != "rosbag2":
+        raise ImportSourceError(f"{source}: a folder; only a rosbag2 bag folder can be imported")
+    dest = out if out is not None else _default_out(source)
     if dest.resolve() == source.resolve():
         raise ImportSourceError(f"{dest}: is the source; give --out")
     if dest.exists() and not force:
@@ -111,12 +125,22 @@ def import_source(
         from graspctl.profiles import load_rig, profile_to_data
 
         extra["profile"] = profile_to_data(load_rig(rig))  # ProfileError: one line, exit 2
-    show = not as_json and sys.stderr.isatty() and source.stat().st_size >= _PROGRESS_MIN_BYTES
+    show = not as_json and sys.stderr.isatty() and _size(source) >= _PROGRESS_MIN_BYTES
     with _progress(show, f"reading {source.name}") as progress:
         if kind == "bag":
             from graspctl.importers.rosbag1 import read_bag
 
             imp = read_bag(
+                source,
+                tactile_topic=tactile_topic,
+                joints_topic=joints_topic,
+                pac_rate_hz=pac_rate or 2000.0,
+                progress=progress,
+            )
+        elif kind == "rosbag2":
+            from graspctl.importers.rosbag2 import read_bag2
+
+            imp = read_bag2(
                 source,
                 tactile_topic=tactile_topic,
                 joints_topic=joints_topic,
@@ -167,6 +191,27 @@ def import_source(
             f"  {f}: {', '.join(have) or 'no channel'}"
             + (f" (absent: {', '.join(missing)})" if missing else "")
         )
+
+
+def _kind(source: Path, rosbag2: bool) -> str:
+    if source.suffix.lower() == ".bag":
+        return "bag"
+    return "rosbag2" if rosbag2 else "csv"
+
+
+def _default_out(source: Path) -> Path:
+    """SOURCE.mcap beside the source; an .mcap source (a ROS 2 bag) gets SOURCE.graspctl.mcap."""
+    if source.is_dir():
+        return source.parent / (source.name + ".mcap")
+    if source.suffix.lower() == ".mcap":
+        return source.with_name(source.stem + ".graspctl.mcap")
+    return source.with_suffix(".mcap")
+
+
+def _size(source: Path) -> int:
+    if source.is_dir():
+        return sum(p.stat().st_size for p in source.iterdir() if p.is_file())
+    return source.stat().st_size
 
 
 @contextmanager

@@ -43,7 +43,7 @@ class ImportSourceError(GraspctlError):
 class ImportedLog:
     """One source's frames and joint states, stamps from the source's start, plus what it said."""
 
-    source_format: str  # "rosbag1" | "csv"
+    source_format: str  # "rosbag1" | "rosbag2" | "csv"
     source_path: Path
     biotac: list[BioTacFrame] = field(default_factory=list)
     joints: list[JointState] = field(default_factory=list)

@@ -162,7 +162,7 @@ def test_missing_file_and_bad_format(tmp_path: Path) -> None:
     src = tmp_path / "a.csv"
     write_csv(src)
     r = _run([str(src), "--format", "hdf5"])
-    assert r.exit_code == 2 and "bag, csv" in r.stderr
+    assert r.exit_code == 2 and "bag, rosbag2, csv" in r.stderr
 
 
 def test_rig_profile_is_stored_and_used_by_analyze(tmp_path: Path) -> None:
