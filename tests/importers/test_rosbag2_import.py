@@ -165,8 +165,8 @@ def test_sqlite3_bag_without_joints_imports(tmp_path: Path) -> None:
     res = _import([str(db), "-o", str(tmp_path / "sq.mcap")])
     assert res["joint_states"] == 0 and res["warnings"]
     assert all(all(ch.values()) for ch in res["channels"].values())
-    _slip_found_all = _analyze(tmp_path / "sq.mcap")["slopes"]["lf"]["pdc"]["events"]
-    assert _slip_found_all
+    # every finger has a sensor here, lf included: its slip is found like the others'
+    assert _analyze(tmp_path / "sq.mcap")["slopes"]["lf"]["pdc"]["events"]
 
 
 def test_foreign_mcap_is_analysed_straight(bags: dict[str, Path]) -> None:
