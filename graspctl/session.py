@@ -115,6 +115,13 @@ class OpenTrial:
         return self.result
 
 
+def _has_physics(rig: Rig) -> bool:
+    try:
+        return getattr(rig, "physics", None) is not None
+    except Exception:  # a rig whose physics cannot be had: no /tf, not the trial's concern
+        return False
+
+
 @contextmanager
 def open_trial(
     setup: TrialSetup,
@@ -153,8 +160,17 @@ def open_trial(
                 metadata["scene"] = scene()
             # Realtime: encode on a worker thread, in the loop's sleeps. As fast as possible: a
             # worker only adds GIL hand-offs on this one effective core (1.17x vs 1.13x inline).
+            hand = None
+            if _has_physics(rig):  # simulated: the log gets /tf and the URDF
+                from graspctl.live.hand_model import model_for_trial
+
+                hand = model_for_trial(rig, rig_profile, obj, setup.seed)
             rec = TrialRecorder(
-                setup.log_path, metadata, attachments=[calib_path], threaded=setup.realtime
+                setup.log_path,
+                metadata,
+                attachments=[calib_path],
+                threaded=setup.realtime,
+                hand_model=hand,
             )
             rec.open()
             recorder = rec

@@ -227,6 +227,69 @@ class HandModel:
             for pf, cf, r in zip(self._parent_frames, self._child_frames, rows, strict=True)
         ]
 
+    @property
+    def frames(self) -> list[tuple[str, str]]:
+        """(parent, child) of each link transform, in the order of :meth:`transforms`."""
+        return list(zip(self._parent_frames, self._child_frames, strict=True))
+
+    def transforms_batch(
+        self,
+        joint_names: list[str],
+        positions: npt.NDArray[np.float64],
+        arm_height_m: npt.NDArray[np.float64] | None,
+        object_pos_m: npt.NDArray[np.float64] | None,
+        object_quat_wxyz: npt.NDArray[np.float64] | None,
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """:meth:`transforms` for N rows at once (the log's /tf, written off the loop):
+        ``positions`` (N, J) in ``joint_names`` order (NaN: keep the previous row's value),
+        arm heights (N,), object centre-of-mass positions (N, 3) and quaternions (N, 4), each
+        None to leave that part where the scene put it. Returns translations (N, L, 3) and
+        rotations (N, L, 4, x y z w), L in :attr:`frames` order."""
+        mj, m, d = self._mj, self.m, self.d
+        n = positions.shape[0]
+        pairs = [
+            (k, self._hinge_qadr[j]) for k, j in enumerate(joint_names) if j in self._hinge_qadr
+        ]
+        cols = np.array([k for k, _ in pairs], dtype=np.intp)
+        adrs = np.array([a for _, a in pairs], dtype=np.intp)
+        ids = self._ids
+        xpos = np.empty((n, len(ids) + 1, 3))
+        xquat = np.empty((n, len(ids) + 1, 4))
+        xmat = np.empty((n, len(ids) + 1, 9))
+        par = self.parents
+        q = d.qpos
+        rot = np.empty(9)
+        for i in range(n):
+            row = positions[i, cols]
+            ok = np.isfinite(row)
+            q[adrs[ok]] = row[ok]
+            if arm_height_m is not None:
+                q[self._arm_z] = self._q0[self._arm_z] + arm_height_m[i]
+            if object_pos_m is not None and object_quat_wxyz is not None:
+                quat = object_quat_wxyz[i]
+                mj.mju_quat2Mat(rot, quat)
+                # Truth gives the centre of mass; the free joint holds the body frame's origin.
+                q[self._obj_q : self._obj_q + 3] = (
+                    object_pos_m[i] - rot.reshape(3, 3) @ self._obj_ipos
+                )
+                q[self._obj_q + 3 : self._obj_q + 7] = quat
+            mj.mj_kinematics(m, d)
+            xpos[i, :-1] = d.xpos[ids]
+            xquat[i, :-1] = d.xquat[ids]
+            xmat[i, :-1] = d.xmat[ids]
+            xpos[i, -1] = d.xpos[0]
+            xquat[i, -1] = d.xquat[0]
+            xmat[i, -1] = d.xmat[0]
+        # parent rows: the world (body 0) is the extra last row
+        pidx = np.array([len(ids) if p == 0 else int(np.flatnonzero(ids == p)[0]) for p in par])
+        pq = xquat[:, pidx].reshape(-1, 4)
+        cq = xquat[:, :-1].reshape(-1, 4)
+        rp = xmat[:, pidx].reshape(-1, 9)
+        dx = (xpos[:, :-1] - xpos[:, pidx]).reshape(-1, 3, 1)
+        t = np.matmul(rp.reshape(-1, 3, 3).transpose(0, 2, 1), dx)[:, :, 0]
+        qr = _quat_mul(_quat_conj(pq), cq)
+        return t.reshape(n, -1, 3), np.concatenate([qr[:, 1:], qr[:, :1]], axis=1).reshape(n, -1, 4)
+
     def world_pose(self, body: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """(position, quaternion w x y z) of a body in the world after the last transforms()."""
         b = self.m.body(body).id

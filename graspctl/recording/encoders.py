@@ -31,7 +31,7 @@ from enum import Enum
 from itertools import chain
 from operator import attrgetter, itemgetter
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -50,11 +50,15 @@ from graspctl.recording import schemas as S
 from graspctl.recording.cdr import (
     MESSAGE_OPCODE,
     RECORD_HEADER,
+    Slot,
     encode_doc,
     fill_constants,
     record_dtype,
 )
 from graspctl.recording.container import MESSAGE_HEADER, ChannelRecords
+
+if TYPE_CHECKING:
+    from graspctl.recording.tf import TfTrack
 
 _NS = 1_000_000_000
 _I16 = (-32768, 32767)
@@ -122,6 +126,7 @@ class Pending:
     json: list[tuple[str, int, Any]] = field(default_factory=list)  # topic, stamp, JSON-able
     bulk: list[tuple[str, Any, Any]] = field(default_factory=list)  # whole-array batches
     ctrl: list[tuple[int, Any]] = field(default_factory=list)  # stamp, ControllerState
+    final: bool = False  # the log's last chunk (close()): nothing is held back for the next
 
 
 @dataclass(frozen=True)
@@ -160,6 +165,7 @@ class BatchEncoder:
         self._templates: dict[tuple[Any, ...], np.ndarray] = {}  # (channel, shape, consts)
         self._last_baseline: Any = None  # last baseline dict written (JSON states)
         self._last_baseline_obj: Any = None  # last HandBaseline written (CDR states)
+        self.tf: TfTrack | None = None  # /robot_description and /tf (simulated trials)
 
     def encode(self, p: Pending) -> tuple[list[NewSchema | NewChannel], dict[int, ChannelRecords]]:
         """One chunk's worth: the definitions first seen in it, and the records per channel."""
@@ -188,6 +194,8 @@ class BatchEncoder:
             self._encode_docs(out, p.json)
         if p.bulk:
             self._encode_bulk(out, p.bulk)
+        if self.tf is not None:
+            self.tf.encode(self, out, p)
         new, self._new = self._new, []
         return new, out
 
@@ -247,11 +255,15 @@ class BatchEncoder:
         stamps: np.ndarray,
         fill: Callable[[np.ndarray], None],
         consts: tuple[tuple[str, Any], ...] = (),
+        slots: tuple[Slot, ...] | None = None,
     ) -> None:
         """Encode one batch of same-shape messages of one channel as MCAP Message records.
 
         ``consts``: (field, value) pairs the same in every message of the batch (names,
-        frame ids): written once into the channel's cached template record."""
+        frame ids): written once into the channel's cached template record. ``slots``: the
+        message's layout when :func:`~graspctl.recording.schemas.slots` cannot give it (a
+        sequence of messages unrolled for this batch, /tf); a message without a top-level
+        header has its stamps written by ``fill``."""
         ch = self._ros_channel(topic, msg)
         frame = _FRAME_BYTES.get(topic)
         if frame is not None:  # the topic's frame_id, one more constant of the template
@@ -265,7 +277,8 @@ class BatchEncoder:
             # from them (record header, encapsulation, length prefixes), copied per batch.
             if len(self._templates) > 4096:
                 self._templates.clear()
-            slots = S.slots(msg)
+            if slots is None:
+                slots = S.slots(msg)
             dt = record_dtype(slots, shape)
             tmpl = np.zeros(1, dtype=dt)
             tmpl["_op"] = MESSAGE_OPCODE
@@ -289,8 +302,9 @@ class BatchEncoder:
         log_times = stamps + self.log_offset_ns if self.log_offset_ns else stamps
         arr["_log_time"] = log_times
         arr["_publish_time"] = log_times
-        arr["header.stamp.sec"] = stamps // _NS
-        arr["header.stamp.nanosec"] = stamps % _NS
+        if "header.stamp.sec" in dt.fields:  # type: ignore[operator]
+            arr["header.stamp.sec"] = stamps // _NS
+            arr["header.stamp.nanosec"] = stamps % _NS
         fill(arr)
         enc = out.setdefault(ch, _Encoded())
         enc.parts.append(arr.tobytes())

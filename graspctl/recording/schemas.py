@@ -37,7 +37,14 @@ topic                 schema                             rate       from
 /truth/object_pose    geometry_msgs/msg/PoseStamped      ~100 Hz    sim only
 /truth/object         graspctl_msgs/msg/TruthObject      ~100 Hz    sim only
 /trial/outcome        graspctl_msgs/msg/TrialOutcome     once       written by close()
+/robot_description    std_msgs/msg/String                once       sim only: URDF, at t0
+/tf                   tf2_msgs/msg/TFMessage             30 Hz      sim only: every link
 ====================  =================================  =========  ======================
+
+``/robot_description`` and ``/tf`` are written only when the recorder is given the scene's
+hand model (:mod:`graspctl.recording.tf`): the URDF generated from the MuJoCo scene, and every
+link's pose in its parent from forward kinematics on the recorded joints, arm height and the
+object's true pose, computed off the control loop at chunk time.
 """
 
 from __future__ import annotations
@@ -72,6 +79,8 @@ TOPIC_TRUTH_CONTACTS = "/truth/contacts"
 TOPIC_TRUTH_POSE = "/truth/object_pose"
 TOPIC_TRUTH_OBJECT = "/truth/object"
 TOPIC_OUTCOME = "/trial/outcome"
+TOPIC_TF = "/tf"
+TOPIC_ROBOT_DESCRIPTION = "/robot_description"
 
 
 def biotac_topic(finger: str) -> str:
@@ -114,6 +123,13 @@ FRAME_OF_TOPIC: dict[str, str] = {
 
 DEFINITIONS: dict[str, str] = {
     "builtin_interfaces/msg/Time": "int32 sec\nuint32 nanosec\n",
+    "std_msgs/msg/String": "string data\n",
+    "geometry_msgs/msg/Vector3": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/msg/Transform": "Vector3 translation\nQuaternion rotation\n",
+    "geometry_msgs/msg/TransformStamped": (
+        "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
+    ),
+    "tf2_msgs/msg/TFMessage": "geometry_msgs/TransformStamped[] transforms\n",
     "std_msgs/msg/Header": "builtin_interfaces/Time stamp\nstring frame_id\n",
     "geometry_msgs/msg/Point": "float64 x\nfloat64 y\nfloat64 z\n",
     "geometry_msgs/msg/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
@@ -258,6 +274,9 @@ CONTROL_EVENT = "graspctl_msgs/msg/ControlEvent"
 TARE_BASELINE = "graspctl_msgs/msg/TareBaseline"
 TRIAL_OUTCOME = "graspctl_msgs/msg/TrialOutcome"
 CONTROLLER_STATE_JSON = "graspctl_msgs/msg/ControllerStateJson"
+STRING = "std_msgs/msg/String"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
 
 DOC_TOPICS: dict[str, tuple[str, tuple[str, ...]]] = {
     TOPIC_EVENTS: (CONTROL_EVENT, ("kind", "finger", "detail")),

@@ -102,7 +102,9 @@ class TrialRecorder:
     ``compression_level`` (zstd), ``threaded`` (encode, compress and write on a worker
     thread), ``gc_threshold0`` (see the module docstring), ``container`` (what writes the
     MCAP records: the hand-written :class:`~graspctl.recording.container.ContainerWriter`;
-    benchmarks/bench_recorder.py passes an adapter over ``mcap.writer.Writer``).
+    benchmarks/bench_recorder.py passes an adapter over ``mcap.writer.Writer``),
+    ``hand_model`` (a simulated trial's :class:`~graspctl.live.hand_model.HandModel`: adds
+    /robot_description and /tf at ``tf_hz`` of trial time, see :mod:`graspctl.recording.tf`).
     """
 
     def __init__(
@@ -117,6 +119,8 @@ class TrialRecorder:
         threaded: bool = True,
         gc_threshold0: int | None = 100_000,
         container: Callable[[IO[bytes], str, str, int], ContainerSink] = ContainerWriter,
+        hand_model: Any = None,
+        tf_hz: float = 30.0,
     ) -> None:
         self.path = Path(path)
         self._metadata = dict(metadata)
@@ -140,6 +144,10 @@ class TrialRecorder:
         self._pending = 0
         self._chunk_t0: int | None = None
         self._enc = BatchEncoder(self.path, yield_between=threaded)
+        if hand_model is not None:
+            from graspctl.recording.tf import TfTrack
+
+            self._enc.tf = TfTrack(hand_model, tf_hz)
         # worker state (touched only by the worker once open, and by close() after join)
         self._queue: queue.Queue[Pending | None] = queue.Queue(maxsize=4)
         self._thread: threading.Thread | None = None
@@ -201,6 +209,7 @@ class TrialRecorder:
             return
         self._closed = True
         payload = dumps({"outcome": outcome, "summary": dict(summary)})
+        self._p.final = True  # the outcome goes in the last chunk: /tf writes what waited
         self._add_json(S.TOPIC_OUTCOME, self._last_stamp(), json.loads(payload))
         assert self._file is not None and self._out is not None
         try:

@@ -44,10 +44,24 @@ def _fresh_log(path: Path, objects: bool) -> None:
     for tk in synth.ticks(sc):
         ctl.step(tk)
         ticks.append(tk)
-    rec = TrialRecorder(path, synth.metadata(sc, "bottle"), threaded=False, flush_interval_s=0.1)
+    rec = TrialRecorder(path, synth.metadata(sc, "bottle"), threaded=False, flush_interval_s=0.1,
+                        hand_model=_hand_model())  # fmt: skip
     rec.open()
     g._feed(rec, ticks, g._states(ticks) if objects else None)
     rec.close("success", {"held": True})
+
+
+def _hand_model() -> Any:
+    """The simulated scene's hand: the log gets /robot_description and /tf too."""
+    import mujoco
+
+    from graspctl.live.hand_model import HandModel
+    from graspctl.profiles import load_object, load_rig
+    from graspctl.rig.sim.scene import build_mjcf, sample_placement
+
+    obj = load_object("bottle")
+    xml = build_mjcf(load_rig("sim"), obj, sample_placement(obj, 0))
+    return HandModel(mujoco.MjModel.from_xml_string(xml))
 
 
 def _typestore() -> Any:
@@ -109,6 +123,14 @@ def test_rosbags_converts_a_fresh_log_and_decodes_every_message(
             decoded.setdefault(c.topic, []).append((t, ts.deserialize_cdr(raw, c.msgtype)))
     assert {t: len(v) for t, v in decoded.items()} == want_counts
     assert types[S.TOPIC_TACTILE] == S.BIOTAC_ALL
+    assert types[S.TOPIC_TF] == S.TF_MESSAGE and types[S.TOPIC_ROBOT_DESCRIPTION] == S.STRING
+    ((t_desc, desc),) = decoded.pop(S.TOPIC_ROBOT_DESCRIPTION)  # no header: at the start
+    assert t_desc == start and desc.data.startswith("<robot ")
+    for t, m in decoded.pop(S.TOPIC_TF):
+        stamps = {(x.header.stamp.sec, x.header.stamp.nanosec) for x in m.transforms}
+        ((sec, nsec),) = stamps
+        assert t == start + sec * 10**9 + nsec
+        assert "rh_ffdistal" in {x.child_frame_id for x in m.transforms}
     for topic, msgs in decoded.items():
         for t, m in msgs:  # wall-clock bag time = header stamp (trial time) + the start
             assert t == start + m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, topic

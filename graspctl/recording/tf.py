@@ -1,0 +1,157 @@
+"""The hand in the log: ``/robot_description`` (URDF) once and ``/tf`` at a bounded rate.
+
+Written only for a simulated trial, where the recorder is given the scene's hand model
+(:class:`graspctl.live.hand_model.HandModel`, the one the live Foxglove view uses): its URDF
+goes out once at stamp 0 (the trial's start) as ``std_msgs/msg/String``, and every link's
+pose in its URDF parent (world -> forearm -> palm -> ... -> distal, world -> object) as one
+``tf2_msgs/msg/TFMessage`` per ``rate_hz`` of trial time.
+
+Nothing of it runs in the trial loop: the transforms are computed where the chunk is encoded
+(the recorder's worker, or the chunk boundary when it encodes inline) from the chunk's own
+recorded frames, by MuJoCo forward kinematics on the hand model's private ``MjData``: a /tf
+message is stamped with the joint state it uses, with the latest arm state and object truth
+at or before that stamp. A joint state whose tick's arm or truth has not reached the chunk yet
+(a chunk boundary falls inside a tick) waits for the next chunk, so every message uses its own
+tick's measurements; the last chunk (``Pending.final``) writes what is left.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from graspctl.frames import ArmState, JointState, SimTruth
+from graspctl.recording import schemas as S
+from graspctl.recording.cdr import Slot, flatten
+
+if TYPE_CHECKING:
+    from graspctl.recording.container import ChannelRecords
+    from graspctl.recording.encoders import BatchEncoder, Pending
+
+_NS = 1_000_000_000
+
+
+def tf_slots(n_transforms: int) -> tuple[Slot, ...]:
+    """TFMessage's layout with its ``transforms`` sequence unrolled for one count: the count
+    prefix (a 'seq' slot with no elements of its own, its ``#n`` set to the count), then each
+    TransformStamped's fields as ``transforms[k].header.stamp.sec`` ... (CDR aligns each
+    field by itself, so an unrolled sequence of structs has the same bytes)."""
+    out = [Slot("transforms", "uint8", "seq")]
+    for k in range(n_transforms):
+        out.extend(flatten(S.TRANSFORM_STAMPED, S.DEFINITIONS, prefix=f"transforms[{k}]."))
+    return tuple(out)
+
+
+class TfTrack:
+    """/robot_description and /tf of one log, fed chunk by chunk (one encoder's worker)."""
+
+    def __init__(self, hand_model: Any, rate_hz: float = 30.0) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"tf rate must be > 0 Hz, got {rate_hz}")
+        self.model = hand_model
+        self.period_ns = round(_NS / rate_hz)
+        self.frames: list[tuple[str, str]] = list(hand_model.frames)
+        self._next_ns: int | None = None
+        self._due: list[JointState] = []  # chosen joint states waiting for their arm/truth
+        self._arm: list[ArmState] = []  # recent arm states (the last one used, and newer)
+        self._truth: list[SimTruth] = []
+        self._names: list[str] | None = None
+        self._described = False
+        n = len(self.frames)
+        self._slots = tf_slots(n)
+        enc = [(p.encode(), c.encode()) for p, c in self.frames]
+        shape: list[Any] = [0]
+        consts: list[tuple[str, Any]] = [("transforms#n", n)]
+        for sl in self._slots[1:]:
+            head, tail = sl.path.split("].", 1)
+            pf, cf = enc[int(head[len("transforms[") :])]
+            if tail == "header.frame_id":
+                shape.append(len(pf))
+                consts.append((sl.path, pf))
+            elif tail == "child_frame_id":
+                shape.append(len(cf))
+                consts.append((sl.path, cf))
+            else:
+                shape.append(0)
+        assert len(shape) == len(self._slots)
+        self._shape = tuple(shape)
+        self._consts = tuple(consts)
+
+    def encode(self, enc: BatchEncoder, out: dict[int, ChannelRecords], p: Pending) -> None:
+        if not self._described:
+            self._described = True
+            urdf = self.model.urdf().encode()
+
+            def fill_urdf(a: np.ndarray) -> None:
+                pass  # the text is the template's constant
+
+            enc._batch(out, S.TOPIC_ROBOT_DESCRIPTION, S.STRING, (len(urdf),),
+                       np.zeros(1, np.int64), fill_urdf, (("data", urdf),))  # fmt: skip
+        nxt = self._next_ns
+        per = self.period_ns
+        for j in p.joints:  # the first joint state at or after each tick of a rate_hz grid
+            if nxt is None:
+                nxt = j.stamp_ns
+            if j.stamp_ns >= nxt:
+                self._due.append(j)
+                nxt += per * (1 + (j.stamp_ns - nxt) // per)
+        self._next_ns = nxt
+        self._arm.extend(p.arm)
+        self._truth.extend(p.truth)
+        if not self._due:
+            return
+        if p.final:
+            ready, self._due = self._due, []
+        else:
+            horizon = min(
+                [x[-1].stamp_ns for x in (self._arm, self._truth) if x] or [self._due[-1].stamp_ns]
+            )
+            k = sum(1 for j in self._due if j.stamp_ns <= horizon)
+            ready, self._due = self._due[:k], self._due[k:]
+        if ready:
+            self._encode_rows(enc, out, ready)
+
+    def _encode_rows(
+        self, enc: BatchEncoder, out: dict[int, ChannelRecords], rows: list[JointState]
+    ) -> None:
+        n = len(rows)
+        if self._names is None:
+            self._names = list(rows[0].position_rad)
+        names = self._names
+        stamps = np.fromiter((j.stamp_ns for j in rows), np.int64, n)
+        pos = np.array([[j.position_rad.get(k, np.nan) for k in names] for j in rows], float)
+        height = None
+        if self._arm:
+            a_st = np.fromiter((a.stamp_ns for a in self._arm), np.int64, len(self._arm))
+            ai = np.maximum(np.searchsorted(a_st, stamps, side="right") - 1, 0)
+            height = np.array([self._arm[i].height_m for i in ai.tolist()], float)
+            self._arm = self._arm[int(ai[-1]) :]  # keep the last used, for the next rows
+        opos = oquat = None
+        if self._truth:
+            t_st = np.fromiter((t.stamp_ns for t in self._truth), np.int64, len(self._truth))
+            ti = np.maximum(np.searchsorted(t_st, stamps, side="right") - 1, 0).tolist()
+            opos = np.array([self._truth[i].object_pos_m for i in ti], float).reshape(n, 3)
+            oquat = np.array([self._truth[i].object_quat for i in ti], float).reshape(n, 4)
+            self._truth = self._truth[ti[-1] :]
+        trans, rot = self.model.transforms_batch(names, pos, height, opos, oquat)
+        sec = stamps // _NS
+        nsec = stamps % _NS
+        nl = len(self.frames)
+
+        def fill(a: np.ndarray) -> None:
+            for k in range(nl):
+                pre = f"transforms[{k}]."
+                a[pre + "header.stamp.sec"] = sec
+                a[pre + "header.stamp.nanosec"] = nsec
+                tr, ro = trans[:, k], rot[:, k]
+                a[pre + "transform.translation.x"] = tr[:, 0]
+                a[pre + "transform.translation.y"] = tr[:, 1]
+                a[pre + "transform.translation.z"] = tr[:, 2]
+                a[pre + "transform.rotation.x"] = ro[:, 0]
+                a[pre + "transform.rotation.y"] = ro[:, 1]
+                a[pre + "transform.rotation.z"] = ro[:, 2]
+                a[pre + "transform.rotation.w"] = ro[:, 3]
+
+        enc._batch(out, S.TOPIC_TF, S.TF_MESSAGE, self._shape, stamps, fill, self._consts,
+                   slots=self._slots)  # fmt: skip
