@@ -135,6 +135,7 @@ def run_trial(
     reason = ""
     last_pdc: dict[str, int] = {}
     last_now = t0
+    keep_all_forces = getattr(recorder, "records_fsr_forces", True)
 
     def now_or_last() -> int:
         # After a transport fault the rig's clock may be gone too; the log keeps its last time.
@@ -171,7 +172,16 @@ def run_trial(
             joints = rig.hand.read_joints()
             arm = rig.arm.read_arm()
             recorder.biotac(frames)
-            for f in fsr_frames:
+            if keep_all_forces:
+                for f in fsr_frames:
+                    last_forces = converter.convert(f)
+                    recorder.fsr(f, last_forces)
+            elif fsr_frames:
+                # Only the last frame's forces reach the controller: when the recorder keeps no
+                # forces, the others need no conversion (5 frames a tick at 500 Hz).
+                for f in fsr_frames[:-1]:
+                    recorder.fsr(f, None)
+                f = fsr_frames[-1]
                 last_forces = converter.convert(f)
                 recorder.fsr(f, last_forces)
             recorder.joints(joints)

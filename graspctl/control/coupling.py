@@ -35,6 +35,16 @@ def split_j0(
     """
     if j2_max < 0 or j1_max < 0:
         raise ValueError("joint maxima must be >= 0")
+    if isinstance(j0, float) and j0 == j0:
+        # One value (every finger, every tick): the same operations in Python floats. np.clip
+        # is min(max()); np.minimum(a, b) gives b on a tie (that is the sign of a zero), as
+        # here; NaN takes the numpy path (tests/unit/test_control_scalar_paths.py: the two
+        # paths agree bit for bit).
+        hi = j2_max + j1_max
+        a_s = min(max(j0, 0.0), hi)
+        j2_s = a_s if a_s < j2_max else j2_max
+        r = min(max(a_s - j2_s, 0.0), j1_max)
+        return float(r if r < j2_s else j2_s), float(j2_s)
     a = np.clip(np.asarray(j0, dtype=np.float64), 0.0, j2_max + j1_max)
     j2 = np.minimum(a, j2_max)
     j1 = np.minimum(np.clip(a - j2, 0.0, j1_max), j2)

@@ -60,6 +60,13 @@ def wrap_step_rad(s: float | FloatArray, wrap: WrapParams) -> float | FloatArray
     """
     lo = math.radians(wrap.theta_min_deg)
     hi = math.radians(wrap.theta_max_deg)
+    if isinstance(s, float):
+        # One finger's S (the controller, every tick): the same operations in Python floats;
+        # np.clip on a scalar is min(max()), NaN and -0.0 alike
+        # (tests/unit/test_control_scalar_paths.py).
+        sc = min(max(s, 0.0), 1.0)
+        tb_s = bezier_easing(sc, wrap.bezier_k1, wrap.bezier_k2)
+        return float(min(max(map_range(tb_s, 0.0, 1.0, hi, lo), lo), hi))
     arr = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
     tb = bezier_easing(arr, wrap.bezier_k1, wrap.bezier_k2)
     d = np.clip(map_range(tb, 0.0, 1.0, hi, lo), lo, hi)

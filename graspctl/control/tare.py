@@ -190,6 +190,14 @@ def normalise(
 ) -> float | FloatArray:
     """Normalised value in the profile's mode ('signed': idle 0; 'minmax': idle 0.5), clipped
     to [0, 1] unless ``clip`` is False (the slip signal, see SlipParams.clip_signal)."""
+    if isinstance(x, float) and isinstance(baseline, float):
+        # One value (the controller, every frame of every finger): the same IEEE operations in
+        # Python floats, without numpy's per-call overhead. min/max clip as np.clip does, NaN
+        # and -0.0 included (tests/unit/test_control_scalar_paths.py: the two paths agree bit
+        # for bit).
+        us = sign * (x - baseline) / tare.window_counts
+        vs = us if tare.normalisation == "signed" else (us + 1) / 2
+        return float(min(max(vs, 0.0), 1.0) if clip else vs)
     u = _u(x, baseline, sign, tare.window_counts)
     v = u if tare.normalisation == "signed" else (u + 1) / 2
     if clip:

@@ -61,6 +61,8 @@ class Recorder(Protocol):
 class NullRecorder:
     """Same interface as :class:`~graspctl.recording.writer.TrialRecorder`; records nothing."""
 
+    records_fsr_forces = False  # the trial loop converts only the last FSR frame (trial.py)
+
     def __init__(
         self,
         path: Path | None = None,
