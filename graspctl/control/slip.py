@@ -278,8 +278,12 @@ class SlipDetector:
 
     def push(self, t_ns: npt.ArrayLike, x: npt.ArrayLike) -> list[SlipEvent]:
         """Add samples; returns the slip events of every window these samples closed."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
-        xv = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        t = np.asarray(t_ns, dtype=np.int64)
+        xv = np.asarray(x, dtype=np.float64)
+        if t.ndim == 0:  # np.atleast_1d without its Python wrapper (7k calls a trial)
+            t = t.reshape(1)
+        if xv.ndim == 0:
+            xv = xv.reshape(1)
         if t.shape != xv.shape:
             raise ValueError(f"t_ns and x differ in length: {t.shape[0]} vs {xv.shape[0]}")
         n = t.shape[0]
@@ -289,9 +293,13 @@ class SlipDetector:
         if n == 1:
             # The live case (one frame per finger per tick): plain ints, no run splitting; the
             # numpy path below cost ~70 us a call, a third of a simulated trial's loop.
-            runs: Iterable[tuple[int, int, int]] = (
-                ((int(t[0]) - self.origin_ns) // self._w, 0, 1),
-            )
+            kk = (int(t[0]) - self.origin_ns) // self._w
+            win = self._open
+            if win is not None and kk == win.k:  # the open window: no slicing, no close
+                win.t.append(t)
+                win.x.append(xv)
+                return events
+            runs: Iterable[tuple[int, int, int]] = ((kk, 0, 1),)
         else:
             k = np.floor_divide(t - np.int64(self.origin_ns), np.int64(self._w))
             # Runs of equal window index (samples are time-ordered, so runs are windows).
