@@ -16,11 +16,13 @@ Hardware contract (every backend honours it):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Protocol, Self, runtime_checkable
 
+from graspctl.errors import SafetyError
 from graspctl.frames import (
     ArmCommand,
     ArmState,
@@ -175,3 +177,18 @@ class TactileRig(Protocol):
     def connect(self) -> None: ...
 
     def close(self) -> None: ...
+
+
+def check_hand_command(cmd: HandCommand, limits: Mapping[str, JointLimit]) -> None:
+    """The hardware contract's rule for position targets, shared by every backend: each target
+    names a known joint and is finite and within that joint's limits, else SafetyError before
+    anything of the command is applied."""
+    for j, v in cmd.targets_rad.items():
+        lim = limits.get(j)
+        if lim is None:
+            raise SafetyError(f"hand command names unknown joint {j!r}")
+        if not math.isfinite(v) or not lim.lower_rad - 1e-9 <= v <= lim.upper_rad + 1e-9:
+            raise SafetyError(
+                f"{j} target {math.degrees(v):.2f} deg outside "
+                f"[{math.degrees(lim.lower_rad):.1f}, {math.degrees(lim.upper_rad):.1f}] deg"
+            )

@@ -37,7 +37,7 @@ from graspctl.frames import (
     JointState,
 )
 from graspctl.profiles import ObjectProfile, RigProfile
-from graspctl.rig.base import Connection, JointLimit, Rig
+from graspctl.rig.base import Connection, JointLimit, Rig, check_hand_command
 from graspctl.rig.factory import RigOptions
 
 STEP_NS = 5_000_000  # 200 Hz internal step (FSR frames); BioTac frames every 2nd step, 100 Hz
@@ -255,12 +255,7 @@ class _Hand(_Part):
 
     def command(self, cmd: HandCommand) -> None:
         s = self._rig.state()
-        for j, v in cmd.targets_rad.items():
-            lim = s.limits.get(j)
-            if lim is None:
-                raise SafetyError(f"hand command names unknown joint {j!r}")
-            if not (math.isfinite(v) and lim.lower_rad - 1e-9 <= v <= lim.upper_rad + 1e-9):
-                raise SafetyError(f"{j} target {v!r} rad outside its joint limits")
+        check_hand_command(cmd, s.limits)
         s.target.update(cmd.targets_rad)
         self._rig.commands.append(cmd)
 

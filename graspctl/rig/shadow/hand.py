@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from graspctl.errors import RigError, SafetyError, SensorAbsentError
+from graspctl.errors import RigError, SensorAbsentError
 from graspctl.frames import FINGERS, BioTacFrame, HandCommand, JointState, SimTruth, joint_name
 from graspctl.profiles import RigProfile, RosParams
-from graspctl.rig.base import JointLimit, RigClock
+from graspctl.rig.base import JointLimit, RigClock, check_hand_command
 from graspctl.rig.shadow.messages import BIOTAC_ALL_MD5, BIOTAC_ALL_TYPE, biotac_classes
 from graspctl.rig.shadow.ros_link import LatestBuffer, RawBuffer, RosLink
 
@@ -262,15 +262,7 @@ class ShadowHand:
         )
 
     def command(self, cmd: HandCommand) -> None:
-        for j, v in cmd.targets_rad.items():
-            lim = self._limits.get(j)
-            if lim is None:
-                raise SafetyError(f"hand command names unknown joint {j!r}")
-            if not math.isfinite(v) or not lim.lower_rad - 1e-9 <= v <= lim.upper_rad + 1e-9:
-                raise SafetyError(
-                    f"{j} target {math.degrees(v):.2f} deg outside "
-                    f"[{math.degrees(lim.lower_rad):.1f}, {math.degrees(lim.upper_rad):.1f}] deg"
-                )
+        check_hand_command(cmd, self._limits)
         self.link.check()
         self.targets.update(cmd.targets_rad)
         self._publish(set(cmd.targets_rad))

@@ -52,7 +52,7 @@ from graspctl.frames import (
     joint_name,
 )
 from graspctl.profiles import ObjectProfile, RigProfile
-from graspctl.rig.base import Connection, JointLimit
+from graspctl.rig.base import Connection, JointLimit, check_hand_command
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
@@ -575,17 +575,9 @@ class SimHand:
         unknown joint raises :class:`SafetyError` and nothing of the command is applied.
         """
         e = self._rig._eng()
+        check_hand_command(cmd, self._limits)
         new = dict(e.targets)
-        for j, v in cmd.targets_rad.items():
-            lim = self._limits.get(j)
-            if lim is None:
-                raise SafetyError(f"hand command names unknown joint {j!r}")
-            if not math.isfinite(v) or not lim.lower_rad - 1e-9 <= v <= lim.upper_rad + 1e-9:
-                raise SafetyError(
-                    f"{j} target {math.degrees(v):.2f} deg outside "
-                    f"[{math.degrees(lim.lower_rad):.1f}, {math.degrees(lim.upper_rad):.1f}] deg"
-                )
-            new[j] = v
+        new.update(cmd.targets_rad)
         for f in FINGERS[:-1]:
             j1, j2 = joint_name(f, 1), joint_name(f, 2)
             if j1 in cmd.targets_rad or j2 in cmd.targets_rad:
