@@ -22,6 +22,9 @@ state) come back as the dicts format 1 stored as JSON, whichever encoding the lo
 
 Errors: a file that is missing, not MCAP, or MCAP but not a graspctl log, or that cannot be
 read at all, raises :class:`~graspctl.errors.RecordingError` with one line naming the file.
+
+Size: one log object whose typed series share the preload and decoding caches; the series
+types themselves live in :mod:`graspctl.recording.series`.
 """
 
 from __future__ import annotations

@@ -11,6 +11,9 @@ A small scripted controller produces what the real trial loop records: 'phase' e
 baseline (from the core's ``compute_baseline``), per-tick controller state, and 'slip' events
 from the core's :class:`~graspctl.control.slip.SlipDetector`, fed exactly as the grasp
 controller feeds it (the frames of each tick that starts in lift or hold, from the lift start).
+
+Size: synthetic logs for tests and benchmarks, one builder per channel; they mirror the
+recorder's channels one for one, so they change together.
 """
 
 from __future__ import annotations

@@ -42,6 +42,9 @@ Metadata record ``graspctl`` (written at ``open()`` so a crashed log still has i
 its value JSON-encoded. Expected keys (the trial loop writes them): ``profile`` (the rig
 profile as a dict), ``object``, ``seed``, ``calibration``, ``software_version``. ``close()``
 adds a ``graspctl.outcome`` metadata record and a ``/trial/outcome`` message.
+
+Size: the recorder's buffering, chunk timing and worker thread, one class; encoding lives in
+:mod:`graspctl.recording.encoders` and the bytes in :mod:`graspctl.recording.container`.
 """
 
 from __future__ import annotations

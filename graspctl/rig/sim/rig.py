@@ -23,6 +23,9 @@ Sensor absent vs missing (docs/sensors.md; the hardware contract in graspctl/rig
 
 Ground truth (:class:`~graspctl.frames.SimTruth`, at the BioTac rate) is read from the same rows
 and is never mixed into what the controller sees.
+
+Size: one engine whose per-step sensor pipeline shares its buffers and row indices with the
+parts (clock, hand, arm, sensors) that read them; splitting it would pass those buffers around.
 """
 
 from __future__ import annotations

@@ -46,6 +46,9 @@ stands the hand off until no hand geom (the pre-shaped thumb on tall objects) is
 ``PREGRASP_CLEARANCE_M`` of the object. An object shorter than the little finger's clearance
 height is grasped with the wrist rolled (:func:`palm_tilt_deg`), and the arm raises the tilted
 hand until its lowest geom clears the table. The object stays at the world origin; the hand moves.
+
+Size: the placement rules and the MJCF they position are kept together, because every
+placement constant is a distance in that model.
 """
 
 from __future__ import annotations
