@@ -38,7 +38,9 @@ def bottle_trial(
     )
     with open_trial(setup) as trial:
         result = trial.run()
-        counts = dict(trial.recorder.message_counts)  # type: ignore[attr-defined]
+    # After close: /tf is derived from the recorded joints as chunks are encoded, so its count is
+    # final only once the last chunk is written.
+    counts = dict(trial.recorder.message_counts)  # type: ignore[attr-defined]
     return result, log, counts
 
 
