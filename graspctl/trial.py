@@ -172,18 +172,14 @@ def run_trial(
             joints = rig.hand.read_joints()
             arm = rig.arm.read_arm()
             recorder.biotac(frames)
-            if keep_all_forces:
-                for f in fsr_frames:
-                    last_forces = converter.convert(f)
-                    recorder.fsr(f, last_forces)
-            elif fsr_frames:
-                # Only the last frame's forces reach the controller: when the recorder keeps no
-                # forces, the others need no conversion (5 frames a tick at 500 Hz).
-                for f in fsr_frames[:-1]:
-                    recorder.fsr(f, None)
-                f = fsr_frames[-1]
-                last_forces = converter.convert(f)
-                recorder.fsr(f, last_forces)
+            # Only the last frame's forces reach the controller: when the recorder keeps no
+            # forces, the others need no conversion (5 frames a tick at 500 Hz).
+            last = len(fsr_frames) - 1
+            for i, f in enumerate(fsr_frames):
+                forces = converter.convert(f) if keep_all_forces or i == last else None
+                recorder.fsr(f, forces)
+                if i == last:
+                    last_forces = forces
             recorder.joints(joints)
             recorder.arm(arm)
             if rig.truth is not None:
