@@ -59,3 +59,41 @@ def test_low_objects_are_grasped_with_the_wrist_rolled(name: str) -> None:
     assert scene.palm_tilt_deg(load_object(name)) != (0.0, 0.0)
     for tall in ("bottle", str(ROOT / "profiles" / "unseen" / "spray_can.yaml")):
         assert scene.palm_tilt_deg(load_object(tall)) == (0.0, 0.0)
+
+
+def _box(x: float, y: float) -> ObjectProfile:
+    obj = load_object("jello_box")
+    return dataclasses.replace(obj, shape=dataclasses.replace(obj.shape, size_m=(x, y, 0.1)))
+
+
+def _depth(obj: ObjectProfile, yaw: float) -> float:
+    """The box's extent along the palm normal (world x) at ``yaw``."""
+    import math
+
+    assert obj.shape.size_m is not None
+    x, y = obj.shape.size_m[0], obj.shape.size_m[1]
+    return abs(x * math.cos(yaw)) + abs(y * math.sin(yaw))
+
+
+@pytest.mark.parametrize("drawn_deg", [-170.0, -95.0, -44.0, 0.0, 12.0, 46.0, 89.0, 130.0, 179.0])
+def test_boxes_are_approached_face_on_from_the_side_an_operator_would_pick(
+    drawn_deg: float,
+) -> None:
+    """The arm faces a box side (residual yaw within 45 deg of the drawn one modulo a quarter
+    turn): a box the fingers can close round shows its broad face (thin side as depth), a thicker
+    one its narrow side along the fingers (the thick side as depth)."""
+    import math
+
+    drawn = math.radians(drawn_deg)
+    for x, y, depth_side in [(0.035, 0.09, 0.035), (0.09, 0.035, 0.035), (0.06, 0.10, 0.10),
+                             (0.10, 0.06, 0.10)]:  # fmt: skip
+        obj = _box(x, y)
+        yaw = scene.presented_yaw(obj, drawn)
+        residual = (yaw - drawn + math.pi / 4) % (math.pi / 2) - math.pi / 4
+        assert abs(residual) < 1e-9, (x, y, drawn_deg, yaw)
+        square = yaw - round(yaw / (math.pi / 2)) * (math.pi / 2)
+        assert abs(square) <= math.pi / 4 + 1e-9
+        aligned = yaw - square  # the face-on pose the residual is measured from
+        assert _depth(obj, aligned) == pytest.approx(depth_side), (x, y, drawn_deg)
+    sphere = load_object("apple")
+    assert scene.presented_yaw(sphere, drawn) == drawn

@@ -131,6 +131,10 @@ SHORT_OBJECT_ROLL_DEG = -25.0
 """Wrist roll (about the fingers' axis; negative tips the palm's top, thumb side, towards the
 object) for objects whose centre is below the little finger's clearance height: see
 :func:`palm_tilt_deg`. Swept -10 to -30 deg on the small spheres; -25 held them all."""
+WRAP_DEPTH_M = PROXIMAL_M
+"""Deepest box side (along the palm normal) the fingers can close round: a proximal phalanx's
+length. A box thicker than this both ways is presented with its narrower side along the
+fingers instead (:func:`presented_yaw`)."""
 MAX_GRASP_HEIGHT_M = 0.11
 LOWEST_FINGER_CLEARANCE_M = 0.004
 TABLE_TOP_Z_M = 0.0
@@ -189,6 +193,33 @@ def _near_half_width(obj: ObjectProfile, yaw_rad: float = 0.0) -> float:
         return math.hypot(hx * c, hy * sn)
     # Box: the footprint's corner furthest towards the palm.
     return hx * c + hy * sn
+
+
+def presented_yaw(obj: ObjectProfile, drawn_yaw_rad: float) -> float:
+    """The box's yaw once the arm has turned the hand to face one of its sides.
+
+    An arm approaches a box face-on, not corner-first: the drawn yaw is kept only as the
+    residual misalignment (within +-45 deg of a face), and which pair of faces meets the palm is
+    the one an operator would pick by eye. A box thin enough for the fingers to close round
+    (its thinner side <= ``WRAP_DEPTH_M``) shows the palm its broad face, so the fingers wrap
+    the thin side; a thicker box shows its narrower side along the fingers, so the thumb (on the
+    wrist side) and the flexed fingers squeeze it end to end. Measured on the paper's two boxes
+    (random seeds): the 60 mm-deep electronics box presented broad face first left its far
+    half in front of the fingertips, which pushed it away (failed_to_close); turned, it held
+    5/5. Other shapes keep the drawn yaw.
+    """
+    s = obj.shape
+    if s.kind != "box":
+        return drawn_yaw_rad
+    assert s.size_m is not None
+    quarter = math.pi / 2
+    residual = (drawn_yaw_rad + quarter / 2) % quarter - quarter / 2
+    depth_x = s.size_m[0] <= s.size_m[1]  # x (along the palm normal at yaw 0) the thinner side
+    thin = min(s.size_m[0], s.size_m[1])
+    want_thin_deep = thin <= WRAP_DEPTH_M
+    # At yaw 0 the box's x side lies along the palm normal (its depth from the palm).
+    turn = 0.0 if want_thin_deep == depth_x else quarter
+    return residual + turn
 
 
 def _knuckle_z() -> float:
@@ -255,7 +286,7 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
     rad = r.offset_m * math.sqrt(g.uniform())
     ang = g.uniform(-math.pi, math.pi)
     off = (rad * math.cos(ang), rad * math.sin(ang))
-    yaw = math.radians(g.uniform(*r.yaw_deg))
+    yaw = presented_yaw(obj, math.radians(g.uniform(*r.yaw_deg)))
     mass = float(g.uniform(*r.mass_kg))
     mu = float(g.uniform(*r.friction))
     h = grasp_height_m(obj)
