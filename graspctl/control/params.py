@@ -16,6 +16,7 @@ from graspctl.config import Problems, rng
 from graspctl.frames import FINGERS, joint_name
 
 SlipChannel = Literal["pdc", "electrodes", "pac_energy"]
+SlipMethod = Literal["slope", "load_compensated", "pattern_shift", "vibration", "fusion"]
 Normalisation = Literal["signed", "minmax"]
 
 
@@ -85,11 +86,22 @@ class WrapParams:
 
 @dataclass(frozen=True)
 class SlipParams:
+    """Slip detection in lift and hold (graspctl.control.slip, graspctl.control.slip_cues;
+    docs/slip.md has the methods, their figures on simulated and real recordings, and how the
+    shipped profiles' values were chosen)."""
+
     window_s: float = field(default=0.1, metadata=rng(0.005, 10))
+    method: SlipMethod = "slope"
+    """``slope``: the paper's change of slope on ``channel`` (with ``direction`` and the
+    confirmation below); ``load_compensated``: the same rule on slope / max(level,
+    ``load_floor``); ``pattern_shift``: the electrode pattern moves faster than
+    ``pattern_threshold``; ``vibration``: PAC energy above ``vibration_threshold``; ``fusion``:
+    at least ``fusion_votes`` of {slope change on ``channel``, pattern shift, vibration}."""
     channel: SlipChannel = "pdc"
     threshold: float = field(default=1.0, metadata=rng(0, 1e9))
     """Change of slope between consecutive windows that counts as slip, in normalised-signal
-    units per second (S/s) for pdc/electrodes, and in counts^2/s for pac_energy. 1.0 S/s: stable
+    units per second (S/s) for pdc/electrodes, and in counts^2/s for pac_energy; for
+    ``load_compensated`` a change of the relative rate, 1/s. 1.0 S/s: stable
     10 s holds of the simulated bottle (seeds 0-2, 5 fingers, 445 window pairs, unclipped PDC)
     gave |slope change| p99 0.21-0.30 and max 0.45; 1.0 clears that noise floor twice over.
     Re-measure on a real rig with ``graspctl analyze``."""
@@ -103,10 +115,29 @@ class SlipParams:
     paper's rule; ``falling`` only a signal being released (separates slip from loading)."""
     confirm_windows: int = field(default=0, metadata=rng(0, 100))
     """A slope change is slip only if this many following windows keep the signal moving the
-    same way, faster than ``confirm_slope`` (0: the paper's one-comparison rule). Each adds one
-    window of latency."""
+    same way, faster than ``confirm_slope`` (0: the paper's one-comparison rule); for the
+    pattern, vibration and fusion methods, only if they fire again. Each adds one window of
+    latency."""
     confirm_slope: float = field(default=0.0, metadata=rng(0, 1e9))
     """Slope (same units as the signal per second) a confirming window must exceed."""
+    pattern_threshold: float = field(default=2.0, metadata=rng(0, 1e9))
+    """Electrode pattern shift that is slip: the norm of the change of the mean normalised
+    deformation (24 electrodes, (E_tare - E) / window_counts each) from one window to the next,
+    per second (S/s). 2.0: on public BioTac SP recordings (BioTacSP-DoS, Zapata-Impata et al.,
+    Sensors 19(3):523, 2019: six slip directions and stable touches, ~100 Hz) it found 88 % of
+    slips with 5 % false alarms on stable touches (docs/slip.md)."""
+    vibration_threshold: float = field(default=3.0e5, metadata=rng(0, 1e12))
+    """Mean PAC energy of a window that is slip, counts^2 about the tare PAC mean."""
+    load_floor: float = field(default=0.5, metadata=rng(1e-6, 1e9))
+    """``load_compensated``: the level (S) below which the slope is not divided further."""
+    fusion_votes: int = field(default=2, metadata=rng(1, 3))
+    """``fusion``: how many cues must fire in the same window (fewer when fewer cues have data:
+    a recording without PAC fuses the other two)."""
+
+    def validate(self) -> Problems:
+        if self.method == "load_compensated" and self.channel == "pac_energy":
+            return "channel", "load_compensated needs a contact level: use pdc or electrodes"
+        return None
 
 
 @dataclass(frozen=True)
@@ -275,6 +306,7 @@ __all__ = [
     "Normalisation",
     "SafetyParams",
     "SlipChannel",
+    "SlipMethod",
     "SlipParams",
     "TareParams",
     "WrapParams",

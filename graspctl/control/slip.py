@@ -128,7 +128,11 @@ class SlipEvent:
     slope_prev: float
     slope: float
     delta: float
-    """slope - slope_prev."""
+    """slope - slope_prev (for the cue methods of graspctl.control.slip_cues: the deciding
+    cue's value)."""
+    strength: float = 1.0
+    """How far past its threshold the change was: |delta| / threshold (>= 1; 1 where the
+    threshold is 0). The controller's tightening step scales with it."""
 
 
 SlipDirection = Literal["both", "falling", "rising"]
@@ -215,9 +219,14 @@ def slip_events(
                 slope_prev=float(s0[i]),
                 slope=float(s1[i]),
                 delta=float(delta[i]),
+                strength=_strength(float(delta[i]), threshold),
             )
         )
     return out
+
+
+def _strength(delta: float, threshold: float) -> float:
+    return max(1.0, abs(delta) / threshold) if threshold > 0 else 1.0
 
 
 @dataclass
@@ -358,6 +367,7 @@ class SlipDetector:
                         slope_prev=self._prev_slope,
                         slope=slope,
                         delta=delta,
+                        strength=_strength(delta, self.threshold),
                     )
                     if self.confirm_windows > 0:
                         self._pending.append((change, self.confirm_windows))
