@@ -1,16 +1,26 @@
 """Replay a log's BioTac frames through the control core's slip detection.
 
-When the lift begins the grasp controller (graspctl.control.grasp) creates one SlipDetector per
-finger in contact, records which in a 'slip_watch' event at the lift start, and from then to the
-end of the hold feeds each every frame stamped at or after the lift start, through
-``channel_value`` with the tare baseline. The replay selects the same frames from the log and
-runs the core's vectorised detector maths (``window_slopes`` + ``slip_events``, equal to the live
-detector by property test) over them: an hour of frames in seconds. If the controller and the
-log agree, the replayed slip events equal the recorded ones exactly.
+At every lift start (the first, and each retry's) the grasp controller (graspctl.control.grasp)
+creates one slip detector per finger in contact, records which in a 'slip_watch' event at that
+instant, and from then to the end of that attempt's hold (the next phase that is neither lift
+nor hold: 'release' before a retry, or 'done') feeds each every frame stamped in between. The
+replay selects the same frames from the log, attempt by attempt, and runs the profile's method
+over them:
+
+- ``slope`` (the paper's): the core's vectorised maths (``window_slopes`` + ``slip_events``,
+  equal to the live ``SlipDetector`` by property test): an hour of frames in seconds;
+- the cue methods (graspctl.control.slip_cues): the logged frames through
+  :class:`~graspctl.control.slip_cues.FingerSlip`, the very object the controller feeds.
+
+If the controller and the log agree, the replayed slip events equal the recorded ones exactly;
+with other parameters (:func:`replay_events`) the replay is what that detector would have
+reported on the same frames. It cannot show what an alarm would have changed: live, each alarm
+tightens the finger, and the frames after it are those of the tightened grip.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,9 +28,52 @@ import numpy as np
 
 from graspctl.analysis.params import LogParams
 from graspctl.analysis.slopes import channel_signal
+from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import SlipEvent, slip_events, window_slopes
+from graspctl.control.slip_cues import FingerSlip
 from graspctl.control.tare import HandBaseline
-from graspctl.recording.reader import GraspctlLog, LoggedEvent
+from graspctl.recording.reader import BioTacSeries, GraspctlLog, LoggedEvent
+
+
+@dataclass(frozen=True)
+class Watch:
+    """One attempt's slip watch: from its lift start to the end of its hold."""
+
+    origin_ns: int
+    end_ns: int | None
+    """Stamp of the phase change that ended the hold (frames up to it were fed); None: the log
+    ends first."""
+    fingers: tuple[str, ...]
+
+
+def watches(events: Sequence[LoggedEvent]) -> tuple[list[Watch], str]:
+    """Every lift's watch, in order, and why the list is short (empty: none missing)."""
+    evs = sorted(events, key=lambda e: e.stamp_ns)
+    lifts = [e for e in evs if e.kind == "phase" and e.detail.get("phase") == "lift"]
+    if not lifts:
+        return [], "the log has no lift phase"
+    out: list[Watch] = []
+    for lift in lifts:
+        origin = lift.stamp_ns
+        w = next((e for e in evs if e.kind == "slip_watch" and e.stamp_ns == origin), None)
+        if w is None:
+            return out, "the log has no slip_watch event at the lift start"
+        fingers = tuple(f for f in str(w.detail.get("fingers", "")).split(",") if f)
+        end = next(
+            (
+                e.stamp_ns
+                for e in evs
+                if e.stamp_ns >= origin
+                and e is not lift
+                and (
+                    e.kind == "outcome"
+                    or (e.kind == "phase" and e.detail.get("phase") not in ("lift", "hold"))
+                )
+            ),
+            None,
+        )
+        out.append(Watch(origin, end, fingers))
+    return out, ""
 
 
 @dataclass(frozen=True)
@@ -29,12 +82,16 @@ class ReplayResult:
     reason: str = ""
     fingers: tuple[str, ...] = ()
     origin_ns: int | None = None
+    """The first lift start (each attempt has its own: ``attempts``)."""
     replayed: tuple[SlipEvent, ...] = ()
     recorded: tuple[LoggedEvent, ...] = ()
     matched: int = 0
     missing: tuple[tuple[str, int], ...] = ()  # recorded, not replayed: (finger, window start)
     extra: tuple[tuple[str, int], ...] = ()  # replayed, not recorded
     max_delta_error: float = 0.0
+    attempts: int = 0
+    """Lifts replayed (a retry lifts again, with new detectors)."""
+    method: str = "slope"
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -48,6 +105,8 @@ class ReplayResult:
             "agrees": self.agrees,
             "fingers": list(self.fingers),
             "origin_ns": self.origin_ns,
+            "attempts": self.attempts,
+            "method": self.method,
             "replayed": len(self.replayed),
             "recorded": len(self.recorded),
             "matched": self.matched,
@@ -57,53 +116,94 @@ class ReplayResult:
         }
 
 
+class LoggedTrial:
+    """What a replay needs from a log, read once: events, tare baseline, the watched fingers'
+    BioTac series. :meth:`detect` then runs any slip parameters over it (a benchmark runs many
+    variants without re-reading the log)."""
+
+    def __init__(
+        self,
+        events: list[LoggedEvent],
+        baseline: HandBaseline,
+        series: dict[str, BioTacSeries],
+        watch: list[Watch],
+    ) -> None:
+        self.events = events
+        self.baseline = baseline
+        self.series = series
+        self.watches = watch
+
+    @classmethod
+    def from_log(cls, log: GraspctlLog) -> tuple[LoggedTrial | None, str]:
+        events = log.events()
+        ws, why = watches(events)
+        if not ws:
+            return None, why
+        bd = log.baseline()
+        if bd is None:
+            return None, "the log has no tare baseline"
+        baseline = HandBaseline.from_dict(bd)
+        have = set(log.biotac_fingers())
+        fingers = {f for w in ws for f in w.fingers if f in have and f in baseline}
+        series = {f: log.biotac(f) for f in sorted(fingers)}
+        return cls(events, baseline, series, ws), why
+
+    def detect(self, sp: SlipParams, tare: TareParams) -> list[SlipEvent]:
+        """The slip events the controller's detectors report with ``sp`` on these frames."""
+        out: list[SlipEvent] = []
+        for w in self.watches:
+            for f in w.fingers:
+                s = self.series.get(f)
+                if s is None:
+                    continue
+                out.extend(_detect_watch(s, self.baseline, w, sp, tare))
+        return out
+
+
+def _detect_watch(
+    s: BioTacSeries, baseline: HandBaseline, w: Watch, sp: SlipParams, tare: TareParams
+) -> list[SlipEvent]:
+    f = s.finger
+    use = s.stamp_ns >= w.origin_ns
+    if w.end_ns is not None:
+        use &= s.stamp_ns <= w.end_ns
+    if sp.method == "slope":
+        t, x = channel_signal(s, baseline[f], sp.channel, tare, sp.clip_signal)
+        keep = t >= w.origin_ns
+        if w.end_ns is not None:
+            keep &= t <= w.end_ns
+        return _detect(t[keep], x[keep], f, sp, w.origin_ns)
+    idx = np.flatnonzero(use)
+    if idx.size == 0:
+        return []
+    # The very object the controller runs, fed the logged frames (exactly its inputs).
+    det = FingerSlip(f, sp, tare, baseline[f], w.origin_ns)
+    return det.push_frames(s.frames(int(idx[0]), int(idx[-1]) + 1))
+
+
+def replay_events(log: GraspctlLog, sp: SlipParams, tare: TareParams) -> list[SlipEvent]:
+    """What the controller's detectors with ``sp`` would have reported on this log's frames
+    (every attempt); [] for a log without a lift or slip watch."""
+    trial, _why = LoggedTrial.from_log(log)
+    return [] if trial is None else trial.detect(sp, tare)
+
+
 def replay_slip(log: GraspctlLog, p: LogParams) -> ReplayResult:
     """Redo the controller's slip detection over the log; compare with the recorded events."""
     events = log.events()
     recorded = tuple(e for e in events if e.kind == "slip")
-    lift = [e for e in events if e.kind == "phase" and e.detail.get("phase") == "lift"]
-    if not lift:
-        return ReplayResult(False, "the log has no lift phase", recorded=recorded)
-    origin = lift[0].stamp_ns
-    bd = log.baseline()
-    if bd is None:
-        return ReplayResult(False, "the log has no tare baseline", recorded=recorded)
-    baseline = HandBaseline.from_dict(bd)
-    watch = next((e for e in events if e.kind == "slip_watch" and e.stamp_ns == origin), None)
-    if watch is None:
-        return ReplayResult(
-            False, "the log has no slip_watch event at the lift start", recorded=recorded
-        )
-    return _replay_watched(log, p, events, recorded, baseline, origin, watch)
-
-
-def _replay_watched(
-    log: GraspctlLog,
-    p: LogParams,
-    events: list[LoggedEvent],
-    recorded: tuple[LoggedEvent, ...],
-    baseline: HandBaseline,
-    origin: int,
-    watch: LoggedEvent,
-) -> ReplayResult:
-    """Replay from the controller's 'slip_watch' event: it names the watched fingers, and every
-    frame stamped from the lift start to the end of the hold (the 'done' or 'outcome' event) was
-    fed. No per-tick controller state is needed, so an hour of log replays in seconds."""
-    sp = p.slip
-    fingers = tuple(f for f in str(watch.detail.get("fingers", "")).split(",") if f)
-    ends = [e.stamp_ns for e in events if e.stamp_ns >= origin and (
-        e.kind == "outcome" or (e.kind == "phase" and e.detail.get("phase") == "done"))]  # fmt: skip
-    end = min(ends) if ends else None
-    replayed: list[SlipEvent] = []
-    for f in fingers:
-        if f not in log.biotac_fingers() or f not in baseline:
-            continue
-        t, x = channel_signal(log.biotac(f), baseline[f], sp.channel, p.tare, sp.clip_signal)
-        use = t >= origin
-        if end is not None:
-            use &= t <= end
-        replayed.extend(_detect(t[use], x[use], f, sp, origin))
-    return _compare(recorded, replayed, fingers, origin)
+    trial, why = LoggedTrial.from_log(log)
+    if trial is None:
+        return ReplayResult(False, why, recorded=recorded, method=p.slip.method)
+    replayed = trial.detect(p.slip, p.tare)
+    fingers = tuple(dict.fromkeys(f for w in trial.watches for f in w.fingers))
+    r = _compare(recorded, replayed, fingers, trial.watches[0].origin_ns)
+    notes = [why] if why else []
+    return ReplayResult(
+        r.ran, r.reason, r.fingers, r.origin_ns, r.replayed, r.recorded, r.matched, r.missing,
+        r.extra, r.max_delta_error, attempts=len(trial.watches), method=p.slip.method,
+        notes=notes,
+    )  # fmt: skip
 
 
 def _detect(t: np.ndarray, x: np.ndarray, f: str, sp: Any, origin: int) -> list[SlipEvent]:

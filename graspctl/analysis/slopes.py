@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graspctl.control.params import TareParams
+from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import (
     SlipDirection,
     SlipEvent,
@@ -130,3 +130,40 @@ def finger_slopes(
         w, threshold, finger, channel, window_s, direction, confirm_windows, confirm_slope
     )
     return FingerSlopes(finger, channel, window_s, threshold, min_samples, origin_ns, w, delta, ev)
+
+
+def cue_inputs(
+    s: BioTacSeries,
+    baseline: TareBaseline,
+    sp: SlipParams,
+    tare: TareParams,
+    pdc_means_sensor: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`graspctl.control.slip_cues.frame_inputs` gives for a whole series, one row
+    per frame: stamps, the scalar channel (NaN where a frame has none), the normalised electrode
+    deformation per electrode, the frame's PAC energy (NaN without PAC). The same operations in
+    the same order per value, so a cue detector fed these reports what it reports live (a test
+    holds the two equal). Frames reporting the 'absent' PDC are dropped as in
+    :func:`channel_signal` (``pdc_means_sensor``: see there)."""
+    present = (s.pdc != SHADOW_ABSENT_PDC) | (not pdc_means_sensor and sp.channel != "pdc")
+    idx = np.flatnonzero(present)
+    t = s.stamp_ns[idx]
+    vib = np.full(idx.shape[0], np.nan)
+    if np.isfinite(baseline.pac_mean):
+        for j, i in enumerate(idx.tolist()):
+            lo, hi = int(s.pac_offsets[i]), int(s.pac_offsets[i + 1])
+            if hi > lo:
+                d = s.pac[lo:hi].astype(np.float64) - baseline.pac_mean
+                vib[j] = float(np.mean(d * d))
+    if sp.channel == "pac_energy":
+        x = vib.copy()
+    elif idx.size:
+        tt, x = channel_signal(s, baseline, sp.channel, tare, sp.clip_signal, pdc_means_sensor)
+        assert tt.shape == t.shape
+    else:
+        x = np.zeros(0)
+    e = s.electrodes[idx].astype(np.float64)
+    pattern = ELECTRODE_SIGN * (e - baseline.electrodes_mean) if e.ndim == 2 and e.shape[1] else e
+    if pattern.ndim == 2 and pattern.shape[1]:
+        pattern = pattern / tare.window_counts
+    return t, x, pattern, vib
