@@ -97,3 +97,17 @@ def test_boxes_are_approached_face_on_from_the_side_an_operator_would_pick(
         assert _depth(obj, aligned) == pytest.approx(depth_side), (x, y, drawn_deg)
     sphere = load_object("apple")
     assert scene.presented_yaw(sphere, drawn) == drawn
+
+
+@pytest.mark.parametrize("drawn_deg", [-170.0, -60.0, 0.0, 30.0, 100.0])
+def test_ellipsoids_show_the_palm_one_end_of_their_long_horizontal_axis(drawn_deg: float) -> None:
+    import math
+
+    drawn = math.radians(drawn_deg)
+    foot = load_object("football")  # lying: 170 mm long horizontally, 100 mm across
+    assert foot.shape.size_m is not None
+    for size in [foot.shape.size_m, (foot.shape.size_m[1], foot.shape.size_m[0], 0.1)]:
+        obj = dataclasses.replace(foot, shape=dataclasses.replace(foot.shape, size_m=size))
+        yaw = scene.presented_yaw(obj, drawn)
+        aligned = yaw - ((yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4)
+        assert _depth(obj, aligned) == pytest.approx(max(size[0], size[1])), (size, drawn_deg)

@@ -196,30 +196,41 @@ def _near_half_width(obj: ObjectProfile, yaw_rad: float = 0.0) -> float:
 
 
 def presented_yaw(obj: ObjectProfile, drawn_yaw_rad: float) -> float:
-    """The box's yaw once the arm has turned the hand to face one of its sides.
+    """The object's yaw once the arm has turned the hand to face it the way an operator would.
 
-    An arm approaches a box face-on, not corner-first: the drawn yaw is kept only as the
-    residual misalignment (within +-45 deg of a face), and which pair of faces meets the palm is
-    the one an operator would pick by eye. A box thin enough for the fingers to close round
-    (its thinner side <= ``WRAP_DEPTH_M``) shows the palm its broad face, so the fingers wrap
-    the thin side; a thicker box shows its narrower side along the fingers, so the thumb (on the
-    wrist side) and the flexed fingers squeeze it end to end. Measured on the paper's two boxes
-    (random seeds): the 60 mm-deep electronics box presented broad face first left its far
-    half in front of the fingertips, which pushed it away (failed_to_close); turned, it held
-    5/5. Other shapes keep the drawn yaw.
+    An arm approaches a box face-on and an elongated object end-on or side-on by choice, not at
+    whatever angle it lies: for boxes and ellipsoids the drawn yaw is kept only as the residual
+    misalignment (within +-45 deg of the chosen pose), and the pose is picked by eye from the
+    footprint:
+
+    - a box thin enough for the fingers to close round (its thinner side <= ``WRAP_DEPTH_M``)
+      shows the palm its broad face, so the fingers wrap the thin side; a thicker box shows its
+      narrow side along the fingers, squeezed end to end between the thumb (on the wrist side)
+      and the flexed fingers;
+    - an ellipsoid shows the palm one end of its longer horizontal axis (that axis along the
+      palm normal): the fingers close round its short, ball-like section, and its extent along
+      the fingers stays within the palm, where the pre-shaped thumb does not push it out in
+      front of the fingertips.
+
+    Measured on random seeds: the 60 mm-deep electronics box presented broad face first left
+    its far half in front of the fingertips, which pushed it away: 2/4 (seeds 9224-9227), turned
+    5/5 and 5/6 (23281-23285, 18487-18492). The football at any yaw 2/6, long axis along the
+    fingers 0/6, end-on 4/6 (9252-9257) and 8/10 (28802-28811). Spheres, cylinders and glasses
+    look the same from every side and keep the drawn yaw.
     """
     s = obj.shape
-    if s.kind != "box":
+    if s.kind not in ("box", "ellipsoid"):
         return drawn_yaw_rad
     assert s.size_m is not None
     quarter = math.pi / 2
     residual = (drawn_yaw_rad + quarter / 2) % quarter - quarter / 2
-    depth_x = s.size_m[0] <= s.size_m[1]  # x (along the palm normal at yaw 0) the thinner side
-    thin = min(s.size_m[0], s.size_m[1])
-    want_thin_deep = thin <= WRAP_DEPTH_M
-    # At yaw 0 the box's x side lies along the palm normal (its depth from the palm).
-    turn = 0.0 if want_thin_deep == depth_x else quarter
-    return residual + turn
+    x_thinner = s.size_m[0] <= s.size_m[1]
+    if s.kind == "box":
+        # At yaw 0 the box's x side lies along the palm normal (its depth from the palm).
+        want_x_deep = x_thinner == (min(s.size_m[0], s.size_m[1]) <= WRAP_DEPTH_M)
+    else:
+        want_x_deep = not x_thinner
+    return residual + (0.0 if want_x_deep else quarter)
 
 
 def _knuckle_z() -> float:
