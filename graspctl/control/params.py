@@ -91,12 +91,6 @@ class SlipParams:
     shipped profiles' values were chosen)."""
 
     window_s: float = field(default=0.1, metadata=rng(0.005, 10))
-    method: SlipMethod = "slope"
-    """``slope``: the paper's change of slope on ``channel`` (with ``direction`` and the
-    confirmation below); ``load_compensated``: the same rule on slope / max(level,
-    ``load_floor``); ``pattern_shift``: the electrode pattern moves faster than
-    ``pattern_threshold``; ``vibration``: PAC energy above ``vibration_threshold``; ``fusion``:
-    at least ``fusion_votes`` of {slope change on ``channel``, pattern shift, vibration}."""
     channel: SlipChannel = "pdc"
     threshold: float = field(default=1.0, metadata=rng(0, 1e9))
     """Change of slope between consecutive windows that counts as slip, in normalised-signal
@@ -120,6 +114,12 @@ class SlipParams:
     latency."""
     confirm_slope: float = field(default=0.0, metadata=rng(0, 1e9))
     """Slope (same units as the signal per second) a confirming window must exceed."""
+    method: SlipMethod = "slope"
+    """``slope``: the paper's change of slope on ``channel`` (with ``direction`` and the
+    confirmation below); ``load_compensated``: the same rule on slope / max(level,
+    ``load_floor``); ``pattern_shift``: the electrode pattern moves faster than
+    ``pattern_threshold``; ``vibration``: PAC energy above ``vibration_threshold``; ``fusion``:
+    at least ``fusion_votes`` of {slope change on ``channel``, pattern shift, vibration}."""
     pattern_threshold: float = field(default=2.0, metadata=rng(0, 1e9))
     """Electrode pattern shift that is slip: the norm of the change of the mean normalised
     deformation (24 electrodes, (E_tare - E) / window_counts each) from one window to the next,

@@ -18,7 +18,14 @@ control:
   # threshold (S/s, unclipped PDC signal): stable 10 s holds of the simulated bottle (seeds 0-2,
   # 5 fingers, 445 window pairs) gave |slope change| p99 0.21-0.30, max 0.45; 1.0 clears that
   # noise floor twice over. Re-measure on a real rig with `graspctl analyze`.
-  slip: {window_s: 0.1, channel: pdc, threshold: 1.0, min_samples: 3, clip_signal: false}
+  # pattern_threshold 2.0 S/s: on public BioTac SP recordings (BioTacSP-DoS, electrodes only,
+  # 262 slips in six directions, 44 stable touches) pattern_shift found 88 % of slips with 5 %
+  # false alarms (balanced accuracy 0.916), the slope rule on electrodes 72 % with 5 % (0.836);
+  # docs/slip.md. method stays slope until the controller builds its detectors with
+  # graspctl.control.slip_cues.FingerSlip.
+  slip: {window_s: 0.1, method: slope, channel: pdc, threshold: 1.0, min_samples: 3,
+         clip_signal: false, pattern_threshold: 2.0, vibration_threshold: 3.0e+5,
+         load_floor: 0.5, fusion_votes: 2}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}

@@ -29,8 +29,14 @@ control:
   # than 1 S/s (a grip settling at the lift onset kinks once and levels off; a slide keeps
   # releasing). Offline on 12 logs (seeds 77785-77786, the ten): false alarms 90 -> 17, slides
   # after the lift found 20/25 -> 18/25, the drop's lead 2.7 -> 2.3 s.
-  slip: {window_s: 0.1, channel: pdc, threshold: 1.0, min_samples: 3, clip_signal: false,
-         direction: falling, confirm_windows: 1, confirm_slope: 1.0}
+  # method: the figures (docs/slip.md; offline on 41 random-seed trials, scored in the lift and
+  # hold) choose pattern_shift at 4 S/s: recall of > 2 mm slides 0.95 (tuning) / 1.00 (check)
+  # with 0.32 / 0.31 false alarms per hold, against 0.68 / 0.80 and 0.11 / 0.08 for the slope
+  # rule below. It stays slope until the controller builds its detectors with
+  # graspctl.control.slip_cues.FingerSlip (the replay would flag the mismatch).
+  slip: {window_s: 0.1, method: slope, channel: pdc, threshold: 1.0, min_samples: 3,
+         clip_signal: false, direction: falling, confirm_windows: 1, confirm_slope: 1.0,
+         pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}
