@@ -6,9 +6,10 @@ a run can be repeated with ``--seeds``), logs each trial, and prints:
 
 - per object: success on the first try, success with the profile's re-grasps, attempts used;
 - the slip detector scored on the logs against the simulator's truth
-  (:mod:`graspctl.analysis.scoring`): recall of slides over 2 mm after the lift start, false
-  alarms per trial and per stable hold (no true episode after the lift), and the lead time of
-  the first alarm before each drop;
+  (:mod:`graspctl.analysis.scoring`) in its remit, every attempt's lift and hold: recall of
+  slides over 2 mm (and over the whole trial), false alarms per hold and per stable hold (no
+  true episode), and the lead time of the first alarm before each drop (docs/slip.md; variants
+  of the detector: benchmarks/bench_slip.py);
 - the targets next to the figures. Not a test: the figures are measurements.
 
 Usage::
@@ -28,8 +29,6 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 PAPER_RATE = 0.735
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -41,43 +40,31 @@ def _objects(which: str) -> list[str]:
 
 
 def _slip_figures(log_path: Path) -> dict[str, Any] | None:
-    """Recall / false alarms / drop lead of the logged slip events after the (last) lift."""
-    from graspctl.analysis.scoring import drop_time, true_episodes
+    """Recall / false alarms / drop lead of the logged slip events, scored in the detector's
+    remit (every attempt's lift and hold: graspctl.analysis.scoring.remit_spans, docs/slip.md),
+    with the whole-trial recall alongside."""
+    from graspctl.analysis.scoring import remit_spans, score
     from graspctl.recording.reader import open_log
 
-    tol = int(0.2e9)
     with open_log(log_path) as log:
         evs = log.events()
-        watch = [e for e in evs if e.kind == "slip_watch"]
         truth = log.truth()
-        if not watch or truth is None:
+        spans = remit_spans(evs, log.time_range_ns[1] + 1)
+        if not spans or truth is None:
             return None
-        lift = watch[-1].stamp_ns
-        arm = log.arm()
-        det = np.sort(
-            np.asarray([e.stamp_ns for e in evs if e.kind == "slip" and e.stamp_ns >= lift])
-        ).astype(np.int64)
-        all_eps = true_episodes(truth, arm)
-        eps = [e for e in all_eps if e.end_ns >= lift + tol]
-        used = np.zeros(det.shape[0], dtype=bool)
-        found = 0
-        for e in all_eps:
-            m = (det >= e.start_ns - tol) & (det <= e.end_ns + tol)
-            used |= m
-            if e in eps and m.any():
-                found += 1
-        drop = drop_time(truth)
-        lead = None
-        if drop is not None:
-            before = det[(det <= drop) & (det >= lift)]
-            lead = (drop - int(before[0])) / 1e9 if before.size else None
+        det = [e.stamp_ns for e in evs if e.kind == "slip"]
+        sc = score(det, truth, log.arm(), remit=spans)
         return {
-            "episodes": len(eps),
-            "found": found,
-            "false_alarms": int((~used).sum()),
-            "stable": not eps,
-            "drop": drop is not None,
-            "lead_s": lead,
+            "episodes": len(sc.episodes),
+            "found": sc.detected,
+            "episodes_all": sc.episodes_all,
+            "found_all": sc.detected_all,
+            "false_alarms": sc.false_alarms,
+            "holds": len(spans),
+            "stable_holds": sc.stable_holds,
+            "false_alarms_stable": sc.false_alarms_in_stable_holds,
+            "drop": sc.drop_ns is not None,
+            "lead_s": sc.lead_time_s,
         }
 
 
@@ -127,27 +114,30 @@ def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
     targets = {"paper": (0.95, 0.85, "first try"), "unseen": (0.90, 0.70, "with retry")}
     for st, rs in per_set.items():
         n = len(rs)
-        first = sum(bool(r["first_try_success"]) for r in rs) / n
-        ok = sum(r["outcome"] == "success" for r in rs) / n
+        first_rate = sum(bool(r["first_try_success"]) for r in rs) / n
+        ok_rate = sum(r["outcome"] == "success" for r in rs) / n
         tot, low, basis = targets[st]
-        print(f"{st:7s} overall: first try {100 * first:.1f} %, with retry {100 * ok:.1f} % "
-              f"(x{ok / PAPER_RATE:.2f} the paper's 73.5 %); target >= {100 * tot:.0f} % "
+        print(f"{st:7s} overall: first try {100 * first_rate:.1f} %, with retry {100 * ok_rate:.1f} % "
+              f"(x{ok_rate / PAPER_RATE:.2f} the paper's 73.5 %); target >= {100 * tot:.0f} % "
               f"overall, every object >= {100 * low:.0f} % ({basis})")  # fmt: skip
     sl = [r["slip"] for rs in rows.values() for r in rs if r["slip"]]
     if sl:
         eps = sum(s["episodes"] for s in sl)
         found = sum(s["found"] for s in sl)
+        eps_all = sum(s["episodes_all"] for s in sl)
+        found_all = sum(s["found_all"] for s in sl)
         fa = sum(s["false_alarms"] for s in sl)
-        stable = [s for s in sl if s["stable"]]
-        fa_stable = sum(s["false_alarms"] for s in stable)
+        holds = sum(s["holds"] for s in sl)
+        stable = sum(s["stable_holds"] for s in sl)
+        fa_stable = sum(s["false_alarms_stable"] for s in sl)
         drops = [s for s in sl if s["drop"]]
         leads = [s["lead_s"] for s in drops]
         good = sum(1 for x in leads if x is not None and x >= 0.2)
         print(
-            f"slip: recall {found}/{eps} slides > 2 mm (target >= 95 %); false alarms "
-            f"{fa / len(sl):.2f} per trial, {fa_stable}/{len(stable)} in stable holds "
-            f"(target <= 0.1 per hold); drops {len(drops)}, alarm >= 200 ms before "
-            f"{good}/{len(drops)} (leads {leads})"
+            f"slip (lifts and holds): recall {found}/{eps} slides > 2 mm (target >= 95 %; "
+            f"whole trials {found_all}/{eps_all}); false alarms {fa / max(holds, 1):.2f} per "
+            f"hold, {fa_stable}/{stable} in stable holds (target <= 0.1 per hold); drops "
+            f"{len(drops)}, alarm >= 200 ms before {good}/{len(drops)} (leads {leads})"
         )
 
 
