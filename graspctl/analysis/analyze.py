@@ -24,7 +24,7 @@ from graspctl.analysis.material import SlopeRate, slope_rate
 from graspctl.analysis.params import SLIP_CHANNELS, LogParams, log_params
 from graspctl.analysis.phases import PhaseSummary, summarise
 from graspctl.analysis.replay import ReplayResult, replay_slip
-from graspctl.analysis.scoring import Score, score
+from graspctl.analysis.scoring import Score, remit_spans, score
 from graspctl.analysis.signal_check import SignalCheck, absent, check_signal, definition, units
 from graspctl.analysis.slopes import FingerSlopes, channel_signal, finger_slopes
 from graspctl.control.slip import SlipDirection
@@ -413,9 +413,12 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
         else:  # a log without recorded slip events: score the offline events
             det = [e.stamp_ns for fs in slopes.values() for e in fs.events
                    if span[0] <= e.window_start_ns < span[1]]  # fmt: skip
+        # Only the lifts and holds, where the controller watches (docs/slip.md); the score keeps
+        # the whole-trial counts too. A log without a lift (partial, foreign) is scored whole.
+        remit = remit_spans(events, t1 + 1) if lift is not None else None
         sc = score(
             det, truth, arm, slide_m=opts.slide_m, speed_floor_mps=opts.speed_floor_mps,
-            tolerance_s=opts.tolerance_s,
+            tolerance_s=opts.tolerance_s, remit=remit,
         )  # fmt: skip
     warnings.extend(c.warning(str(log.path)) for c in checks if not c.ok)
     # The reader checks chunks as it reads them: warnings it added during the reads above (a

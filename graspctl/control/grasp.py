@@ -42,13 +42,13 @@ deliberate lead on tip contact, and each slip compensation step (Algorithm 2) ad
 ``max_lead_deg``. The pre-grasp pose is exempt (it opens the hand).
 
 Slip detection (Algorithm 2) runs in LIFT and HOLD for the fingers in contact when the lift
-starts, one :class:`~graspctl.control.slip.SlipDetector` each, on ``control.slip.channel``, with
-its windows counted from ``ControllerState.lift_started_ns``. To replay it from a log: take that
-finger's BioTac frames with ``stamp_ns >= lift_started_ns``, turn them into samples with
-:func:`~graspctl.control.tare.channel_value` and the logged ``baseline``, and run
-:func:`~graspctl.control.slip.window_slopes` + :func:`~graspctl.control.slip.slip_events` with
-``origin_ns = lift_started_ns``: the events are the controller's (the online detector reports a
-window once a later sample arrives, so the last window of a run may be missing online).
+starts (each attempt's lift: a retry gets new detectors), one
+:class:`~graspctl.control.slip_cues.FingerSlip` each, by ``control.slip.method`` (the paper's
+slope change on ``control.slip.channel``, or a cue method: docs/slip.md), with its windows
+counted from ``ControllerState.lift_started_ns``. To replay it from a log:
+:func:`graspctl.analysis.replay.replay_slip` feeds each attempt's logged frames to the same
+objects (the online detector reports a window once a later sample arrives, so the last window
+of a run may be missing online).
 
 Size: one class, because the phases share each finger's state and hand over to each other; its
 data types live in :mod:`graspctl.control.state`.
@@ -64,7 +64,8 @@ from typing import Any
 from graspctl.control.coupling import WrapJoint
 from graspctl.control.easing import wrap_step_rad
 from graspctl.control.params import ControlParams, HandParams
-from graspctl.control.slip import SlipDetector, SlipEvent
+from graspctl.control.slip import SlipEvent
+from graspctl.control.slip_cues import FingerSlip
 from graspctl.control.state import (
     ControlEvent,
     ControllerState,
@@ -78,7 +79,6 @@ from graspctl.control.state import (
 from graspctl.control.tare import (
     HandBaseline,
     TareBaseline,
-    channel_value,
     check_baseline,
     compute_baseline,
     contact_signal,
@@ -111,7 +111,7 @@ class _Finger:
     tip_time_ns: int | None = None
     j0_target: float = 0.0
     j0_measured: float = 0.0
-    detector: SlipDetector | None = None
+    detector: FingerSlip | None = None
     slip_now: bool = False
     n_slips: int = 0
     n_tightens: int = 0
@@ -265,20 +265,20 @@ class GraspController:
             sp = self.control.slip
             for fi in self._fingers.values():
                 if self._in_contact(fi):
-                    fi.detector = SlipDetector(
-                        fi.name,
-                        sp.channel,
-                        sp.window_s,
-                        sp.threshold,
-                        sp.min_samples,
-                        self._stamp,
-                        sp.direction,
-                        sp.confirm_windows,
-                        sp.confirm_slope,
+                    assert self._baseline is not None
+                    fi.detector = FingerSlip(
+                        fi.name, sp, self.control.tare, self._baseline[fi.name], self._stamp
                     )
             # Which fingers are watched from here on: what a log replay needs to redo this.
             watched = [fi.name for fi in self._fingers.values() if fi.detector is not None]
-            self._ev(events, "slip_watch", None, fingers=",".join(watched), channel=sp.channel)
+            self._ev(
+                events,
+                "slip_watch",
+                None,
+                fingers=",".join(watched),
+                channel=sp.channel,
+                method=sp.method,
+            )
             if self._obs is not None:  # this tick's frames stamped at the lift start count too
                 self._slip(self._obs, events)
 
@@ -568,14 +568,10 @@ class GraspController:
             fi = self._fingers.get(fr.finger)
             if fi is not None and fi.detector is not None and fr.stamp_ns >= self._lift_start_ns:
                 by_finger.setdefault(fr.finger, []).append(fr)
-        sp = self.control.slip
         for f, frames in by_finger.items():
             fi = self._fingers[f]
             assert fi.detector is not None
-            t, x = channel_value(
-                frames, self._baseline[f], sp.channel, self.control.tare, sp.clip_signal
-            )
-            for ev in fi.detector.push(t, x):
+            for ev in fi.detector.push_frames(frames):
                 self._on_slip(fi, ev, events)
 
     def _at_ceiling(self, fi: _Finger) -> bool:
@@ -610,7 +606,8 @@ class GraspController:
             )
             return
         thr = self.control.slip.threshold
-        ratio = abs(ev.delta) / thr if thr > 0 else math.inf
+        # strength: the deciding cue over its threshold (|delta| / threshold for the slope rule)
+        ratio = ev.strength if thr > 0 else math.inf
         step = math.radians(min(lp.compensation_gain_deg * ratio, lp.compensation_max_step_deg))
         before = fi.j0_target
         fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))

@@ -21,9 +21,9 @@ control:
   # pattern_threshold 2.0 S/s: on public BioTac SP recordings (BioTacSP-DoS, electrodes only,
   # 262 slips in six directions, 44 stable touches) pattern_shift found 88 % of slips with 5 %
   # false alarms (balanced accuracy 0.916), the slope rule on electrodes 72 % with 5 % (0.836);
-  # docs/slip.md. method stays slope until the controller builds its detectors with
-  # graspctl.control.slip_cues.FingerSlip.
-  slip: {window_s: 0.1, method: slope, channel: pdc, threshold: 1.0, min_samples: 3,
+  # docs/slip.md. So the real rig watches the electrode pattern; the paper's slope rule
+  # (method: slope) stays one line away.
+  slip: {window_s: 0.1, method: pattern_shift, channel: pdc, threshold: 1.0, min_samples: 3,
          clip_signal: false, pattern_threshold: 2.0, vibration_threshold: 3.0e+5,
          load_floor: 0.5, fusion_votes: 2}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,

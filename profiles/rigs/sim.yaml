@@ -29,11 +29,11 @@ control:
   # than 1 S/s (a grip settling at the lift onset kinks once and levels off; a slide keeps
   # releasing). Offline on 12 logs (seeds 77785-77786, the ten): false alarms 90 -> 17, slides
   # after the lift found 20/25 -> 18/25, the drop's lead 2.7 -> 2.3 s.
-  # method: the figures (docs/slip.md; offline on 41 random-seed trials, scored in the lift and
-  # hold) choose pattern_shift at 4 S/s: recall of > 2 mm slides 0.95 (tuning) / 1.00 (check)
-  # with 0.32 / 0.31 false alarms per hold, against 0.68 / 0.80 and 0.11 / 0.08 for the slope
-  # rule below. It stays slope until the controller builds its detectors with
-  # graspctl.control.slip_cues.FingerSlip (the replay would flag the mismatch).
+  # method: offline (41 random-seed logs replayed, scored in the lift and hold) pattern_shift at
+  # 4 S/s found more slides (0.95 vs 0.68) with more false alarms (0.32 vs 0.11 per hold); in
+  # closed loop (the detector's alarms tighten the fingers; the ten, seeds 1952-1953, 20 trials
+  # each) slope found 27 of 29 slides with 1 false alarm, pattern_shift 26 of 29 with 7, the
+  # same 17/20 grasps held. So the simulated rig keeps the slope rule (docs/slip.md).
   slip: {window_s: 0.1, method: slope, channel: pdc, threshold: 1.0, min_samples: 3,
          clip_signal: false, direction: falling, confirm_windows: 1, confirm_slope: 1.0,
          pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2}
