@@ -51,6 +51,7 @@ from graspctl.control.params import (
     WrapParams,
 )
 from graspctl.errors import ProfileError
+from graspctl.object_shape import LYING_KINDS, ObjectShape, Orientation, ShapeKind
 
 SCHEMA_VERSION = 1
 ENV_VAR = "GRASPCTL_PROFILES"
@@ -166,51 +167,7 @@ class RigProfile:
 
 # ------------------------------------------------------------------------------------ object ---
 
-ShapeKind = Literal["cylinder", "sphere", "box", "ellipsoid", "stemmed_glass"]
-
-
-@dataclass(frozen=True)
-class ObjectShape:
-    kind: ShapeKind
-    radius_m: float | None = field(default=None, metadata=rng(0.001, 0.5))
-    height_m: float | None = field(default=None, metadata=rng(0.001, 1.0))
-    size_m: tuple[float, float, float] | None = field(default=None, metadata=rng(0.001, 1.0))
-    """Full extents (box) or full axis lengths (ellipsoid), x y z."""
-    stem_radius_m: float | None = field(default=None, metadata=rng(0.001, 0.1))
-    stem_height_m: float | None = field(default=None, metadata=rng(0.001, 0.5))
-    base_radius_m: float | None = field(default=None, metadata=rng(0.001, 0.2))
-
-    def validate(self) -> Problems:
-        need = {
-            "cylinder": ("radius_m", "height_m"),
-            "sphere": ("radius_m",),
-            "box": ("size_m",),
-            "ellipsoid": ("size_m",),
-            "stemmed_glass": (
-                "radius_m",
-                "height_m",
-                "stem_radius_m",
-                "stem_height_m",
-                "base_radius_m",
-            ),
-        }[self.kind]
-        return [
-            (name, f"required for kind {self.kind}") for name in need if getattr(self, name) is None
-        ]
-
-    def height_extent_m(self) -> float:
-        """Total height of the object when standing on the table."""
-        if self.kind == "cylinder":
-            assert self.height_m is not None
-            return self.height_m
-        if self.kind == "sphere":
-            assert self.radius_m is not None
-            return 2 * self.radius_m
-        if self.kind in ("box", "ellipsoid"):
-            assert self.size_m is not None
-            return self.size_m[2]
-        assert self.height_m is not None and self.stem_height_m is not None
-        return self.height_m + self.stem_height_m
+# ObjectShape (the ``shape:`` block) is in graspctl.object_shape, imported above.
 
 
 @dataclass(frozen=True)
@@ -421,10 +378,12 @@ __all__ = [
     "HandParams",
     "HoldParams",
     "JointLimitDeg",
+    "LYING_KINDS",
     "LiftParams",
     "Normalisation",
     "ObjectProfile",
     "ObjectShape",
+    "Orientation",
     "ProfileDir",
     "ProfileKind",
     "Randomisation",
@@ -432,6 +391,7 @@ __all__ = [
     "RosParams",
     "SafetyParams",
     "SerialParams",
+    "ShapeKind",
     "SimParams",
     "SlipChannel",
     "SlipParams",

@@ -30,7 +30,8 @@ def test_validate_broken_file_is_one_line_per_problem(tmp_path: Path) -> None:
     assert r.exit_code == 2
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert lines == [f"error: {p}: shape.kind: 'cone' is not allowed; use one of: "
-                     "cylinder, sphere, box, ellipsoid, stemmed_glass"] + [
+                     "cylinder, sphere, box, ellipsoid, stemmed_glass, capsule, rounded_box, "
+                     "mug"] + [
         f"error: {p}: {key}: missing (required)"
         for key in ("mass_kg", "friction", "compliance", "randomise")
     ]  # fmt: skip

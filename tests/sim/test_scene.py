@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from graspctl.profiles import ObjectProfile, load_object, load_rig
+from graspctl.config import from_data
+from graspctl.profiles import ObjectProfile, ObjectShape, load_object, load_rig
 from graspctl.rig.sim import scene
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -111,3 +112,98 @@ def test_ellipsoids_show_the_palm_one_end_of_their_long_horizontal_axis(drawn_de
         yaw = scene.presented_yaw(obj, drawn)
         aligned = yaw - ((yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4)
         assert _depth(obj, aligned) == pytest.approx(max(size[0], size[1])), (size, drawn_deg)
+
+
+def _shaped(**shape: object) -> ObjectProfile:
+    obj = load_object("bottle")
+    return dataclasses.replace(obj, shape=from_data(ObjectShape, shape, "<test>"))
+
+
+LYING = {
+    "cylinder": {"kind": "cylinder", "radius_m": 0.033, "height_m": 0.12, "orientation": "lying"},
+    "capsule": {"kind": "capsule", "radius_m": 0.015, "length_m": 0.16, "orientation": "lying"},
+}
+MUG = {
+    "kind": "mug", "radius_m": 0.041, "height_m": 0.095, "handle_width_m": 0.032,
+    "handle_height_m": 0.07, "handle_radius_m": 0.006,
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", sorted(LYING))
+@pytest.mark.parametrize("drawn_deg", [-170.0, -60.0, 0.0, 30.0, 100.0])
+def test_lying_shapes_show_the_palm_one_end_like_an_ellipsoid(kind: str, drawn_deg: float) -> None:
+    """A can or a torch on its side: its axis along the palm normal (within the residual), one
+    end towards the palm, its round section across the fingers."""
+    import math
+
+    obj = _shaped(**LYING[kind])
+    yaw = scene.presented_yaw(obj, math.radians(drawn_deg))
+    residual = (yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
+    aligned = yaw - residual
+    assert abs(math.cos(aligned)) == pytest.approx(1.0)  # the body's x (its axis) along world x
+    r = LYING[kind]["radius_m"]
+    length = obj.shape.length_m or obj.shape.height_m
+    assert length is not None
+    assert scene._near_half_width(obj, aligned) == pytest.approx(length / 2)
+    assert scene._near_half_width(obj, aligned + math.pi / 2) == pytest.approx(r)
+
+
+def test_lying_shapes_are_low_by_their_diameter() -> None:
+    """Height extent, grasp height and wrist tilt of a lying shape come from its diameter: a can
+    on its side is a short object for the placement rule, the same can standing is not."""
+    lying = _shaped(**LYING["cylinder"])
+    standing = _shaped(**{**LYING["cylinder"], "orientation": "standing"})
+    assert lying.shape.height_extent_m() == pytest.approx(0.066)
+    assert standing.shape.height_extent_m() == pytest.approx(0.12)
+    assert scene.palm_tilt_deg(lying) != (0.0, 0.0)
+    assert scene.palm_tilt_deg(standing) == (0.0, 0.0)
+    assert scene.grasp_height_m(standing) == pytest.approx(0.06)
+
+
+@pytest.mark.parametrize("drawn_deg", [-179.0, -120.0, -44.0, 0.0, 44.0, 91.0, 179.0])
+def test_a_mug_shows_the_palm_the_side_opposite_its_handle(drawn_deg: float) -> None:
+    import math
+
+    obj = _shaped(**MUG)
+    yaw = scene.presented_yaw(obj, math.radians(drawn_deg))
+    # The handle (the body's +x) points away from the palm, within the 45 deg residual.
+    assert math.cos(yaw) >= math.cos(math.pi / 4) - 1e-9, (drawn_deg, yaw)
+    # The palm meets the body: the handle never reaches towards it.
+    assert scene._near_half_width(obj, yaw) == pytest.approx(MUG["radius_m"])
+    # Turned round, the handle would be the near side.
+    far = scene._near_half_width(obj, math.pi)
+    assert far == pytest.approx(MUG["radius_m"] + MUG["handle_width_m"])
+
+
+def test_rounded_boxes_follow_the_box_rule() -> None:
+    import math
+
+    for size in [(0.09, 0.038, 0.13), (0.038, 0.09, 0.13), (0.10, 0.06, 0.05)]:
+        sharp = _box(size[0], size[1])
+        box = dataclasses.replace(sharp, shape=dataclasses.replace(sharp.shape, size_m=size))
+        rounded = _shaped(kind="rounded_box", size_m=list(size), corner_radius_m=0.012)
+        for drawn in (-2.0, 0.3, 1.9):
+            assert scene.presented_yaw(rounded, drawn) == scene.presented_yaw(box, drawn)
+        # Face-on, the near half-width is the box's; at 45 deg the rounded corner is nearer.
+        assert scene._near_half_width(rounded, 0.0) == pytest.approx(size[0] / 2)
+        assert scene._near_half_width(rounded, math.pi / 4) < scene._near_half_width(
+            box, math.pi / 4
+        )
+
+
+def test_which_end_of_an_off_centre_object_faces_the_palm_is_drawn() -> None:
+    """A centre-of-mass offset cannot be seen: the drawn yaw, not a rule, decides which end of a
+    lying torch is towards the palm (both ends come up), while its symmetric twin keeps the
+    landed rule's pose."""
+    import math
+
+    plain = _shaped(**LYING["capsule"])
+    heavy = _shaped(**LYING["capsule"], com_offset_m=[0.0, 0.0, 0.03])
+    ends = set()
+    for drawn_deg in range(-180, 180, 15):
+        drawn = math.radians(drawn_deg)
+        a, b = scene.presented_yaw(plain, drawn), scene.presented_yaw(heavy, drawn)
+        assert math.sin(b - a) == pytest.approx(0.0, abs=1e-9)  # the same pose or half a turn
+        assert math.cos(b - drawn) >= -1e-9  # the end nearer the drawn yaw's
+        ends.add(math.cos(b) > 0)
+    assert ends == {True, False}

@@ -48,7 +48,8 @@ height is grasped with the wrist rolled (:func:`palm_tilt_deg`), and the arm rai
 hand until its lowest geom clears the table. The object stays at the world origin; the hand moves.
 
 Size: the placement rules and the MJCF they position are kept together, because every
-placement constant is a distance in that model.
+placement constant is a distance in that model. The object's own geometry (each shape kind's geoms,
+its footprint, an off-centre mass) is in :mod:`graspctl.rig.sim.shapes`.
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ import numpy as np
 
 from graspctl.frames import FINGERS, joint_name
 from graspctl.profiles import ObjectProfile, RigProfile
+from graspctl.rig.sim.shapes import footprint_size_m, footprint_support_m, object_geoms
 
 # ------------------------------------------------------------------------ Shadow kinematics ---
 
@@ -180,19 +182,10 @@ def _near_half_width(obj: ObjectProfile, yaw_rad: float = 0.0) -> float:
     with the object turned by ``yaw_rad``: what an arm bringing the palm up to the object's near
     side sees. A box's or ellipsoid's extent towards the palm depends on the yaw; the profile's
     x half-size alone put the palm 30 mm off a football lying across the palm's normal (the
-    fingers then curled in the gap: limit_without_pad on every finger, never lifted)."""
-    s = obj.shape
-    if s.kind in ("cylinder", "sphere", "stemmed_glass"):
-        assert s.radius_m is not None
-        return s.radius_m
-    assert s.size_m is not None
-    hx, hy = s.size_m[0] / 2, s.size_m[1] / 2
-    c, sn = abs(math.cos(yaw_rad)), abs(math.sin(yaw_rad))
-    if s.kind == "ellipsoid":
-        # Support function of an ellipse with semi-axes hx, hy turned by the yaw.
-        return math.hypot(hx * c, hy * sn)
-    # Box: the footprint's corner furthest towards the palm.
-    return hx * c + hy * sn
+    fingers then curled in the gap: limit_without_pad on every finger, never lifted). The same
+    holds for a rounded box, a lying cylinder or capsule, and a mug turned so its handle shows."""
+    # World -x in the body frame turned by the yaw.
+    return footprint_support_m(obj.shape, -math.cos(yaw_rad), math.sin(yaw_rad))
 
 
 def presented_yaw(obj: ObjectProfile, drawn_yaw_rad: float) -> float:
@@ -206,31 +199,44 @@ def presented_yaw(obj: ObjectProfile, drawn_yaw_rad: float) -> float:
     - a box thin enough for the fingers to close round (its thinner side <= ``WRAP_DEPTH_M``)
       shows the palm its broad face, so the fingers wrap the thin side; a thicker box shows its
       narrow side along the fingers, squeezed end to end between the thumb (on the wrist side)
-      and the flexed fingers;
+      and the flexed fingers; a rounded box is a box here;
     - an ellipsoid shows the palm one end of its longer horizontal axis (that axis along the
       palm normal): the fingers close round its short, ball-like section, and its extent along
       the fingers stays within the palm, where the pre-shaped thumb does not push it out in
-      front of the fingertips.
+      front of the fingertips. A cylinder or capsule lying on its side is shown the same way
+      (its footprint's longer side along the palm normal);
+    - a mug shows the palm the side opposite its handle: the fingers close round the body, the
+      handle stands out behind it, away from the palm (to the side it would be in the fingers'
+      or the pre-shaped thumb's sweep). Its residual is the same +-45 deg.
+
+    A ``com_offset_m`` cannot be seen: where it breaks the half-turn symmetry of a box or a
+    lying shape, which end faces the palm is the drawn yaw's (the pose nearer to it of the two
+    half a turn apart).
 
     Measured on random seeds: the 60 mm-deep electronics box presented broad face first left
     its far half in front of the fingertips, which pushed it away: 2/4 (seeds 9224-9227), turned
     5/5 and 5/6 (23281-23285, 18487-18492). The football at any yaw 2/6, long axis along the
-    fingers 0/6, end-on 4/6 (9252-9257) and 8/10 (28802-28811). Spheres, cylinders and glasses
-    look the same from every side and keep the drawn yaw.
+    fingers 0/6, end-on 4/6 (9252-9257) and 8/10 (28802-28811). Spheres, cylinders, standing
+    capsules and glasses look the same from every side and keep the drawn yaw.
     """
     s = obj.shape
-    if s.kind not in ("box", "ellipsoid"):
-        return drawn_yaw_rad
-    assert s.size_m is not None
     quarter = math.pi / 2
     residual = (drawn_yaw_rad + quarter / 2) % quarter - quarter / 2
-    x_thinner = s.size_m[0] <= s.size_m[1]
-    if s.kind == "box":
+    if s.kind == "mug":
+        return residual  # at yaw 0 the handle (the body's +x) points away from the palm
+    if s.kind not in ("box", "rounded_box", "ellipsoid") and s.orientation != "lying":
+        return drawn_yaw_rad
+    fx, fy = footprint_size_m(s)
+    x_thinner = fx <= fy
+    if s.kind in ("box", "rounded_box"):
         # At yaw 0 the box's x side lies along the palm normal (its depth from the palm).
-        want_x_deep = x_thinner == (min(s.size_m[0], s.size_m[1]) <= WRAP_DEPTH_M)
+        want_x_deep = x_thinner == (min(fx, fy) <= WRAP_DEPTH_M)
     else:
         want_x_deep = not x_thinner
-    return residual + (0.0 if want_x_deep else quarter)
+    yaw = residual + (0.0 if want_x_deep else quarter)
+    if s.com_offset_m is not None and math.cos(drawn_yaw_rad - yaw) < 0.0:
+        yaw += math.pi
+    return yaw
 
 
 def _knuckle_z() -> float:
@@ -481,66 +487,7 @@ def _object_geoms(obj: ObjectProfile, mass: float, mu: float) -> str:
         f'friction="{mu:.4g} 0.004 0.0001" solref="{solref}" solimp="{solimp}" condim="4" '
         f'contype="1" conaffinity="3" rgba="{rgba}"'
     )
-    if s.kind == "cylinder":
-        assert s.radius_m is not None and s.height_m is not None
-        return (
-            f'<geom name="obj0" type="cylinder" size="{_f((s.radius_m, s.height_m / 2))}" '
-            f'pos="0 0 {_f(s.height_m / 2)}" mass="{mass:.5g}" {common}/>'
-        )
-    if s.kind == "sphere":
-        assert s.radius_m is not None
-        return (
-            f'<geom name="obj0" type="sphere" size="{_f(s.radius_m)}" pos="0 0 {_f(s.radius_m)}" '
-            f'mass="{mass:.5g}" {common}/>'
-        )
-    if s.kind == "box":
-        assert s.size_m is not None
-        half = tuple(x / 2 for x in s.size_m)
-        return (
-            f'<geom name="obj0" type="box" size="{_f(half)}" pos="0 0 {_f(half[2])}" '
-            f'mass="{mass:.5g}" {common}/>'
-        )
-    if s.kind == "ellipsoid":
-        # A soft ellipsoid standing on its end squashes into a small flat patch; without one it
-        # would be balanced on a point and roll away before the hand arrives.
-        assert s.size_m is not None
-        half = tuple(x / 2 for x in s.size_m)
-        k = 0.45
-        foot_r = k * min(half[0], half[1])
-        foot_h = half[2] * (1.0 - math.sqrt(1.0 - k * k))  # where the shell meets the foot's rim
-        return (
-            f'<geom name="obj0" type="ellipsoid" size="{_f(half)}" pos="0 0 {_f(half[2])}" '
-            f'mass="{0.95 * mass:.5g}" {common}/>\n'
-            f'<geom name="obj1" type="cylinder" size="{_f((foot_r, foot_h / 2))}" '
-            f'pos="0 0 {_f(foot_h / 2)}" mass="{0.05 * mass:.5g}" {common}/>'
-        )
-    # Stemmed glass: foot disc, stem, bowl (cylinder with a rounded bottom), as one rigid body.
-    assert s.radius_m and s.height_m and s.stem_radius_m and s.stem_height_m and s.base_radius_m
-    foot_h = 0.004
-    bowl_z0 = s.stem_height_m
-    parts = [
-        ("cylinder", (s.base_radius_m, foot_h / 2), (0, 0, foot_h / 2), 0.25),
-        ("cylinder", (s.stem_radius_m, s.stem_height_m / 2), (0, 0, s.stem_height_m / 2), 0.15),
-        (
-            "cylinder",
-            (s.radius_m, 0.35 * s.height_m),
-            (0, 0, bowl_z0 + 0.65 * s.height_m),
-            0.45,
-        ),
-        (
-            "ellipsoid",
-            (s.radius_m, s.radius_m, 0.3 * s.height_m),
-            (0, 0, bowl_z0 + 0.3 * s.height_m),
-            0.15,
-        ),
-    ]
-    out = []
-    for i, (kind, size, pos, share) in enumerate(parts):
-        out.append(
-            f'<geom name="obj{i}" type="{kind}" size="{_f(size)}" pos="{_f(pos)}" '
-            f'mass="{mass * share:.5g}" {common}/>'
-        )
-    return "\n".join(out)
+    return object_geoms(s, mass, common)
 
 
 def _finger_xml(rig: RigProfile, f: str) -> str:
