@@ -90,10 +90,8 @@ class ObjectShape:
             assert self.size_m is not None and self.corner_radius_m is not None
             half = 0.5 * min(self.size_m[0], self.size_m[1])
             if self.corner_radius_m >= half:
-                out.append(
-                    ("corner_radius_m", f"{self.corner_radius_m} must be under {half:g}, half "
-                     "the shorter side of size_m")
-                )  # fmt: skip
+                says = f"must be under {half:g}, half the shorter side of size_m"
+                out.append(("corner_radius_m", f"{self.corner_radius_m} {says}"))
         elif self.kind == "mug":
             assert self.height_m is not None and self.handle_radius_m is not None
             assert self.handle_width_m is not None and self.handle_height_m is not None
