@@ -22,9 +22,9 @@ event with its own ``check``:
   that touched before the finger had curled ``curl_fraction`` of its J0 range (the rest are tips
   on the palm or on each other);
 - ``no_contact``: too few fingers in contact after the wrap;
-- ``not_lifted``: once the arm has risen ``lift_check_m``, fewer fingers are in contact or the
-  summed PDC load has fallen below ``load_kept_fraction`` of its lift-start value (the object
-  stayed on the table).
+- ``not_lifted``: at any tick of the lift once the arm has risen ``lift_check_m``, fewer
+  fingers are in contact or the summed PDC load has fallen below ``load_kept_fraction`` of its
+  lift-start value (the object stayed on the table, or was lost on the way up).
 
 With attempts left (``retries``) the controller goes to RELEASE (hand opened to the pre-grasp
 pose, arm back down to its start height, ``release_s``) and starts again at CONTACT, keeping the
@@ -526,13 +526,16 @@ class GraspController:
         lp = self.control.lift
         if self._lift_check is not None:
             h0, load0 = self._lift_check
+            # From lift_check_m up to the end of the lift, every tick: a tall object left on
+            # the table keeps the fingers on it (sliding up its side) for centimetres, and the
+            # contact is lost only higher up.
             if obs.arm.height_m - h0 >= self.control.recovery.lift_check_m:
-                self._lift_check = None
                 n = self._n_in_contact()
                 need = self.control.hold.min_fingers_in_contact
                 load = self._pdc_load()
                 kept = self.control.recovery.load_kept_fraction
                 if n < need or load < kept * load0:
+                    self._lift_check = None  # one failure per lift
                     why = (
                         f"not lifted: {n} finger(s) in contact, PDC load {load:.0f} of "
                         f"{load0:.0f} counts at the lift start after "

@@ -560,3 +560,24 @@ def test_object_not_coming_up_with_the_arm_is_recognised_and_regrasped() -> None
     # The arm went down again before the second attempt.
     downs = [o.arm for o in outs if o.arm is not None and o.arm.mode is ArmMode.MOVE]
     assert any(a.target_height_m == pytest.approx(0.0) for a in downs)
+
+
+def test_object_lost_higher_up_in_the_lift_is_recognised_too() -> None:
+    """Contacts hold past lift_check_m and fade only at 5 cm (fingers sliding up a tall object
+    left on the table): recognised during the lift, not first at the end of the hold."""
+    fade = {"slip_at_height_m": 0.05, "slip_counts_per_s": 4000.0, "slip_duration_s": 1.0}
+    scripts = good_scripts(
+        ff=FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade),  # type: ignore[arg-type]
+        mf=FingerScript(fsr_block_deg=40, tip_block_deg=50, **fade),  # type: ignore[arg-type]
+        rf=FingerScript(fsr_block_deg=50, tip_block_deg=70, **fade),  # type: ignore[arg-type]
+        th=FingerScript(fsr_block_deg=10, tip_block_deg=40, **fade),  # type: ignore[arg-type]
+    )
+    c = with_retries(1)
+    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.08))
+    assert c.recovery.lift_check_m < 0.05
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    fails = events(outs, "grasp_failure")
+    assert [(e.detail["check"], e.detail["action"]) for e in fails][:1] == [("not_lifted", "retry")]
+    assert "after 5." in str(fails[0].detail["reason"]) or "after 6." in str(
+        fails[0].detail["reason"]
+    ), fails[0].detail["reason"]
