@@ -481,7 +481,7 @@ def _object_solref(obj: ObjectProfile) -> tuple[str, str]:
 def _object_geoms(obj: ObjectProfile, mass: float, mu: float) -> str:
     s = obj.shape
     solref, solimp = _object_solref(obj)
-    alpha = 0.35 if obj.name == "wine_glass" or s.kind == "stemmed_glass" else 1.0
+    alpha = 0.35 if s.kind == "stemmed_glass" else 1.0  # glass: drawn see-through
     rgba = f"0.85 0.45 0.2 {alpha}" if obj.material == "hard" else f"0.9 0.75 0.3 {alpha}"
     common = (
         f'friction="{mu:.4g} 0.004 0.0001" solref="{solref}" solimp="{solimp}" condim="4" '
