@@ -20,7 +20,7 @@ from graspctl.frames import (
 from graspctl.profiles import list_profiles, load_object, load_rig
 from graspctl.rig.base import Arm, FsrPads, Hand, RigClock, TactileSensors, TruthSource
 from graspctl.rig.sim import SimRig
-from graspctl.rig.sim.scene import sample_placement
+from graspctl.rig.sim.scene import presented_yaw, sample_placement
 from graspctl.rig.sim.scripted import ScriptParams, run_scripted
 
 TICK = 10_000_000
@@ -230,7 +230,14 @@ def test_placements_stay_within_profile_ranges() -> None:
         assert len({p.offset_xy_m for p in ps}) == 40
         for p in ps:
             assert math.hypot(*p.offset_xy_m) <= r.offset_m + 1e-12
-            assert r.yaw_deg[0] - 1e-9 <= math.degrees(p.yaw_rad) <= r.yaw_deg[1] + 1e-9
+            yaw = math.degrees(p.yaw_rad)
+            if presented_yaw(obj, 0.3) != 0.3:
+                # Turned face-on by the arm: the drawn yaw survives as the residual within 45 deg.
+                yaw = (yaw + 45.0) % 90.0 - 45.0
+                lo, hi = max(r.yaw_deg[0], -45.0), min(r.yaw_deg[1], 45.0)
+            else:
+                lo, hi = r.yaw_deg
+            assert lo - 1e-9 <= yaw <= hi + 1e-9, (name, yaw)
             assert r.mass_kg[0] <= p.mass_kg <= r.mass_kg[1]
             assert r.friction[0] <= p.friction <= r.friction[1]
         assert sample_placement(obj, 5) == sample_placement(obj, 5)
