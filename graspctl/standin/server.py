@@ -270,6 +270,11 @@ class Standin:
                     pub_truth.publish(String(json.dumps(d)))
                     self.outcome["object_height_m"] = tr.object_height_m
                     self.outcome["object_held"] = tr.object_held
+                    if tr.object_held:
+                        # Highest point held: the state at stop time comes after the client
+                        # has ended its trial and left the hand in make_safe's weak hold.
+                        top = max(self.outcome.get("max_held_height_m", 0.0), tr.object_height_m)
+                        self.outcome["max_held_height_m"] = top
         finally:
             for s in subs:
                 s.unregister()

@@ -48,7 +48,9 @@ def test_grasp_succeeds_on_the_standin(ros_env: RosEnv) -> None:
         counts = _standin_counts(s, ros_env)
     assert rc == 0, err
     assert summary["outcome"] == "success" and summary["verdict_source"] == "physics"
-    assert counts["object_held"] is True and float(counts["object_height_m"]) > 0.06
+    # The stand-in's own physics lifted and held it (its state at stop comes after the client's
+    # make_safe, later under load, so that is not what is checked).
+    assert float(counts["max_held_height_m"]) > 0.06, counts
     assert int(counts["tactile"]) > 500  # BiotacAll messages published (100 Hz)
     assert int(counts["commands"]) > 50  # position targets received on the controllers
     assert int(counts["programs"]) >= 2  # URScript lift + stop
