@@ -56,6 +56,7 @@ from graspctl.frames import (
 )
 from graspctl.profiles import ObjectProfile, RigProfile
 from graspctl.rig.base import Connection, JointLimit, check_hand_command
+from graspctl.rig.sim import kernels
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
@@ -171,6 +172,8 @@ class _Engine:
             j: JointLimit(*(float(x) for x in m.jnt_range[m.joint(j).id])) for j in ALL_JOINTS
         }
         self._setup_initial_state()
+        # The same pipeline compiled (optional numba; identical numbers, see kernels.py).
+        self._fast = kernels.pipeline(self)
 
     # ------------------------------------------------------------------------- setup ---
 
@@ -267,6 +270,9 @@ class _Engine:
         costs a fixed number of numpy calls (all fingers and samples of a stream in each) and
         one quantisation for every BioTac channel, whatever the batch holds.
         """
+        if self._fast is not None:
+            self._fast.process()
+            return
         k = self.nbuf
         if k == 0:
             return
@@ -362,7 +368,17 @@ class _Engine:
         self.next_fsr = j1 + 1
         stamps = self._stamps(j0, j1, self.fsr_period)
         f = force[self._rows(stamps, step0, k)]
-        # Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update.
+        self._fsr_hysteresis(f, t_end)
+        ideal = self.fsr_table.ideal_counts(f, self._fsr_u)
+        if self._fsr_noise is not None:
+            ideal += self._fsr_noise.take(ideal.shape[0])
+        out = self.out_fsr
+        for stamp, row in zip(stamps, quantise_counts(ideal).tolist(), strict=True):
+            out.append(FsrFrame(stamp, dict(zip(FINGERS, row, strict=True))))
+
+    def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
+        """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
+        (``f``: this batch's FSR samples, kept until then)."""
         self._fsr_acc.append(f)
         if t_end - self._fsr_acc_t >= 100_000_000:
             acc = np.concatenate(self._fsr_acc)
@@ -372,12 +388,6 @@ class _Engine:
             self._fsr_u = self.fsr_table.u_scale(ratio)
             self._fsr_acc = []
             self._fsr_acc_t = t_end
-        ideal = self.fsr_table.ideal_counts(f, self._fsr_u)
-        if self._fsr_noise is not None:
-            ideal += self._fsr_noise.take(ideal.shape[0])
-        out = self.out_fsr
-        for stamp, row in zip(stamps, quantise_counts(ideal).tolist(), strict=True):
-            out.append(FsrFrame(stamp, dict(zip(FINGERS, row, strict=True))))
 
     def _slow(
         self,
@@ -478,25 +488,30 @@ class _Engine:
         fsr_f: npt.NDArray[np.float64],
     ) -> None:
         """Truth, from the same rows as the BioTac frames."""
-        nl, tl = normal[sel].tolist(), tangential.tolist()
-        sl, fl = slip[sel].tolist(), fsr_f[sel].tolist()
-        ob = rows[sel][:, self.obj_cols].tolist()
+        per = np.concatenate(
+            (normal[sel], tangential, slip[sel], fsr_f[sel], rows[sel][:, self.obj_cols]), 1
+        )
+        self._emit_truth_rows(stamps, per.tolist())
+
+    def _emit_truth_rows(self, stamps: list[int], rows: list[list[float]]) -> None:
+        """Truth frames from rows [normal x5, tangential x5, slip x5, FSR force x5, object
+        position x3, quaternion x4, touched by the hand, touching the table]."""
         z_rest = self.z_rest
-        for i, stamp in enumerate(stamps):
-            o = ob[i]
-            touching = o[7] > 0
-            self.out_truth.append(
+        out = self.out_truth
+        for stamp, r in zip(stamps, rows, strict=True):
+            touching = r[27] > 0
+            out.append(
                 SimTruth(
                     stamp_ns=stamp,
-                    normal_force_n=dict(zip(FINGERS, nl[i], strict=True)),
-                    tangential_force_n=dict(zip(FINGERS, tl[i], strict=True)),
-                    slip_speed_mps=dict(zip(FINGERS, sl[i], strict=True)),
-                    fsr_force_n=dict(zip(FINGERS, fl[i], strict=True)),
-                    object_pos_m=(o[0], o[1], o[2]),
-                    object_quat=(o[3], o[4], o[5], o[6]),
-                    object_height_m=o[2] - z_rest,
+                    normal_force_n=dict(zip(FINGERS, r[0:5], strict=True)),
+                    tangential_force_n=dict(zip(FINGERS, r[5:10], strict=True)),
+                    slip_speed_mps=dict(zip(FINGERS, r[10:15], strict=True)),
+                    fsr_force_n=dict(zip(FINGERS, r[15:20], strict=True)),
+                    object_pos_m=(r[20], r[21], r[22]),
+                    object_quat=(r[23], r[24], r[25], r[26]),
+                    object_height_m=r[22] - z_rest,
                     object_in_contact=touching,
-                    object_held=touching and not o[8] > 0,
+                    object_held=touching and not r[28] > 0,
                 )
             )
 

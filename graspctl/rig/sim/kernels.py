@@ -1,0 +1,636 @@
+"""The simulated rig's sensor pipeline compiled with numba (optional extra ``fast``).
+
+:meth:`graspctl.rig.sim.rig._Engine.process` in numpy costs ~130 numpy calls a control tick, and
+their call overhead (1-10 us each here) was most of the trial's time beside the physics. This
+module computes the same numbers in three compiled loops (:class:`FastPipeline`), with numpy
+kept for exactly the operations whose bits a loop would not reproduce:
+
+- ``exp`` and ``log``: numpy's own SIMD versions (AVX512F here) differ from the C library's in
+  the last bit for ~5 % of inputs, so they stay numpy calls on contiguous buffers between the
+  loops (each element's result does not depend on its neighbours: checked at load);
+- matrix products: OpenBLAS computes each element of a small ``dgemm`` as one fused
+  multiply-add chain over k in order, which the loops do with LLVM's ``fma``; :func:`load`
+  checks that against numpy's ``@`` for every shape used before the compiled path is taken, and
+  a shape that is not covered (one-row products, which numpy sends to ``gemv``; sums over more
+  than 64 steps) stays a numpy call.
+
+Every other operation (+ - * /, sqrt, hypot, rint, the C library's exp for Python-float
+temperature, ``np.interp``'s formula, the order of every sum) is written in the order numpy
+evaluates it, so the frames are the numpy pipeline's to the bit: tests/sim/test_sim_kernels.py
+compares the two, tests/sim/test_sim_speed_equivalence.py compares with the recorded reference.
+
+``GRASPCTL_SIM_KERNEL=numpy`` turns the compiled path off (``numba`` insists on it; default
+``auto``: used when numba imports and the checks pass).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from graspctl.frames import FINGERS, N_ELECTRODES, FsrFrame
+from graspctl.rig.sim.biotac import ELEC_F0_N, PDC_F0_N, SKIN_TAU_S, VIB_V0_MPS
+
+if TYPE_CHECKING:
+    from graspctl.rig.sim.rig import _Engine
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
+I32 = npt.NDArray[np.int32]
+
+ENV = "GRASPCTL_SIM_KERNEL"
+_NF = len(FINGERS)
+_NE = N_ELECTRODES
+_HP_BLOCK = 64  # biotac._HP_BLOCK
+_MAX_K = 64
+"""Longest sum (physics steps + 1) the compiled PAC interpolation takes (checked shapes)."""
+
+
+def _fma(a: float, b: float, c: float) -> float:
+    """``a * b + c`` rounded once; replaced by LLVM's ``fma`` intrinsic when compiled."""
+    return a * b + c  # pragma: no cover - only the compiled version is ever called
+
+
+# ------------------------------------------------------------------------------ loops ---
+# Plain Python, compiled by load(). Each mirrors the numpy code in rig.py / biotac.py named in
+# its docstring, operation by operation.
+
+
+def _stage_a(
+    rows: F64,
+    k: int,
+    tip_c: I64,
+    net_c: I64,
+    fsr_c: I64,
+    obj_c: I64,
+    nsf: F64,
+    skin_z: F64,
+    a: float,
+    r: float,
+    sel: I64,
+    xmat: F64,
+    xpos: F64,
+    distal: I64,
+    aug: F64,
+    lg: F64,
+    tl: F64,
+    ebuf: F64,
+    pdc_off: int,
+    truth: F64,
+    fsr_f: F64,
+    w: F64,
+    npac: int,
+    interp: F64,
+) -> None:
+    """Per-step normal force, slip, skin lag, FSR force (``process``), the BioTac rows' contact
+    geometry up to the log and exp inputs (``_slow``), and the PAC interpolation ``w @ felt``,
+    ``w @ slip`` when ``npac > 0``."""
+    for i in range(k):
+        for f in range(5):
+            b0 = (f * 2) * 16
+            b1 = b0 + 16
+            fn0 = rows[i, tip_c[b0 + 1]]
+            fn1 = rows[i, tip_c[b1 + 1]]
+            normal = fn0 + fn1
+            sp0 = math.hypot(rows[i, tip_c[b0 + 14]], rows[i, tip_c[b0 + 15]]) * fn0
+            sp1 = math.hypot(rows[i, tip_c[b1 + 14]], rows[i, tip_c[b1 + 15]]) * fn1
+            nsf[0, i + 1, f] = normal
+            nsf[1, i + 1, f] = (sp0 + sp1) / (normal + 1e-12)
+            y = skin_z[f] + a * normal
+            skin_z[f] = r * y
+            nsf[2, i + 1, f] = y
+            c3 = f * 3
+            fsr_f[i, f] = math.hypot(
+                math.hypot(rows[i, fsr_c[c3]], rows[i, fsr_c[c3 + 1]]), rows[i, fsr_c[c3 + 2]]
+            )
+    x = np.empty((2, 3))
+    loc = np.empty((2, 3))
+    for s in range(sel.shape[0]):
+        i = sel[s]
+        for f in range(5):
+            b0 = (f * 2) * 16
+            b1 = b0 + 16
+            fn0 = rows[i, tip_c[b0 + 1]]
+            fn1 = rows[i, tip_c[b1 + 1]]
+            nrm = nsf[0, i + 1, f]
+            d = distal[f]
+            for j in range(3):
+                pw = fn0 * rows[i, tip_c[b0 + 4 + j]] + fn1 * rows[i, tip_c[b1 + 4 + j]]
+                pw /= nrm + 1e-12
+                x[0, j] = pw - xpos[d, j]
+            f0 = rows[i, net_c[f * 3]]
+            f1 = rows[i, net_c[f * 3 + 1]]
+            f2 = rows[i, net_c[f * 3 + 2]]
+            n0 = rows[i, tip_c[b0 + 7]]
+            n1 = rows[i, tip_c[b0 + 8]]
+            n2 = rows[i, tip_c[b0 + 9]]
+            dot = (f0 * n0 + f1 * n1) + f2 * n2
+            x[1, 0] = f0 - dot * n0
+            x[1, 1] = f1 - dot * n1
+            x[1, 2] = f2 - dot * n2
+            tang = math.sqrt((x[1, 0] * x[1, 0] + x[1, 1] * x[1, 1]) + x[1, 2] * x[1, 2])
+            for p in range(2):  # x @ rot: (2, 3) @ (3, 3), rot = xmat row as 3 x 3
+                for j in range(3):
+                    acc = 0.0
+                    for q in range(3):
+                        acc = _fma(x[p, q], xmat[d, q * 3 + j], acc)
+                    loc[p, j] = acc
+            aug[s, f, 0] = loc[0, 0]
+            aug[s, f, 1] = loc[0, 1]
+            aug[s, f, 2] = loc[0, 2]
+            aug[s, f, 3] = (loc[0, 0] * loc[0, 0] + loc[0, 1] * loc[0, 1]) + loc[0, 2] * loc[0, 2]
+            tl[s, f, 0] = loc[1, 0]
+            tl[s, f, 1] = loc[1, 1]
+            fl = nsf[2, i + 1, f]
+            g = fl * (1.0 / ELEC_F0_N)
+            if nrm <= 1e-6 or fl <= 1e-6:
+                g = 1e-300
+            lg[s, f] = g
+            ebuf[pdc_off + s * 5 + f] = fl * (-1.0 / PDC_F0_N)
+            truth[s, f] = nrm
+            truth[s, 5 + f] = tang
+            truth[s, 10 + f] = nsf[1, i + 1, f]
+            truth[s, 15 + f] = fsr_f[i, f]
+        for j in range(obj_c.shape[0]):
+            truth[s, 20 + j] = rows[i, obj_c[j]]
+    for m in range(npac):  # w @ felt, w @ slip over rows 0..k (row 0: the previous batch's last)
+        for f in range(5):
+            af = 0.0
+            asl = 0.0
+            for q in range(k + 1):
+                af = _fma(w[m, q], nsf[2, q, f], af)
+                asl = _fma(w[m, q], nsf[1, q, f], asl)
+            interp[m, f] = af
+            interp[m, 5 + f] = asl
+            ebuf[m * 5 + f] = af * (-1.0 / PDC_F0_N)
+
+
+def _stage_b(
+    npac: int,
+    ebuf: F64,
+    p_scale: F64,
+    hp_z: F64,
+    first: bool,
+    zi0: float,
+    h_full: F64,
+    h_last: F64,
+    interp: F64,
+    vib: F64,
+    noise_idle: F64,
+    q: F64,
+    nslow: int,
+    nbt: int,
+    aug: F64,
+    mx: F64,
+    g: F64,
+) -> None:
+    """PAC float counts into ``q`` (``BioTacBank.pac_into``, finger-major after ``nslow``) and
+    the electrodes' exponent ``aug @ mx`` into ``g`` (``slow_into``)."""
+    v0sq = VIB_V0_MPS**2
+    p = np.empty((_HP_BLOCK + 1, 5))
+    hz = np.empty((_HP_BLOCK + 1, 5))
+    for s in range(0, npac, _HP_BLOCK):
+        e = min(npac, s + _HP_BLOCK)
+        mm = e - s
+        h = h_full if mm == _HP_BLOCK else h_last
+        for i in range(mm):
+            for f in range(5):
+                p[i, f] = (1.0 - ebuf[(s + i) * 5 + f]) * p_scale[f]
+        if first and s == 0:
+            for f in range(5):
+                hp_z[f] = zi0 * p[0, f]
+        for f in range(5):
+            p[mm, f] = hp_z[f]
+        for i in range(mm + 1):
+            for f in range(5):
+                acc = 0.0
+                for c in range(mm + 1):
+                    acc = _fma(h[i, c], p[c, f], acc)
+                hz[i, f] = acc
+        for f in range(5):
+            hp_z[f] = hz[mm, f]
+        for i in range(mm):
+            t = s + i
+            for f in range(5):
+                sl = interp[t, 5 + f]
+                qq = sl * sl
+                amp = interp[t, f] * qq
+                qq += v0sq
+                amp /= qq
+                amp *= vib[t, f]
+                q[nslow + f * npac + t] = (amp + hz[i, f]) + noise_idle[t, f]
+    for s in range(nbt):
+        for f in range(5):
+            for j in range(_NE):
+                acc = 0.0
+                for c in range(6):
+                    acc = _fma(aug[s, f, c], mx[c, j], acc)
+                g[s, f, j] = acc
+
+
+def _stage_c(
+    nbt: int,
+    g: F64,
+    depth: F64,
+    st: F64,
+    tl: F64,
+    shear: F64,
+    enoise: F64,
+    walk: F64,
+    walk_scale: float,
+    drift_gain: F64,
+    drift: bool,
+    felt_last: F64,
+    a_cool: float,
+    cool: F64,
+    last: F64,
+    tac_idle: F64,
+    snoise: F64,
+    ebuf: F64,
+    pdc_off: int,
+    pdc_sat: F64,
+    q: F64,
+    out: I32,
+    nfsr: int,
+    fsr_f: F64,
+    fsr_u: F64,
+    u_max: float,
+    u_off: F64,
+    fp: F64,
+    fsr_noise: F64,
+    fsr_noisy: bool,
+    fsr_out: I32,
+) -> None:
+    """Electrodes, PDC, TDC, TAC (``slow_into``), all BioTac counts quantised (``quantise``),
+    and the FSR counts (``FsrCountsTable.ideal_counts`` + noise + ``quantise_counts``)."""
+    nel = nbt * 5 * _NE
+    if nbt > 0:
+        if drift:
+            for f in range(5):
+                for c in range(_NE + 2):
+                    st[f, c] += (walk[f, c] * walk_scale) * drift_gain[c]
+        for s in range(nbt):
+            for f in range(5):
+                t0 = tl[s, f, 0]
+                t1 = tl[s, f, 1]
+                base = (s * 5 + f) * _NE
+                for j in range(_NE):
+                    sh = _fma(t1, shear[1, j], _fma(t0, shear[0, j], 0.0))
+                    v = g[s, f, j] * depth[f, j]
+                    v += st[f, 2 + j]
+                    v -= sh
+                    q[base + j] = v + enoise[s, f, j]
+        for f in range(5):
+            fn = felt_last[f]
+            target = 60.0 * (1.0 - math.exp(-fn)) if fn > 0.05 else 0.0
+            cool[f] += (target - cool[f]) * a_cool
+            tdc = st[f, 1] - cool[f]
+            tac = tac_idle[f] - 40.0 * (tdc - last[f])
+            last[f] = tdc
+            for s in range(nbt):
+                b = nel + (s * 5 + f) * 3
+                e = ebuf[pdc_off + s * 5 + f] * -pdc_sat[f]
+                e += st[f, 0]
+                q[b] = (snoise[s, f, 0] + 0.0) + e
+                q[b + 1] = snoise[s, f, 1] + tdc
+                q[b + 2] = snoise[s, f, 2] + tac
+    for i in range(q.shape[0]):
+        v = np.rint(q[i])
+        if v < 0.0:
+            v = 0.0
+        if v > 4095.0:
+            v = 4095.0
+        out[i] = np.int32(v)
+    n = fp.shape[0]
+    for i in range(nfsr):
+        for f in range(5):
+            u = math.sqrt(fsr_f[i, f] * fsr_u[f])
+            if u > u_max:
+                u = u_max
+            u += u_off[f]
+            j = int(math.floor(u))  # np.interp on xp = 0, 1, ..., n - 1
+            if j >= n - 1 or u == float(j):
+                v = fp[min(j, n - 1)]
+            else:
+                slope = (fp[j + 1] - fp[j]) / ((j + 1.0) - j)
+                v = slope * (u - j) + fp[j]
+            if fsr_noisy:
+                v += fsr_noise[i, f]
+            if v < 0.0:
+                v = 0.0
+            if v > 1023.0:
+                v = 1023.0
+            fsr_out[i, f] = np.int32(v)
+
+
+def _matmul(a: F64, b: F64, out: F64) -> None:
+    """``a @ b`` as the loops compute it (for the load-time check)."""
+    for i in range(a.shape[0]):
+        for j in range(b.shape[1]):
+            acc = 0.0
+            for c in range(a.shape[1]):
+                acc = _fma(a[i, c], b[c, j], acc)
+            out[i, j] = acc
+
+
+# ----------------------------------------------------------------------------- loading ---
+
+_LOADED: dict[str, Any] | None = None
+_FAILED: str | None = None
+
+
+def _compile() -> dict[str, Any]:
+    import numba
+    from llvmlite import ir
+    from numba.core import types
+    from numba.extending import intrinsic
+
+    def fma_typing(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
+        sig = types.float64(types.float64, types.float64, types.float64)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            d = ir.DoubleType()
+            fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d] * 3))
+            return builder.call(fn, args)
+
+        return sig, codegen
+
+    # The loops below call the module-level _fma: numba resolves it when it compiles them.
+    globals()["_fma"] = intrinsic(fma_typing)
+    jit: Callable[[Any], Any] = numba.njit(cache=True, nogil=True)
+    return {n: jit(globals()[n]) for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")}
+
+
+def _same_product(k: dict[str, Any], a: F64, b: F64) -> bool:
+    """Whether the loops' ``a @ b`` equals numpy's (``a``, ``b`` as the pipeline lays them out)."""
+    out = np.empty((a.shape[0], b.shape[1]))
+    k["_matmul"](np.ascontiguousarray(a), np.ascontiguousarray(b), out)
+    return bool(np.array_equal(out, a @ b))
+
+
+def _check(k: dict[str, Any]) -> str | None:
+    """None if the loops' products with C-ordered operands (the PAC high-pass and the contact
+    frames' rotation) equal numpy's, and numpy's exp is elementwise; else why not."""
+    rng = np.random.default_rng(0x51)
+    shapes = [(2, 3, 3)] + [(mm + 1, mm + 1, 5) for mm in range(1, _HP_BLOCK + 1)]
+    for _ in range(3):
+        for m, n, p in shapes:
+            if not _same_product(k, rng.normal(size=(m, n)), rng.normal(size=(n, p))):
+                return f"numpy's ({m}x{n}) @ ({n}x{p}) is not an fma chain here"
+        x = rng.exponential(3.0, 999) * -1.0
+        parts = np.concatenate([np.exp(x[i : i + 7]) for i in range(0, x.size, 7)])
+        if not np.array_equal(parts, np.exp(x)):
+            return "numpy's exp depends on the array around an element"
+    return None
+
+
+def pipeline(eng: _Engine) -> FastPipeline | None:
+    """The compiled pipeline for ``eng``, or None where :func:`load` gives no loops or the
+    electrode products with this bank's matrices (their own memory layout) would differ."""
+    k = load()
+    if k is None:
+        return None
+    bt = eng.bt
+    rng = np.random.default_rng(0x52)
+    for _ in range(3):
+        aug = rng.normal(size=(_NF, 6))
+        tang = rng.normal(size=(_NF, 2, 3))[:, 1, :2]  # a strided view, as _slow passes it
+        if not (_same_product(k, aug, bt._elec_aug) and _same_product(k, tang, bt._elec_shear)):
+            global _FAILED
+            _FAILED = "numpy's electrode products are not fma chains here"
+            if os.environ.get(ENV, "auto").strip().lower() == "numba":
+                raise RuntimeError(f"{ENV}=numba: {_FAILED}")
+            return None
+    return FastPipeline(eng, k)
+
+
+def load() -> dict[str, Any] | None:
+    """The compiled loops, or None (numba absent, ``GRASPCTL_SIM_KERNEL=numpy``, a check
+    failed). Compiles on first use (cached on disk by numba), once per process."""
+    global _LOADED, _FAILED
+    mode = os.environ.get(ENV, "auto").strip().lower()
+    if mode == "numpy":
+        return None
+    if _LOADED is None and _FAILED is None:
+        try:
+            k = _compile()
+        except ImportError as e:
+            _FAILED = f"numba is not installed ({e})"
+        else:
+            _FAILED = _check(k)
+            if _FAILED is None:
+                _LOADED = k
+    if _LOADED is None and mode == "numba":
+        raise RuntimeError(f"{ENV}=numba: compiled sensor pipeline unavailable: {_FAILED}")
+    return _LOADED
+
+
+def unavailable_reason() -> str | None:
+    """Why :func:`load` returned None (after it was called), else None."""
+    return _FAILED
+
+
+# ---------------------------------------------------------------------------- pipeline ---
+
+
+class FastPipeline:
+    """``_Engine.process`` over the compiled loops: same state, same numbers (module doc)."""
+
+    def __init__(self, eng: _Engine, k: dict[str, Any]) -> None:
+        self.e = eng
+        self.a, self.b, self.c, self.mm = (
+            k[n] for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")
+        )
+        self._checked: dict[tuple[int, int], bool] = {}
+        m = eng.m
+        bt = eng.bt
+
+        def idx(cols: slice | npt.NDArray[np.intp]) -> I64:
+            if isinstance(cols, slice):
+                return np.arange(cols.start, cols.stop, dtype=np.int64)
+            return np.asarray(cols, dtype=np.int64)
+
+        self.tip_c = idx(eng.tip_cols)
+        self.net_c = idx(eng.net_cols)
+        self.fsr_c = idx(eng.fsr_cols)
+        self.obj_c = idx(eng.obj_cols)
+        self.distal = np.asarray(eng.distal_ids, dtype=np.int64)
+        rows = eng.buf.shape[0]
+        max_bt = int(rows * eng.dt_ns / eng.bt_period) + 2
+        self.max_pac = int(rows * eng.dt_ns / eng.pac_period) + 2
+        self.fsr_f = np.zeros((rows, _NF))
+        self.lg = np.ones((max_bt, _NF))
+        self.tl = np.zeros((max_bt, _NF, 2))
+        self.aug = np.ones((max_bt, _NF, 6))
+        self.g = np.zeros((max_bt, _NF, _NE))
+        self.truth = np.zeros((max_bt, 20 + self.obj_c.shape[0]))
+        self.ebuf = np.zeros((self.max_pac + max_bt) * _NF)
+        self.interp = np.zeros((self.max_pac, 2 * _NF))
+        self.no_w = np.zeros((1, 1))
+        self.sel = np.zeros(0, dtype=np.int64)
+        # The bank's Python-float state as arrays (this engine only ever runs this path).
+        self.skin_z = np.array(bt._skin_z, dtype=np.float64)
+        self.cool = np.array(bt._cool, dtype=np.float64)
+        self.last_tdc = np.array(bt._last_tdc_l, dtype=np.float64)
+        self.hp_z = np.zeros(_NF)
+        self.hp_first = True
+        dt = float(m.opt.timestep)
+        self.skin_a = 1.0 - math.exp(-dt / SKIN_TAU_S)
+        self.skin_r = -(self.skin_a - 1.0)
+        self.dt_bt = eng.bt_period / 1e9
+        table = eng.fsr_table
+        self.u_max = float(table.n - 1)
+        self.u_off = np.ascontiguousarray(table._offset)
+        self.fp = np.ascontiguousarray(table._fp)
+        self.no_fsr_noise = np.zeros((1, _NF))  # placeholders of the right dimensions
+        self.no_walk = np.zeros((_NF, _NE + 2))
+        self.no_snoise = np.zeros((1, _NF, 3))
+        self.pdc_sat = np.ascontiguousarray(bt._pdc_sat)
+
+    def _interp_checked(self, m: int, n: int) -> bool:
+        """Whether the loop's (m x n) @ (n x 5) equals numpy's here (checked once per shape)."""
+        ok = self._checked.get((m, n))
+        if ok is None:
+            rng = np.random.default_rng(m * 1000 + n)
+            ok = True
+            for _ in range(3):
+                a, b = rng.normal(size=(m, n)), rng.normal(size=(n, _NF))
+                out = np.empty((m, _NF))
+                self.mm(a, b, out)
+                ok = ok and bool(np.array_equal(out, a @ b))
+            self._checked[(m, n)] = ok
+        return ok
+
+    def process(self) -> None:
+        e = self.e
+        k = e.nbuf
+        if k == 0:
+            return
+        e.nbuf = 0
+        bt = e.bt
+        step0 = e.steps - k
+        t_end = e.steps * e.dt_ns
+        rows = e.buf
+        p0, p1 = e._due(e.next_pac, e.pac_period, t_end)
+        b0, b1 = e._due(e.next_bt, e.bt_period, t_end)
+        f0, f1 = e._due(e.next_fsr, e.fsr_period, t_end)
+        npac = max(0, p1 - p0 + 1)
+        nbt = max(0, b1 - b0 + 1)
+        nfsr = max(0, f1 - f0 + 1)
+        bstamps: list[int] = []
+        sel = self.sel
+        if nbt:
+            bstamps = e._stamps(b0, b1, e.bt_period)
+            sel = _as_idx(e._rows(bstamps, step0, k))
+        w = self.no_w
+        npac_c = 0  # PAC samples interpolated in the loop (the rest: numpy below)
+        if npac:
+            w = e._pac_weights(p0, npac, step0, k)
+            if npac >= 2 and k + 1 <= _MAX_K and self._interp_checked(npac, k + 1):
+                npac_c = npac
+        nsf = e._nsf
+        pdc_off = npac * _NF
+        self.a(
+            rows, k, self.tip_c, self.net_c, self.fsr_c, self.obj_c, nsf, self.skin_z,
+            self.skin_a, self.skin_r, sel, e.d.xmat, e.d.xpos, self.distal, self.aug,
+            self.lg, self.tl, self.ebuf, pdc_off, self.truth, self.fsr_f, w, npac_c,
+            self.interp,
+        )  # fmt: skip
+        interp = self.interp
+        if npac and not npac_c:  # numpy's product where the loop's is not checked (gemv, long)
+            interp[:npac, :_NF] = w @ nsf[2, : k + 1]
+            interp[:npac, _NF:] = w @ nsf[1, : k + 1]
+            np.multiply(
+                interp[:npac, :_NF], -1.0 / PDC_F0_N, out=self.ebuf[:pdc_off].reshape(-1, 5)
+            )
+        ne = pdc_off + nbt * _NF
+        if ne:
+            ebuf = self.ebuf[:ne]
+            np.exp(ebuf, out=ebuf)
+        if nbt:
+            np.log(self.lg[:nbt], out=self.aug[:nbt, :, 5])
+        # FSR: the hysteresis state and the noise, as _emit_fsr does them.
+        fsr_f = self.fsr_f
+        fstamps: list[int] = []
+        fvals = self.no_fsr_noise
+        fnoise = self.no_fsr_noise
+        if nfsr:
+            e.next_fsr = f1 + 1
+            fstamps = e._stamps(f0, f1, e.fsr_period)
+            fvals = fsr_f[e._rows(fstamps, step0, k)]  # a copy (the acc keeps it)
+            if fvals.base is not None:
+                fvals = fvals.copy()
+            e._fsr_hysteresis(fvals, t_end)
+            if e._fsr_noise is not None:
+                fnoise = e._fsr_noise.take(nfsr)
+        nel = nbt * _NF * _NE
+        nslow = nel + nbt * _NF * 3  # q: [electrodes | PDC, TDC, TAC | PAC (finger-major)]
+        q = np.empty(nslow + npac * _NF)
+        vib = noise_idle = self.no_fsr_noise
+        if npac:
+            e.next_pac = p1 + 1
+            vib = bt._vib.take(npac)
+            noise_idle = bt._pac_noise.take(npac)
+        last = npac - (npac - 1) // _HP_BLOCK * _HP_BLOCK if npac else 1
+        self.b(
+            npac, self.ebuf, bt._p_scale, self.hp_z, self.hp_first, bt._hp_zi0,
+            bt._hp_matrix(_HP_BLOCK), bt._hp_matrix(last), interp, vib, noise_idle, q, nslow,
+            nbt, self.aug, bt._elec_aug, self.g,
+        )  # fmt: skip
+        if npac:
+            self.hp_first = False
+        walk, enoise, snoise = self.no_walk, self.g, self.no_snoise
+        walk_scale = a_cool = 0.0
+        felt_last = self.hp_z
+        if nbt:
+            e.next_bt = b1 + 1
+            g = self.g[:nbt]
+            np.exp(g, out=g)
+            np.negative(g, out=g)
+            np.exp(g, out=g)
+            if bt.noise:
+                walk = bt._walk.take(1)[0]
+                walk_scale = math.sqrt(nbt * self.dt_bt)
+            enoise = bt._elec_noise.take(nbt)
+            a_cool = min(1.0, nbt * self.dt_bt / 8.0)
+            snoise = bt._slow_noise.take(nbt)
+            felt_last = nsf[2, int(sel[-1]) + 1]
+        counts = np.empty(q.shape[0], dtype=np.int32)
+        fcounts = np.empty((nfsr, _NF), dtype=np.int32)
+        self.c(
+            nbt, self.g, bt.elec_depth, bt._state, self.tl, bt._elec_shear, enoise, walk,
+            walk_scale, bt._drift_gain, bool(bt.noise), felt_last, a_cool, self.cool,
+            self.last_tdc, bt.tac_idle, snoise, self.ebuf, pdc_off, self.pdc_sat, q, counts,
+            nfsr, fvals, e._fsr_u, self.u_max, self.u_off, self.fp, fnoise,
+            e._fsr_noise is not None, fcounts,
+        )  # fmt: skip
+        if nfsr:
+            out_fsr = e.out_fsr
+            for stamp, row in zip(fstamps, fcounts.tolist(), strict=True):
+                out_fsr.append(FsrFrame(stamp, dict(zip(FINGERS, row, strict=True))))
+        if npac:
+            pac = counts[nslow:].reshape(_NF, npac)
+            if e.pac_pending is not None and e.pac_pending.shape[1]:
+                pac = np.concatenate((e.pac_pending, pac), axis=1)
+            else:
+                e.pac_pending_j = p0
+            e.pac_pending = pac
+        if nbt:
+            e._emit_bt(
+                bstamps,
+                counts[nel:nslow].reshape(nbt, _NF, 3).tolist(),
+                counts[:nel].reshape(nbt, _NF, _NE),
+            )
+            e._emit_truth_rows(bstamps, self.truth[:nbt].tolist())
+        nsf[:, 0] = nsf[:, k]
+
+
+def _as_idx(sel: slice | list[int]) -> I64:
+    if isinstance(sel, slice):
+        return np.arange(sel.start, sel.stop, dtype=np.int64)
+    return np.asarray(sel, dtype=np.int64)
