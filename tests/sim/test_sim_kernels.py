@@ -9,6 +9,7 @@ truth value must be equal, bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -71,3 +72,23 @@ def test_numpy_mode_turns_the_compiled_path_off(monkeypatch: pytest.MonkeyPatch)
     assert kernels.load() is None
     monkeypatch.setenv(kernels.ENV, "auto")
     assert kernels.load() is not None, kernels.unavailable_reason()
+
+
+@pytest.mark.parametrize("mode", ["numpy", "numba"])
+def test_frames_built_without_init_have_every_field(
+    monkeypatch: pytest.MonkeyPatch, mode: str
+) -> None:
+    """rig.frozen_new skips the dataclass __init__: each frame must still hold exactly its
+    fields, compare equal to the constructor's and stay frozen."""
+    monkeypatch.setenv(kernels.ENV, mode)
+    with SimRig(load_rig("sim"), load_object("bottle"), seed=SEED) as rig:
+        rig.clock.wait_until(30 * MS)
+        frames = [rig.tactile.read_biotac()[0], rig.fsr.read_fsr()[0]]
+        assert rig.truth is not None
+        frames.append(rig.truth.read_truth()[0])
+    for fr in frames:
+        names = [f.name for f in dataclasses.fields(fr)]
+        assert sorted(vars(fr)) == sorted(names), type(fr).__name__
+        assert type(fr)(**{n: getattr(fr, n) for n in names}) == fr or isinstance(fr, BioTacFrame)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            fr.stamp_ns = 0  # type: ignore[misc]

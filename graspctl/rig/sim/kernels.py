@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from graspctl.frames import FINGERS, N_ELECTRODES, FsrFrame
+from graspctl.frames import FINGERS, N_ELECTRODES
 from graspctl.rig.sim.biotac import ELEC_F0_N, PDC_F0_N, SKIN_TAU_S, VIB_V0_MPS
 
 if TYPE_CHECKING:
@@ -438,6 +438,9 @@ def unavailable_reason() -> str | None:
 # ---------------------------------------------------------------------------- pipeline ---
 
 
+_Schedule = tuple[int, int, int, list[int], I64, list[int], "slice | list[int]", F64, int, F64, F64]
+
+
 class FastPipeline:
     """``_Engine.process`` over the compiled loops: same state, same numbers (module doc)."""
 
@@ -447,6 +450,10 @@ class FastPipeline:
             k[n] for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")
         )
         self._checked: dict[tuple[int, int], bool] = {}
+        self._sched: dict[tuple[int, int, int, int], _Schedule] = {}
+        self._int_periods = all(
+            float(p).is_integer() for p in (eng.pac_period, eng.bt_period, eng.fsr_period)
+        )
         m = eng.m
         bt = eng.bt
 
@@ -506,6 +513,60 @@ class FastPipeline:
             self._checked[(m, n)] = ok
         return ok
 
+    def _schedule(self, k: int, step0: int, t_end: int) -> _Schedule:
+        """What this batch of ``k`` steps samples: counts, stamps (relative to the batch's
+        start), rows, PAC weights and high-pass matrices. With integer-ns periods it depends
+        only on where the next samples fall in the batch, so repeating batches (the control
+        tick's) take it from a cache."""
+        e = self.e
+        base = step0 * e.dt_ns
+        key = None
+        if self._int_periods:
+            key = (
+                k,
+                round(e.next_pac * e.pac_period) - base,
+                round(e.next_bt * e.bt_period) - base,
+                round(e.next_fsr * e.fsr_period) - base,
+            )
+            got = self._sched.get(key)
+            if got is not None:
+                return got
+        p0, p1 = e._due(e.next_pac, e.pac_period, t_end)
+        b0, b1 = e._due(e.next_bt, e.bt_period, t_end)
+        f0, f1 = e._due(e.next_fsr, e.fsr_period, t_end)
+        npac = max(0, p1 - p0 + 1)
+        nbt = max(0, b1 - b0 + 1)
+        nfsr = max(0, f1 - f0 + 1)
+        rel_b: list[int] = []
+        sel = self.sel
+        if nbt:
+            stamps = e._stamps(b0, b1, e.bt_period)
+            sel = _as_idx(e._rows(stamps, step0, k))
+            rel_b = [t - base for t in stamps]
+        rel_f: list[int] = []
+        fsel: slice | list[int] = slice(0, 0)
+        if nfsr:
+            stamps = e._stamps(f0, f1, e.fsr_period)
+            fsel = e._rows(stamps, step0, k)
+            rel_f = [t - base for t in stamps]
+        w = self.no_w
+        npac_c = 0  # PAC samples interpolated in the loop (the rest: numpy, see process)
+        if npac:
+            w = e._pac_weights(p0, npac, step0, k)
+            if npac >= 2 and k + 1 <= _MAX_K and self._interp_checked(npac, k + 1):
+                npac_c = npac
+        last = npac - (npac - 1) // _HP_BLOCK * _HP_BLOCK if npac else 1
+        bt = e.bt
+        sched = (
+            npac, nbt, nfsr, rel_b, sel, rel_f, fsel, w, npac_c,
+            bt._hp_matrix(_HP_BLOCK), bt._hp_matrix(last),
+        )  # fmt: skip
+        if key is not None:
+            if len(self._sched) > 256:
+                self._sched.clear()
+            self._sched[key] = sched
+        return sched
+
     def process(self) -> None:
         e = self.e
         k = e.nbuf
@@ -515,24 +576,12 @@ class FastPipeline:
         bt = e.bt
         step0 = e.steps - k
         t_end = e.steps * e.dt_ns
+        base = step0 * e.dt_ns
         rows = e.buf
-        p0, p1 = e._due(e.next_pac, e.pac_period, t_end)
-        b0, b1 = e._due(e.next_bt, e.bt_period, t_end)
-        f0, f1 = e._due(e.next_fsr, e.fsr_period, t_end)
-        npac = max(0, p1 - p0 + 1)
-        nbt = max(0, b1 - b0 + 1)
-        nfsr = max(0, f1 - f0 + 1)
-        bstamps: list[int] = []
-        sel = self.sel
-        if nbt:
-            bstamps = e._stamps(b0, b1, e.bt_period)
-            sel = _as_idx(e._rows(bstamps, step0, k))
-        w = self.no_w
-        npac_c = 0  # PAC samples interpolated in the loop (the rest: numpy below)
-        if npac:
-            w = e._pac_weights(p0, npac, step0, k)
-            if npac >= 2 and k + 1 <= _MAX_K and self._interp_checked(npac, k + 1):
-                npac_c = npac
+        npac, nbt, nfsr, rel_b, sel, rel_f, fsel, w, npac_c, h_full, h_last = self._schedule(
+            k, step0, t_end
+        )
+        p0 = e.next_pac
         nsf = e._nsf
         pdc_off = npac * _NF
         self.a(
@@ -555,15 +604,11 @@ class FastPipeline:
         if nbt:
             np.log(self.lg[:nbt], out=self.aug[:nbt, :, 5])
         # FSR: the hysteresis state and the noise, as _emit_fsr does them.
-        fsr_f = self.fsr_f
-        fstamps: list[int] = []
-        fvals = self.no_fsr_noise
-        fnoise = self.no_fsr_noise
+        fvals = fnoise = self.no_fsr_noise
         if nfsr:
-            e.next_fsr = f1 + 1
-            fstamps = e._stamps(f0, f1, e.fsr_period)
-            fvals = fsr_f[e._rows(fstamps, step0, k)]  # a copy (the acc keeps it)
-            if fvals.base is not None:
+            e.next_fsr += nfsr
+            fvals = self.fsr_f[fsel]
+            if fvals.base is not None:  # a copy: the hysteresis keeps it
                 fvals = fvals.copy()
             e._fsr_hysteresis(fvals, t_end)
             if e._fsr_noise is not None:
@@ -573,14 +618,12 @@ class FastPipeline:
         q = np.empty(nslow + npac * _NF)
         vib = noise_idle = self.no_fsr_noise
         if npac:
-            e.next_pac = p1 + 1
+            e.next_pac += npac
             vib = bt._vib.take(npac)
             noise_idle = bt._pac_noise.take(npac)
-        last = npac - (npac - 1) // _HP_BLOCK * _HP_BLOCK if npac else 1
         self.b(
-            npac, self.ebuf, bt._p_scale, self.hp_z, self.hp_first, bt._hp_zi0,
-            bt._hp_matrix(_HP_BLOCK), bt._hp_matrix(last), interp, vib, noise_idle, q, nslow,
-            nbt, self.aug, bt._elec_aug, self.g,
+            npac, self.ebuf, bt._p_scale, self.hp_z, self.hp_first, bt._hp_zi0, h_full, h_last,
+            interp, vib, noise_idle, q, nslow, nbt, self.aug, bt._elec_aug, self.g,
         )  # fmt: skip
         if npac:
             self.hp_first = False
@@ -588,7 +631,7 @@ class FastPipeline:
         walk_scale = a_cool = 0.0
         felt_last = self.hp_z
         if nbt:
-            e.next_bt = b1 + 1
+            e.next_bt += nbt
             g = self.g[:nbt]
             np.exp(g, out=g)
             np.negative(g, out=g)
@@ -610,9 +653,7 @@ class FastPipeline:
             e._fsr_noise is not None, fcounts,
         )  # fmt: skip
         if nfsr:
-            out_fsr = e.out_fsr
-            for stamp, row in zip(fstamps, fcounts.tolist(), strict=True):
-                out_fsr.append(FsrFrame(stamp, dict(zip(FINGERS, row, strict=True))))
+            e._emit_fsr_rows([base + t for t in rel_f], fcounts.tolist())
         if npac:
             pac = counts[nslow:].reshape(_NF, npac)
             if e.pac_pending is not None and e.pac_pending.shape[1]:
@@ -621,6 +662,7 @@ class FastPipeline:
                 e.pac_pending_j = p0
             e.pac_pending = pac
         if nbt:
+            bstamps = [base + t for t in rel_b]
             e._emit_bt(
                 bstamps,
                 counts[nel:nslow].reshape(nbt, _NF, 3).tolist(),

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import mujoco
 import numpy as np
@@ -88,6 +88,19 @@ FSR_TABLE_MAX_N = 200.0
 """make_safe(): servos hold where they are with this fraction of their torque."""
 
 
+_T = TypeVar("_T")
+
+
+def frozen_new(cls: type[_T], values: dict[str, Any]) -> _T:
+    """An instance of the frozen dataclass ``cls`` holding ``values`` (every field by name),
+    built without its ``__init__``, which sets each field through ``object.__setattr__``: the
+    rig builds 11 frames a 10 ms tick, and that was ~half of their cost. The same object as the
+    constructor's (tests/sim/test_sim_kernels.py checks the fields)."""
+    obj = object.__new__(cls)
+    object.__setattr__(obj, "__dict__", values)
+    return obj
+
+
 class _Engine:
     """Model, data, step loop, sample schedules and the buffered sensor pipeline."""
 
@@ -125,6 +138,8 @@ class _Engine:
         self.arm_z_q = int(m.joint("arm_z").qposadr[0])
         self.arm_z_v = int(m.joint("arm_z").dofadr[0])
         self.arm_z_act = int(m.actuator("arm_z").id)
+        self.arm_z_actadr = int(m.actuator_actadr[self.arm_z_act])
+        self.arm_z_range = tuple(float(x) for x in m.jnt_range[m.joint("arm_z").id])
         self.obj_body = int(m.body("object").id)
         self.distal_ids = np.array([m.body(f"{f}_distal").id for f in FINGERS])
         # Sensor columns (every sensor is computed in C inside mj_step).
@@ -207,9 +222,8 @@ class _Engine:
         self.z_rest = float(d.xipos[self.obj_body][2])
 
     def _apply_targets(self) -> None:
-        ctrl = self.d.ctrl
-        for j, v in self.targets.items():
-            ctrl[self.act[j]] = v
+        t = self.targets  # every joint of ALL_JOINTS (SimHand.command keeps the keys)
+        self.d.ctrl[self.act_idx] = [t[j] for j in ALL_JOINTS]
 
     # -------------------------------------------------------------------------- time ---
 
@@ -372,9 +386,21 @@ class _Engine:
         ideal = self.fsr_table.ideal_counts(f, self._fsr_u)
         if self._fsr_noise is not None:
             ideal += self._fsr_noise.take(ideal.shape[0])
+        self._emit_fsr_rows(stamps, quantise_counts(ideal).tolist())
+
+    def _emit_fsr_rows(self, stamps: list[int], counts: list[list[int]]) -> None:
         out = self.out_fsr
-        for stamp, row in zip(stamps, quantise_counts(ideal).tolist(), strict=True):
-            out.append(FsrFrame(stamp, dict(zip(FINGERS, row, strict=True))))
+        f0, f1, f2, f3, f4 = FINGERS
+        for stamp, c in zip(stamps, counts, strict=True):
+            out.append(
+                frozen_new(
+                    FsrFrame,
+                    {
+                        "stamp_ns": stamp,
+                        "counts": {f0: c[0], f1: c[1], f2: c[2], f3: c[3], f4: c[4]},
+                    },
+                )
+            )
 
     def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
@@ -454,12 +480,22 @@ class _Engine:
             e = min(max(j - pj + 1, start), npend)
             p0 = round((pj + start) * period) if e > start else stamp
             seg = pac[:, start:e]
-            el = elec[i]
-            si = scal[i]
-            for fi in range(_NF):
-                s3 = si[fi]
+            for finger, s3, el, sg in zip(FINGERS, scal[i], elec[i], seg, strict=True):
                 out.append(
-                    BioTacFrame(FINGERS[fi], stamp, s3[0], s3[1], s3[2], el[fi], seg[fi], p0, rate)
+                    frozen_new(
+                        BioTacFrame,
+                        {
+                            "finger": finger,
+                            "stamp_ns": stamp,
+                            "pdc": s3[0],
+                            "tdc": s3[1],
+                            "tac": s3[2],
+                            "electrodes": el,
+                            "pac": sg,
+                            "pac_start_ns": p0,
+                            "pac_rate_hz": rate,
+                        },
+                    )
                 )
             for fi in absent:  # what a Shadow hand publishes for a disconnected BioTac
                 out[-_NF + fi] = BioTacFrame(
@@ -498,20 +534,24 @@ class _Engine:
         position x3, quaternion x4, touched by the hand, touching the table]."""
         z_rest = self.z_rest
         out = self.out_truth
+        f0, f1, f2, f3, f4 = FINGERS
         for stamp, r in zip(stamps, rows, strict=True):
             touching = r[27] > 0
             out.append(
-                SimTruth(
-                    stamp_ns=stamp,
-                    normal_force_n=dict(zip(FINGERS, r[0:5], strict=True)),
-                    tangential_force_n=dict(zip(FINGERS, r[5:10], strict=True)),
-                    slip_speed_mps=dict(zip(FINGERS, r[10:15], strict=True)),
-                    fsr_force_n=dict(zip(FINGERS, r[15:20], strict=True)),
-                    object_pos_m=(r[20], r[21], r[22]),
-                    object_quat=(r[23], r[24], r[25], r[26]),
-                    object_height_m=r[22] - z_rest,
-                    object_in_contact=touching,
-                    object_held=touching and not r[28] > 0,
+                frozen_new(
+                    SimTruth,
+                    {
+                        "stamp_ns": stamp,
+                        "normal_force_n": {f0: r[0], f1: r[1], f2: r[2], f3: r[3], f4: r[4]},
+                        "tangential_force_n": {f0: r[5], f1: r[6], f2: r[7], f3: r[8], f4: r[9]},
+                        "slip_speed_mps": {f0: r[10], f1: r[11], f2: r[12], f3: r[13], f4: r[14]},
+                        "fsr_force_n": {f0: r[15], f1: r[16], f2: r[17], f3: r[18], f4: r[19]},
+                        "object_pos_m": (r[20], r[21], r[22]),
+                        "object_quat": (r[23], r[24], r[25], r[26]),
+                        "object_height_m": r[22] - z_rest,
+                        "object_in_contact": touching,
+                        "object_held": touching and not r[28] > 0,
+                    },
                 )
             )
 
@@ -569,6 +609,13 @@ class SimHand:
                 self._limits[j] = JointLimit(
                     math.radians(lim[j].lower_deg), math.radians(lim[j].upper_deg)
                 )
+        # Each coupled finger's (J1, J2, J1's and J2's upper target limits) for command().
+        self._coupled: list[tuple[str, str, float, float]] = []
+        for f in FINGERS[:-1]:
+            j1, j2 = joint_name(f, 1), joint_name(f, 2)
+            if j1 in self._limits and j2 in self._limits:
+                hi2 = self._limits[j2].upper_rad
+                self._coupled.append((j1, j2, min(self._limits[j1].upper_rad, hi2), hi2))
 
     @property
     def joint_limits(self) -> Mapping[str, JointLimit]:
@@ -595,13 +642,11 @@ class SimHand:
         e = self._rig._eng()
         check_hand_command(cmd, self._limits)
         new = dict(e.targets)
-        new.update(cmd.targets_rad)
-        for f in FINGERS[:-1]:
-            j1, j2 = joint_name(f, 1), joint_name(f, 2)
-            if j1 in cmd.targets_rad or j2 in cmd.targets_rad:
+        got = cmd.targets_rad
+        new.update(got)
+        for j1, j2, hi1, hi2 in self._coupled:
+            if j1 in got or j2 in got:
                 j0 = new[j1] + new[j2]
-                hi2 = self._limits[j2].upper_rad
-                hi1 = min(self._limits[j1].upper_rad, hi2)
                 t2 = min(max(j0, 0.0), hi2)
                 new[j2] = t2
                 new[j1] = min(max(j0 - t2, 0.0), hi1)
@@ -635,11 +680,11 @@ class SimArm:
     def command_arm(self, cmd: ArmCommand) -> None:
         e = self._rig._eng()
         m, d, a = e.m, e.d, e.arm_z_act
-        lo, hi = (float(x) for x in m.jnt_range[m.joint("arm_z").id])
+        lo, hi = e.arm_z_range
         if cmd.mode is ArmMode.STOP:
             self.stop()
             return
-        ref = float(d.act[m.actuator_actadr[a]])
+        ref = float(d.act[e.arm_z_actadr])
         if cmd.mode is ArmMode.HOLD:
             d.ctrl[a] = 0.0
             m.actuator_actrange[a] = (ref - 1e-9, ref + 1e-9)
