@@ -586,7 +586,7 @@ class FastPipeline:
         pdc_off = npac * _NF
         self.a(
             rows, k, self.tip_c, self.net_c, self.fsr_c, self.obj_c, nsf, self.skin_z,
-            self.skin_a, self.skin_r, sel, e.d.xmat, e.d.xpos, self.distal, self.aug,
+            self.skin_a, self.skin_r, sel, e.xmat, e.xpos, self.distal, self.aug,
             self.lg, self.tl, self.ebuf, pdc_off, self.truth, self.fsr_f, w, npac_c,
             self.interp,
         )  # fmt: skip

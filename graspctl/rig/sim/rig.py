@@ -119,6 +119,12 @@ class _Engine:
             raise RigError(f"simulator model for {obj.name!r} does not compile: {e}") from None
         self.d = mujoco.MjData(self.m)
         m = self.m
+        d = self.d
+        # MjData's and MjModel's attributes build a new numpy view at every access (~1 us here);
+        # the per-tick paths read these through views taken once (the buffers never move).
+        self.qpos, self.qvel, self.qacc, self.ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
+        self.act_state, self.sensordata, self.act_force = d.act, d.sensordata, d.actuator_force
+        self.xmat, self.xpos, self.actrange = d.xmat, d.xpos, m.actuator_actrange
         sim = rig.sim
         self.dt_ns = int(round(m.opt.timestep * 1e9))
         self.steps = 0
@@ -223,7 +229,7 @@ class _Engine:
 
     def _apply_targets(self) -> None:
         t = self.targets  # every joint of ALL_JOINTS (SimHand.command keeps the keys)
-        self.d.ctrl[self.act_idx] = [t[j] for j in ALL_JOINTS]
+        self.ctrl[self.act_idx] = [t[j] for j in ALL_JOINTS]
 
     # -------------------------------------------------------------------------- time ---
 
@@ -236,7 +242,7 @@ class _Engine:
             return
         m, d = self.m, self.d
         step = mujoco.mj_step
-        sd = d.sensordata
+        sd = self.sensordata
         buf = self.buf
         while n > 0:
             k = min(n, _BUF_ROWS - self.nbuf)
@@ -249,7 +255,7 @@ class _Engine:
             n -= k
             if self.nbuf == _BUF_ROWS:
                 self.process()
-        if not math.isfinite(d.qacc[0]) or not math.isfinite(d.qpos[self.arm_z_q]):
+        if not math.isfinite(self.qacc[0]) or not math.isfinite(self.qpos[self.arm_z_q]):
             raise RigError("simulator became unstable (non-finite state)")
         self.process()
 
@@ -623,8 +629,8 @@ class SimHand:
 
     def read_joints(self) -> JointState:
         e = self._rig._eng()
-        q = e.d.qpos[e.q_idx]
-        eff = e.d.actuator_force[e.act_idx]
+        q = e.qpos[e.q_idx]
+        eff = e.act_force[e.act_idx]
         return JointState(
             stamp_ns=e.now_ns(),
             position_rad=dict(zip(ALL_JOINTS, q.tolist(), strict=True)),
@@ -673,21 +679,21 @@ class SimArm:
         e = self._rig._eng()
         return ArmState(
             stamp_ns=e.now_ns(),
-            height_m=float(e.d.qpos[e.arm_z_q]),
-            velocity_mps=float(e.d.qvel[e.arm_z_v]),
+            height_m=float(e.qpos[e.arm_z_q]),
+            velocity_mps=float(e.qvel[e.arm_z_v]),
         )
 
     def command_arm(self, cmd: ArmCommand) -> None:
         e = self._rig._eng()
-        m, d, a = e.m, e.d, e.arm_z_act
+        a, ctrl, actrange = e.arm_z_act, e.ctrl, e.actrange
         lo, hi = e.arm_z_range
         if cmd.mode is ArmMode.STOP:
             self.stop()
             return
-        ref = float(d.act[e.arm_z_actadr])
+        ref = float(e.act_state[e.arm_z_actadr])
         if cmd.mode is ArmMode.HOLD:
-            d.ctrl[a] = 0.0
-            m.actuator_actrange[a] = (ref - 1e-9, ref + 1e-9)
+            ctrl[a] = 0.0
+            actrange[a] = (ref - 1e-9, ref + 1e-9)
             return
         h = cmd.target_height_m
         if not math.isfinite(h) or not lo <= h <= hi:
@@ -695,8 +701,8 @@ class SimArm:
         if not 0.0 < cmd.speed_mps <= MAX_LIFT_SPEED_MPS:
             raise SafetyError(f"arm speed {cmd.speed_mps} m/s outside (0, {MAX_LIFT_SPEED_MPS}]")
         # The reference integrates the velocity and saturates at the target (actrange).
-        m.actuator_actrange[a] = (min(ref, h), max(ref, h))
-        d.ctrl[a] = math.copysign(cmd.speed_mps, h - ref) if h != ref else 0.0
+        actrange[a] = (min(ref, h), max(ref, h))
+        ctrl[a] = math.copysign(cmd.speed_mps, h - ref) if h != ref else 0.0
 
     def stop(self) -> None:
         e = self._rig._eng_or_none()
