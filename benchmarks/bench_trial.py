@@ -6,7 +6,10 @@
    controller. Process CPU time (``time.process_time``: steadier than wall time on a shared
    machine), trial and bare replay alternated; prints each pair's ratio and their median (target
    <= 1.2x), and the trial's split: physics (inside the rig's step loop), the sensor pipeline
-   (``_Engine.process``) and the rest (controller, trial loop, FSR conversion).
+   (``_Engine.process``) and the rest (controller, trial loop, FSR conversion). Then each
+   ``mj_step`` timed alone in both, to show where the physics' extra time goes. The sensor
+   pipeline is the compiled one where numba is installed (``GRASPCTL_SIM_KERNEL=numpy``: the
+   numpy one; same numbers either way).
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x).
@@ -28,7 +31,7 @@ import mujoco
 import numpy as np
 
 from graspctl.profiles import load_object, load_rig
-from graspctl.rig.sim import SimRig
+from graspctl.rig.sim import SimRig, kernels
 from graspctl.session import TrialSetup, open_trial
 
 Controls = list[tuple[int, np.ndarray, np.ndarray]]
@@ -115,7 +118,10 @@ def bare_physics(setup: TrialSetup, repeats: int) -> None:
         parts.append((phys / bare, sens / bare, (cpu - phys - sens) / bare, cpu, bare))
     med = statistics.median
     ticks = len(log)
+    k = kernels.load()
+    path = "compiled (numba)" if k is not None else f"numpy ({kernels.unavailable_reason()})"
     print(f"whole trial, no log ({ticks} ticks, {steps} steps) against bare mj_step, CPU time:")
+    print(f"  sensor pipeline: {path}")
     print(f"  trial {med(p[3] for p in parts):.3f} s, bare {med(p[4] for p in parts):.3f} s")
     print(
         f"  split / bare: physics {med(p[0] for p in parts):.2f}, sensors "
@@ -124,6 +130,77 @@ def bare_physics(setup: TrialSetup, repeats: int) -> None:
     print(
         f"  ratio trial / bare: {med(ratios):.2f}x (median of {repeats}: "
         f"{', '.join(f'{r:.2f}' for r in ratios)}; target <= 1.2x)"
+    )
+
+
+def step_times(setup: TrialSetup) -> None:
+    """Part 0b: why the trial's physics costs more than the bare replay's, step by step.
+
+    Each ``mj_step`` timed alone (thread CPU time), in the trial's own step loop and in the
+    bare replay of its controls: the first step of a control tick against the tick's later
+    ones, and the later ones against the bare replay's. The first step runs after the
+    controller and the sensors have pushed the physics' data out of the caches."""
+    tt = time.thread_time_ns
+    step = mujoco.mj_step
+    trial_steps: list[list[int]] = []
+    with open_trial(setup) as trial:
+        rig = trial.rig
+        assert isinstance(rig, SimRig)
+        eng = rig._eng()
+        m, d, a = eng.m, eng.d, eng.arm_z_act
+        log: Controls = []
+
+        def timed_wait(t_ns: int) -> None:  # the rig's advance_to, each step timed
+            log.append((t_ns, d.ctrl.copy(), m.actuator_actrange[a].copy()))
+            n = -(-(t_ns - eng.now_ns()) // eng.dt_ns)
+            row = []
+            while n > 0:
+                k = min(n, eng.buf.shape[0] - eng.nbuf)
+                for i in range(eng.nbuf, eng.nbuf + k):
+                    t0 = tt()
+                    step(m, d)
+                    row.append(tt() - t0)
+                    eng.buf[i] = eng.sensordata
+                eng.steps += k
+                eng.nbuf += k
+                n -= k
+                if eng.nbuf == eng.buf.shape[0]:
+                    eng.process()
+            eng.process()
+            if row:
+                trial_steps.append(row)
+
+        rig.clock.wait_until = timed_wait  # type: ignore[method-assign]
+        trial.run()
+    bare_steps: list[list[int]] = []
+    with SimRig(load_rig(setup.rig_name), load_object(setup.object_name), setup.seed) as rig:
+        m, d = rig.physics
+        eng = rig._eng()
+        a, dt_ns = eng.arm_z_act, eng.dt_ns
+        steps = 0
+        for t_ns, ctrl, actrange in log:
+            d.ctrl[:] = ctrl
+            m.actuator_actrange[a] = actrange
+            n = -(-(t_ns - steps * dt_ns) // dt_ns)
+            row = []
+            for _ in range(max(n, 0)):
+                t0 = tt()
+                step(m, d)
+                row.append(tt() - t0)
+            if row:
+                bare_steps.append(row)
+            steps += max(n, 0)
+
+    def firsts_rest(rows: list[list[int]]) -> tuple[float, float]:
+        first = [r[0] for r in rows if len(r) > 1]
+        rest = [x for r in rows if len(r) > 1 for x in r[1:]]
+        return statistics.median(first) / 1e3, statistics.median(rest) / 1e3
+
+    tf, tr = firsts_rest(trial_steps)
+    bf, br = firsts_rest(bare_steps)
+    print(
+        f"  each mj_step timed alone, median us: trial first of a tick {tf:.0f}, later {tr:.0f}; "
+        f"bare first {bf:.0f}, later {br:.0f}"
     )
 
 
@@ -140,6 +217,7 @@ def main() -> None:
         base = TrialSetup(object_name=args.object, seed=0, calibration_dir=cal)
         one(base)  # warm-up: imports, calibration cache, model compile
         bare_physics(base, args.repeats)
+        step_times(base)
         if args.only_physics:
             return
         off: list[float] = []
