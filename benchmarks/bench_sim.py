@@ -15,7 +15,8 @@ physics (``mj_step`` and the per-step row copy inside ``wait_until``), sensors (
 sensor pipeline, ``_Engine.process``) and the Python loop (the scripted controller, reading the
 frames, the recording). Timings on a shared machine still wobble: each figure is the median of
 ``--repeat`` runs, and the ratio is taken run by run (full and bare back to back) before the
-median.
+median. The sensor pipeline is the compiled one where numba is installed
+(``GRASPCTL_SIM_KERNEL=numpy`` for the numpy one; the same numbers either way).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import mujoco
 import numpy as np
 
 from graspctl.profiles import load_object, load_rig
-from graspctl.rig.sim import SimRig
+from graspctl.rig.sim import SimRig, kernels
 from graspctl.rig.sim.scripted import ScriptParams, run_scripted
 
 TRIAL_S = 15.0
@@ -139,6 +140,9 @@ def main() -> None:
     sens = med([s.sensors for s in splits])
     loop = med([f - s.advance for f, s in zip(fulls, splits, strict=True)])
     print(f"object {args.object}, seed {args.seed}, {TRIAL_S:.0f} s simulated, {steps} steps")
+    k = kernels.load()
+    why = kernels.unavailable_reason()
+    print(f"sensor pipeline: {'compiled (numba)' if k is not None else f'numpy ({why})'}")
     print(
         f"full rig, all sensors read every 10 ms: {wall:.3f} s CPU ({TRIAL_S / wall:.1f}x real time)"
     )

@@ -91,6 +91,13 @@ FSR_TABLE_MAX_N = 200.0
 _T = TypeVar("_T")
 
 
+def _span(idx: npt.NDArray[np.int_]) -> slice | npt.NDArray[np.int_]:
+    """``idx`` as a slice where it is consecutive, else itself."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
 def frozen_new(cls: type[_T], values: dict[str, Any]) -> _T:
     """An instance of the frozen dataclass ``cls`` holding ``values`` (every field by name),
     built without its ``__init__``, which sets each field through ``object.__setattr__``: the
@@ -141,6 +148,10 @@ class _Engine:
         self.q_idx = np.array([self.jnt_qadr[j] for j in ALL_JOINTS])
         self.act_idx = np.array([self.act[j] for j in ALL_JOINTS])
         self.torque_range = m.actuator_forcerange[self.act_idx].copy()
+        # The same as views where the joints are consecutive (they are in the scene): a slice
+        # reads without the gather of an index array.
+        self.q_span = _span(self.q_idx)
+        self.act_span = _span(self.act_idx)
         self.arm_z_q = int(m.joint("arm_z").qposadr[0])
         self.arm_z_v = int(m.joint("arm_z").dofadr[0])
         self.arm_z_act = int(m.actuator("arm_z").id)
@@ -229,7 +240,7 @@ class _Engine:
 
     def _apply_targets(self) -> None:
         t = self.targets  # every joint of ALL_JOINTS (SimHand.command keeps the keys)
-        self.ctrl[self.act_idx] = [t[j] for j in ALL_JOINTS]
+        self.ctrl[self.act_span] = [t[j] for j in ALL_JOINTS]
 
     # -------------------------------------------------------------------------- time ---
 
@@ -629,8 +640,8 @@ class SimHand:
 
     def read_joints(self) -> JointState:
         e = self._rig._eng()
-        q = e.qpos[e.q_idx]
-        eff = e.act_force[e.act_idx]
+        q = e.qpos[e.q_span]
+        eff = e.act_force[e.act_span]
         return JointState(
             stamp_ns=e.now_ns(),
             position_rad=dict(zip(ALL_JOINTS, q.tolist(), strict=True)),
