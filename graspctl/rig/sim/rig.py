@@ -56,7 +56,7 @@ from graspctl.frames import (
 )
 from graspctl.profiles import ObjectProfile, RigProfile
 from graspctl.rig.base import Connection, JointLimit, check_hand_command
-from graspctl.rig.sim import kernels
+from graspctl.rig.sim import fast_pipeline
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
@@ -205,7 +205,7 @@ class _Engine:
         }
         self._setup_initial_state()
         # The same pipeline compiled (optional numba; identical numbers, see kernels.py).
-        self._fast = kernels.pipeline(self)
+        self._fast = fast_pipeline.pipeline(self)
 
     # ------------------------------------------------------------------------- setup ---
 

@@ -1,0 +1,291 @@
+"""The simulated rig's sensor pipeline over the compiled loops of :mod:`.kernels`.
+
+:class:`FastPipeline` is :meth:`graspctl.rig.sim.rig._Engine.process` for the loops: it keeps
+the batch bookkeeping (what each batch samples, cached for repeating batches), the noise
+draws (the same tables, in the same order), numpy's exp and log between the loops, and frame
+building; the engine's numpy path stays the reference it must equal (tests/sim/
+test_sim_kernels.py).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from graspctl.frames import FINGERS, N_ELECTRODES
+from graspctl.rig.sim import kernels
+from graspctl.rig.sim.biotac import PDC_F0_N, SKIN_TAU_S
+from graspctl.rig.sim.kernels import F64, HP_BLOCK, I64, MAX_K
+
+if TYPE_CHECKING:
+    from graspctl.rig.sim.rig import _Engine
+
+_NF = len(FINGERS)
+_NE = N_ELECTRODES
+
+
+def pipeline(eng: _Engine) -> FastPipeline | None:
+    """The compiled pipeline for ``eng``, or None where :func:`load` gives no loops or the
+    electrode products with this bank's matrices (their own memory layout) would differ."""
+    k = kernels.load()
+    if k is None:
+        return None
+    bt = eng.bt
+    rng = np.random.default_rng(0x52)
+    for _ in range(3):
+        aug = rng.normal(size=(_NF, 6))
+        tang = rng.normal(size=(_NF, 2, 3))[:, 1, :2]  # a strided view, as _slow passes it
+        if not (
+            kernels.same_product(k, aug, bt._elec_aug)
+            and kernels.same_product(k, tang, bt._elec_shear)
+        ):
+            why = "numpy's electrode products are not fma chains here"
+            kernels.mark_unavailable(why)
+            if os.environ.get(kernels.ENV, "auto").strip().lower() == "numba":
+                raise RuntimeError(f"{kernels.ENV}=numba: {why}")
+            return None
+    return FastPipeline(eng, k)
+
+
+_Schedule = tuple[int, int, int, list[int], I64, list[int], "slice | list[int]", F64, int, F64, F64]
+
+
+class FastPipeline:
+    """``_Engine.process`` over the compiled loops: same state, same numbers (module doc)."""
+
+    def __init__(self, eng: _Engine, k: dict[str, Any]) -> None:
+        self.e = eng
+        self.a, self.b, self.c, self.mm = (
+            k[n] for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")
+        )
+        self._checked: dict[tuple[int, int], bool] = {}
+        self._sched: dict[tuple[int, int, int, int], _Schedule] = {}
+        self._int_periods = all(
+            float(p).is_integer() for p in (eng.pac_period, eng.bt_period, eng.fsr_period)
+        )
+        m = eng.m
+        bt = eng.bt
+
+        def idx(cols: slice | npt.NDArray[np.intp]) -> I64:
+            if isinstance(cols, slice):
+                return np.arange(cols.start, cols.stop, dtype=np.int64)
+            return np.asarray(cols, dtype=np.int64)
+
+        self.tip_c = idx(eng.tip_cols)
+        self.net_c = idx(eng.net_cols)
+        self.fsr_c = idx(eng.fsr_cols)
+        self.obj_c = idx(eng.obj_cols)
+        self.distal = np.asarray(eng.distal_ids, dtype=np.int64)
+        rows = eng.buf.shape[0]
+        max_bt = int(rows * eng.dt_ns / eng.bt_period) + 2
+        self.max_pac = int(rows * eng.dt_ns / eng.pac_period) + 2
+        self.fsr_f = np.zeros((rows, _NF))
+        self.lg = np.ones((max_bt, _NF))
+        self.tl = np.zeros((max_bt, _NF, 2))
+        self.aug = np.ones((max_bt, _NF, 6))
+        self.g = np.zeros((max_bt, _NF, _NE))
+        self.truth = np.zeros((max_bt, 20 + self.obj_c.shape[0]))
+        self.ebuf = np.zeros((self.max_pac + max_bt) * _NF)
+        self.interp = np.zeros((self.max_pac, 2 * _NF))
+        self.no_w = np.zeros((1, 1))
+        self.sel = np.zeros(0, dtype=np.int64)
+        # The bank's Python-float state as arrays (this engine only ever runs this path).
+        self.skin_z = np.array(bt._skin_z, dtype=np.float64)
+        self.cool = np.array(bt._cool, dtype=np.float64)
+        self.last_tdc = np.array(bt._last_tdc_l, dtype=np.float64)
+        self.hp_z = np.zeros(_NF)
+        self.hp_first = True
+        dt = float(m.opt.timestep)
+        self.skin_a = 1.0 - math.exp(-dt / SKIN_TAU_S)
+        self.skin_r = -(self.skin_a - 1.0)
+        self.dt_bt = eng.bt_period / 1e9
+        table = eng.fsr_table
+        self.u_max = float(table.n - 1)
+        self.u_off = np.ascontiguousarray(table._offset)
+        self.fp = np.ascontiguousarray(table._fp)
+        self.no_fsr_noise = np.zeros((1, _NF))  # placeholders of the right dimensions
+        self.no_walk = np.zeros((_NF, _NE + 2))
+        self.no_snoise = np.zeros((1, _NF, 3))
+        self.pdc_sat = np.ascontiguousarray(bt._pdc_sat)
+
+    def _interp_checked(self, m: int, n: int) -> bool:
+        """Whether the loop's (m x n) @ (n x 5) equals numpy's here (checked once per shape)."""
+        ok = self._checked.get((m, n))
+        if ok is None:
+            rng = np.random.default_rng(m * 1000 + n)
+            ok = True
+            for _ in range(3):
+                a, b = rng.normal(size=(m, n)), rng.normal(size=(n, _NF))
+                out = np.empty((m, _NF))
+                self.mm(a, b, out)
+                ok = ok and bool(np.array_equal(out, a @ b))
+            self._checked[(m, n)] = ok
+        return ok
+
+    def _schedule(self, k: int, step0: int, t_end: int) -> _Schedule:
+        """What this batch of ``k`` steps samples: counts, stamps (relative to the batch's
+        start), rows, PAC weights and high-pass matrices. With integer-ns periods it depends
+        only on where the next samples fall in the batch, so repeating batches (the control
+        tick's) take it from a cache."""
+        e = self.e
+        base = step0 * e.dt_ns
+        key = None
+        if self._int_periods:
+            key = (
+                k,
+                round(e.next_pac * e.pac_period) - base,
+                round(e.next_bt * e.bt_period) - base,
+                round(e.next_fsr * e.fsr_period) - base,
+            )
+            got = self._sched.get(key)
+            if got is not None:
+                return got
+        p0, p1 = e._due(e.next_pac, e.pac_period, t_end)
+        b0, b1 = e._due(e.next_bt, e.bt_period, t_end)
+        f0, f1 = e._due(e.next_fsr, e.fsr_period, t_end)
+        npac = max(0, p1 - p0 + 1)
+        nbt = max(0, b1 - b0 + 1)
+        nfsr = max(0, f1 - f0 + 1)
+        rel_b: list[int] = []
+        sel = self.sel
+        if nbt:
+            stamps = e._stamps(b0, b1, e.bt_period)
+            sel = _as_idx(e._rows(stamps, step0, k))
+            rel_b = [t - base for t in stamps]
+        rel_f: list[int] = []
+        fsel: slice | list[int] = slice(0, 0)
+        if nfsr:
+            stamps = e._stamps(f0, f1, e.fsr_period)
+            fsel = e._rows(stamps, step0, k)
+            rel_f = [t - base for t in stamps]
+        w = self.no_w
+        npac_c = 0  # PAC samples interpolated in the loop (the rest: numpy, see process)
+        if npac:
+            w = e._pac_weights(p0, npac, step0, k)
+            if npac >= 2 and k + 1 <= MAX_K and self._interp_checked(npac, k + 1):
+                npac_c = npac
+        last = npac - (npac - 1) // HP_BLOCK * HP_BLOCK if npac else 1
+        bt = e.bt
+        sched = (
+            npac, nbt, nfsr, rel_b, sel, rel_f, fsel, w, npac_c,
+            bt._hp_matrix(HP_BLOCK), bt._hp_matrix(last),
+        )  # fmt: skip
+        if key is not None:
+            if len(self._sched) > 256:
+                self._sched.clear()
+            self._sched[key] = sched
+        return sched
+
+    def process(self) -> None:
+        e = self.e
+        k = e.nbuf
+        if k == 0:
+            return
+        e.nbuf = 0
+        bt = e.bt
+        step0 = e.steps - k
+        t_end = e.steps * e.dt_ns
+        base = step0 * e.dt_ns
+        rows = e.buf
+        npac, nbt, nfsr, rel_b, sel, rel_f, fsel, w, npac_c, h_full, h_last = self._schedule(
+            k, step0, t_end
+        )
+        p0 = e.next_pac
+        nsf = e._nsf
+        pdc_off = npac * _NF
+        self.a(
+            rows, k, self.tip_c, self.net_c, self.fsr_c, self.obj_c, nsf, self.skin_z,
+            self.skin_a, self.skin_r, sel, e.xmat, e.xpos, self.distal, self.aug,
+            self.lg, self.tl, self.ebuf, pdc_off, self.truth, self.fsr_f, w, npac_c,
+            self.interp,
+        )  # fmt: skip
+        interp = self.interp
+        if npac and not npac_c:  # numpy's product where the loop's is not checked (gemv, long)
+            interp[:npac, :_NF] = w @ nsf[2, : k + 1]
+            interp[:npac, _NF:] = w @ nsf[1, : k + 1]
+            np.multiply(
+                interp[:npac, :_NF], -1.0 / PDC_F0_N, out=self.ebuf[:pdc_off].reshape(-1, 5)
+            )
+        ne = pdc_off + nbt * _NF
+        if ne:
+            ebuf = self.ebuf[:ne]
+            np.exp(ebuf, out=ebuf)
+        if nbt:
+            np.log(self.lg[:nbt], out=self.aug[:nbt, :, 5])
+        # FSR: the hysteresis state and the noise, as _emit_fsr does them.
+        fvals = fnoise = self.no_fsr_noise
+        if nfsr:
+            e.next_fsr += nfsr
+            fvals = self.fsr_f[fsel]
+            if fvals.base is not None:  # a copy: the hysteresis keeps it
+                fvals = fvals.copy()
+            e._fsr_hysteresis(fvals, t_end)
+            if e._fsr_noise is not None:
+                fnoise = e._fsr_noise.take(nfsr)
+        nel = nbt * _NF * _NE
+        nslow = nel + nbt * _NF * 3  # q: [electrodes | PDC, TDC, TAC | PAC (finger-major)]
+        q = np.empty(nslow + npac * _NF)
+        vib = noise_idle = self.no_fsr_noise
+        if npac:
+            e.next_pac += npac
+            vib = bt._vib.take(npac)
+            noise_idle = bt._pac_noise.take(npac)
+        self.b(
+            npac, self.ebuf, bt._p_scale, self.hp_z, self.hp_first, bt._hp_zi0, h_full, h_last,
+            interp, vib, noise_idle, q, nslow, nbt, self.aug, bt._elec_aug, self.g,
+        )  # fmt: skip
+        if npac:
+            self.hp_first = False
+        walk, enoise, snoise = self.no_walk, self.g, self.no_snoise
+        walk_scale = a_cool = 0.0
+        felt_last = self.hp_z
+        if nbt:
+            e.next_bt += nbt
+            g = self.g[:nbt]
+            np.exp(g, out=g)
+            np.negative(g, out=g)
+            np.exp(g, out=g)
+            if bt.noise:
+                walk = bt._walk.take(1)[0]
+                walk_scale = math.sqrt(nbt * self.dt_bt)
+            enoise = bt._elec_noise.take(nbt)
+            a_cool = min(1.0, nbt * self.dt_bt / 8.0)
+            snoise = bt._slow_noise.take(nbt)
+            felt_last = nsf[2, int(sel[-1]) + 1]
+        counts = np.empty(q.shape[0], dtype=np.int32)
+        fcounts = np.empty((nfsr, _NF), dtype=np.int32)
+        self.c(
+            nbt, self.g, bt.elec_depth, bt._state, self.tl, bt._elec_shear, enoise, walk,
+            walk_scale, bt._drift_gain, bool(bt.noise), felt_last, a_cool, self.cool,
+            self.last_tdc, bt.tac_idle, snoise, self.ebuf, pdc_off, self.pdc_sat, q, counts,
+            nfsr, fvals, e._fsr_u, self.u_max, self.u_off, self.fp, fnoise,
+            e._fsr_noise is not None, fcounts,
+        )  # fmt: skip
+        if nfsr:
+            e._emit_fsr_rows([base + t for t in rel_f], fcounts.tolist())
+        if npac:
+            pac = counts[nslow:].reshape(_NF, npac)
+            if e.pac_pending is not None and e.pac_pending.shape[1]:
+                pac = np.concatenate((e.pac_pending, pac), axis=1)
+            else:
+                e.pac_pending_j = p0
+            e.pac_pending = pac
+        if nbt:
+            bstamps = [base + t for t in rel_b]
+            e._emit_bt(
+                bstamps,
+                counts[nel:nslow].reshape(nbt, _NF, 3).tolist(),
+                counts[:nel].reshape(nbt, _NF, _NE),
+            )
+            e._emit_truth_rows(bstamps, self.truth[:nbt].tolist())
+        nsf[:, 0] = nsf[:, k]
+
+
+def _as_idx(sel: slice | list[int]) -> I64:
+    if isinstance(sel, slice):
+        return np.arange(sel.start, sel.stop, dtype=np.int64)
+    return np.asarray(sel, dtype=np.int64)
