@@ -1,7 +1,7 @@
 """The compiled sensor pipeline (graspctl/rig/sim/kernels.py) gives the numpy pipeline's numbers.
 
-Both run the same scenario from the same seed (drawn per run, printed on failure): a scripted
-grasp into contact, then waits of random lengths (below one physics step, a few steps, a control
+Both run the same scenario from the same seed, object and noise setting (drawn per run, printed
+on failure): a scripted grasp into contact, then waits of random lengths (below one physics step, a few steps, a control
 tick, longer than the row buffer: every branch of the batch code, one-sample PAC batches and
 several BioTac samples a batch included), one finger's BioTac disconnected. Every BioTac, FSR and
 truth value must be equal, bit for bit.
@@ -24,8 +24,12 @@ MS = 1_000_000
 SEED = int.from_bytes(os.urandom(2), "little")
 
 
-def _run(seed: int, waits: list[int]) -> tuple[list[BioTacFrame], list[FsrFrame], list[SimTruth]]:
-    with SimRig(load_rig("sim"), load_object("bottle"), seed=seed, absent=("rf",)) as rig:
+def _run(
+    seed: int, waits: list[int], obj: str, noise: bool
+) -> tuple[list[BioTacFrame], list[FsrFrame], list[SimTruth]]:
+    rp = load_rig("sim")
+    rp = dataclasses.replace(rp, sim=dataclasses.replace(rp.sim, noise=noise))
+    with SimRig(rp, load_object(obj), seed=seed, absent=("rf",)) as rig:
         res = run_scripted(rig, ScriptParams(), stop_after_s=2.6)
         bt, fs, tr = list(res.biotac), list(res.fsr), list(res.truth)
         t = rig.clock.now_ns()
@@ -47,11 +51,13 @@ def test_compiled_pipeline_equals_numpy(monkeypatch: pytest.MonkeyPatch) -> None
     rng = np.random.default_rng(SEED)
     choices = [1, 250_000, 1_999_999, 2 * MS, 3_300_000, 10 * MS, 10 * MS + 1, 37 * MS, 600 * MS]
     waits = [int(rng.choice(choices)) for _ in range(40)] + [600 * MS, 1, 500_001]
+    obj = str(rng.choice(["bottle", "tuna_can", "wine_glass", "softball"]))
+    noise = bool(rng.random() < 0.75)  # the sensor noise off too, now and then
     monkeypatch.setenv(kernels.ENV, "numpy")
-    want = _run(SEED, waits)
+    want = _run(SEED, waits, obj, noise)
     monkeypatch.setenv(kernels.ENV, "numba")  # raises if the compiled path is unavailable
-    got = _run(SEED, waits)
-    msg = f"seed {SEED}"
+    got = _run(SEED, waits, obj, noise)
+    msg = f"seed {SEED}, {obj}, noise {noise}"
     (bt_w, fs_w, tr_w), (bt_g, fs_g, tr_g) = want, got
     assert len(bt_g) == len(bt_w) and len(fs_g) == len(fs_w) and len(tr_g) == len(tr_w), msg
     # the scenario reaches contact (else the electrode and PAC models are barely exercised)
