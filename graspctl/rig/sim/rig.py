@@ -10,7 +10,9 @@ How the sensors stay cheap (docs/sensors.md: ~250 us per Python contact call): M
 contacts (force in the contact frame, position, frame, relative velocity) and each FSR pad's net
 force; ``framepos``/``framequat`` sensors report the object and the distal phalanges. The Python
 step loop only copies the sensor row into a preallocated buffer; the buffered rows are turned into
-counts in vectorised batches (numpy over samples x fingers) at the end of each ``wait_until``.
+counts in vectorised batches (numpy over samples x fingers) at the end of each ``wait_until``;
+with numba installed, the same numbers come from compiled loops (:mod:`.kernels`,
+:mod:`.fast_pipeline`).
 
 Sensor absent vs missing (docs/sensors.md; the hardware contract in graspctl/rig/base.py):
 
