@@ -22,9 +22,10 @@ event with its own ``check``:
   that touched before the finger had curled ``curl_fraction`` of its J0 range (the rest are tips
   on the palm or on each other);
 - ``no_contact``: too few fingers in contact after the wrap;
-- ``not_lifted``: at any tick of the lift once the arm has risen ``lift_check_m``, fewer
-  fingers are in contact or the summed PDC load has fallen below ``load_kept_fraction`` of its
-  lift-start value (the object stayed on the table, or was lost on the way up).
+- ``not_lifted``: once the arm has risen ``lift_check_m``, fewer fingers are in contact or the
+  summed PDC load has fallen below ``load_kept_fraction`` of its lift-start value (the object
+  stayed on the table); from there to the end of the lift, fewer fingers in contact (it was
+  lost on the way up).
 
 With attempts left (``retries``) the controller goes to RELEASE (hand opened to the pre-grasp
 pose, arm back down to its start height, ``release_s``) and starts again at CONTACT, keeping the
@@ -167,7 +168,8 @@ class GraspController:
         self._stamp = 0
         self._obs: Observation | None = None
         self._attempt = 1
-        self._lift_check: tuple[float, float] | None = None  # (arm height, PDC load) at lift
+        # (arm height, PDC load) at the lift start; the load is None once checked at lift_check_m
+        self._lift_check: tuple[float, float | None] | None = None
 
     # ------------------------------------------------------------------------ public API ---
 
@@ -526,21 +528,28 @@ class GraspController:
         lp = self.control.lift
         if self._lift_check is not None:
             h0, load0 = self._lift_check
-            # From lift_check_m up to the end of the lift, every tick: a tall object left on
-            # the table keeps the fingers on it (sliding up its side) for centimetres, and the
-            # contact is lost only higher up.
             if obs.arm.height_m - h0 >= self.control.recovery.lift_check_m:
                 n = self._n_in_contact()
                 need = self.control.hold.min_fingers_in_contact
                 load = self._pdc_load()
                 kept = self.control.recovery.load_kept_fraction
-                if n < need or load < kept * load0:
+                # At lift_check_m the contacts and the load; from there to the end of the
+                # lift, every tick, the contacts only: a tall object left on the table keeps
+                # the fingers on it (sliding up its side) for centimetres and is lost higher
+                # up, while a held object's load dips for a moment as the grip settles (a
+                # tomato held to the end read under half its lift-start load at 2.5 cm).
+                lost = n < need or (load0 is not None and load < kept * load0)
+                self._lift_check = (h0, None)
+                if lost:
                     self._lift_check = None  # one failure per lift
-                    why = (
-                        f"not lifted: {n} finger(s) in contact, PDC load {load:.0f} of "
-                        f"{load0:.0f} counts at the lift start after "
-                        f"{100 * (obs.arm.height_m - h0):.1f} cm"
-                    )
+                    up = f"after {100 * (obs.arm.height_m - h0):.1f} cm"
+                    if load0 is None:
+                        why = f"not lifted: lost on the way up, {n} finger(s) in contact {up}"
+                    else:
+                        why = (
+                            f"not lifted: {n} finger(s) in contact, PDC load {load:.0f} of "
+                            f"{load0:.0f} counts at the lift start {up}"
+                        )
                     if self._failure("not_lifted", why, events):
                         return
         if obs.arm.height_m >= self._arm_target - lp.height_tolerance_m:

@@ -84,6 +84,7 @@ class FingerScript:
     slip_duration_s: float = 0.3
     absent_at_ns: int | None = None  # from then on the BioTac reports the absent code
     tip_on_contact_deg: float | None = None  # contact joint angle at which the TIP meets it
+    lost_at_height_m: float | None = None  # arm height from which pad and tip touch nothing
 
 
 @dataclass
@@ -159,18 +160,21 @@ class FakePlant:
 
     def fsr_force(self, f: str) -> float:
         s = self.scripts.get(f, FingerScript())
-        if s.fsr_block_deg is None:
+        if s.fsr_block_deg is None or self._lost(s):
             return 0.0
         cj = self.hand.fingers[f].contact_joint
         lead = math.degrees(self.targets[cj] - self.pos[cj])
         at_block = self.pos[cj] >= math.radians(s.fsr_block_deg) - 1e-9
         return max(0.0, lead) * s.fsr_n_per_deg if at_block else 0.0
 
+    def _lost(self, s: FingerScript) -> bool:
+        return s.lost_at_height_m is not None and self.height_m >= s.lost_at_height_m
+
     def frame(self, f: str) -> BioTacFrame:
         s = self.scripts.get(f, FingerScript())
         if s.absent_at_ns is not None and self.t_ns >= s.absent_at_ns:
             return absent_frame(f, self.t_ns)
-        pdc = IDLE_PDC + s.pdc_per_deg * self._lead_deg(f)
+        pdc = IDLE_PDC + (0.0 if self._lost(s) else s.pdc_per_deg * self._lead_deg(f))
         if s.tip_on_contact_deg is not None:
             cj = self.hand.fingers[f].contact_joint
             if self.pos[cj] >= math.radians(s.tip_on_contact_deg) - 1e-9:

@@ -563,14 +563,14 @@ def test_object_not_coming_up_with_the_arm_is_recognised_and_regrasped() -> None
 
 
 def test_object_lost_higher_up_in_the_lift_is_recognised_too() -> None:
-    """Contacts hold past lift_check_m and fade only at 5 cm (fingers sliding up a tall object
-    left on the table): recognised during the lift, not first at the end of the hold."""
-    fade = {"slip_at_height_m": 0.05, "slip_counts_per_s": 4000.0, "slip_duration_s": 1.0}
+    """Contacts and load hold past lift_check_m; every pad and tip loses the object at 5 cm
+    (fingers that slid up a tall object left on the table): recognised during the lift, not
+    first at the end of the hold."""
     scripts = good_scripts(
-        ff=FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade),  # type: ignore[arg-type]
-        mf=FingerScript(fsr_block_deg=40, tip_block_deg=50, **fade),  # type: ignore[arg-type]
-        rf=FingerScript(fsr_block_deg=50, tip_block_deg=70, **fade),  # type: ignore[arg-type]
-        th=FingerScript(fsr_block_deg=10, tip_block_deg=40, **fade),  # type: ignore[arg-type]
+        **{
+            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, lost_at_height_m=0.05)
+            for f in ("ff", "mf", "rf", "th")
+        }  # fmt: skip
     )
     c = with_retries(1)
     c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.08))
@@ -578,6 +578,23 @@ def test_object_lost_higher_up_in_the_lift_is_recognised_too() -> None:
     outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
     fails = events(outs, "grasp_failure")
     assert [(e.detail["check"], e.detail["action"]) for e in fails][:1] == [("not_lifted", "retry")]
-    assert "after 5." in str(fails[0].detail["reason"]) or "after 6." in str(
-        fails[0].detail["reason"]
-    ), fails[0].detail["reason"]
+    assert "lost on the way up" in str(fails[0].detail["reason"]), fails[0].detail["reason"]
+    assert "after 5." in str(fails[0].detail["reason"]), fails[0].detail["reason"]
+
+
+def test_a_load_dip_after_the_lift_check_is_not_a_failure() -> None:
+    """Past lift_check_m only lost contacts count: a grip whose load falls for a moment (the
+    fingers settling) while every finger stays on the object is carried on up."""
+    fade = {"slip_at_height_m": 0.03, "slip_counts_per_s": 4000.0, "slip_duration_s": 0.2}
+    scripts = good_scripts(
+        **{
+            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade)  # type: ignore[arg-type]
+            for f in ("ff", "mf", "rf", "th")
+        }  # fmt: skip
+    )
+    c = with_retries(1)
+    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.06))
+    assert c.recovery.lift_check_m < 0.03
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    assert [e.detail["check"] for e in events(outs, "grasp_failure")] == []
+    assert "hold" in [e.detail["phase"] for e in events(outs, "phase")]
