@@ -115,6 +115,22 @@ def window_slopes(
     return SlopeWindows(start.astype(np.int64), n, slope, w)
 
 
+def window_runs(t: Int64Array, origin_ns: int, w_ns: int) -> Iterable[tuple[int, int, int]]:
+    """(window index, first, end) of each run of samples in one window; ``t`` time-ordered,
+    so each run is a whole window's share of these samples."""
+    k = np.floor_divide(t - np.int64(origin_ns), np.int64(w_ns))
+    cuts = (np.flatnonzero(np.diff(k)) + 1).tolist()
+    starts = [0, *cuts]
+    return zip((int(k[i]) for i in starts), starts, [*cuts, t.shape[0]], strict=True)
+
+
+def _out_of_order(name: str, stamp_ns: int) -> ValueError:
+    return ValueError(
+        f"{name}: sample at {stamp_ns} ns falls in a window that is already closed "
+        "(samples must be time-ordered)"
+    )
+
+
 @dataclass(frozen=True)
 class SlipEvent:
     """A change of slope beyond the threshold between two consecutive windows."""
@@ -310,17 +326,10 @@ class SlipDetector:
                 return events
             runs: Iterable[tuple[int, int, int]] = ((kk, 0, 1),)
         else:
-            k = np.floor_divide(t - np.int64(self.origin_ns), np.int64(self._w))
-            # Runs of equal window index (samples are time-ordered, so runs are windows).
-            cuts = (np.flatnonzero(np.diff(k)) + 1).tolist()
-            starts = [0, *cuts]
-            runs = zip((int(k[i]) for i in starts), starts, [*cuts, n], strict=True)
+            runs = window_runs(t, self.origin_ns, self._w)
         for kk, lo, hi in runs:
             if self._open is not None and kk < self._open.k:
-                raise ValueError(
-                    f"{self.finger}/{self.channel}: sample at {int(t[lo])} ns falls in a window "
-                    "that is already closed (samples must be time-ordered)"
-                )
+                raise _out_of_order(f"{self.finger}/{self.channel}", int(t[lo]))
             if self._open is not None and kk > self._open.k:
                 events.extend(self._close())
             if self._open is None:

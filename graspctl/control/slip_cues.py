@@ -47,7 +47,9 @@ from graspctl.control.slip import (
     SlipEvent,
     _confirms,
     _is_slip,
+    _out_of_order,
     window_ns,
+    window_runs,
     window_slopes,
 )
 from graspctl.control.tare import (
@@ -172,18 +174,9 @@ class CueDetector:
         events: list[SlipEvent] = []
         if n == 0:
             return events
-        k = np.floor_divide(t - np.int64(self.origin_ns), np.int64(self._w))
-        cuts = (np.flatnonzero(np.diff(k)) + 1).tolist()
-        starts = [0, *cuts]
-        runs: Iterable[tuple[int, int, int]] = zip(
-            (int(k[i]) for i in starts), starts, [*cuts, n], strict=True
-        )
-        for kk, lo, hi in runs:
+        for kk, lo, hi in window_runs(t, self.origin_ns, self._w):
             if self._open is not None and kk < self._open.k:
-                raise ValueError(
-                    f"{self.finger}/{self.channel}: sample at {int(t[lo])} ns falls in a window "
-                    "that is already closed (samples must be time-ordered)"
-                )
+                raise _out_of_order(f"{self.finger}/{self.channel}", int(t[lo]))
             if self._open is not None and kk > self._open.k:
                 events.extend(self._close())
             if self._open is None:
