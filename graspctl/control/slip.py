@@ -247,9 +247,38 @@ def _strength(delta: float, threshold: float) -> float:
 
 @dataclass
 class _Window:
+    """The open window's samples as Python numbers (the live detector adds one a tick; a list
+    append is a fraction of an array's bookkeeping)."""
+
     k: int
-    t: list[Int64Array] = field(default_factory=list)
-    x: list[Float64Array] = field(default_factory=list)
+    t: list[int] = field(default_factory=list)
+    x: list[float] = field(default_factory=list)
+
+
+def _window_slope(t: list[int], x: list[float], start_ns: int, min_samples: int) -> float:
+    """:func:`window_slopes`' slope of one window, in Python floats: the same IEEE operations
+    in the same order (``np.bincount`` sums its weights one by one from 0.0, as these loops do;
+    ``int - int`` then a float product is numpy's exact int64 difference cast and scaled), so
+    the same bits (tests/sim/test_sim_fast_paths.py). One window of ~10 samples: numpy's
+    unique/bincount machinery cost ~0.1 ms a close, the loops a few us."""
+    n = len(t)
+    ts = [(ti - start_ns) * 1e-9 for ti in t]
+    st = 0.0
+    sx = 0.0
+    for a, b in zip(ts, x, strict=True):
+        st += a
+        sx += b
+    t_mean = st / n
+    x_mean = sx / n
+    sxx = 0.0
+    sxy = 0.0
+    for a, b in zip(ts, x, strict=True):
+        tc = a - t_mean
+        sxx += tc * tc
+        sxy += tc * (b - x_mean)
+    if n >= min_samples and sxx > _MIN_SXX_S2:
+        return sxy / sxx
+    return math.nan
 
 
 class SlipDetector:
@@ -314,28 +343,35 @@ class SlipDetector:
         n = t.shape[0]
         if n == 0:
             return []
-        events: list[SlipEvent] = []
         if n == 1:
-            # The live case (one frame per finger per tick): plain ints, no run splitting; the
-            # numpy path below cost ~70 us a call, a third of a simulated trial's loop.
-            kk = (int(t[0]) - self.origin_ns) // self._w
-            win = self._open
-            if win is not None and kk == win.k:  # the open window: no slicing, no close
-                win.t.append(t)
-                win.x.append(xv)
-                return events
-            runs: Iterable[tuple[int, int, int]] = ((kk, 0, 1),)
-        else:
-            runs = window_runs(t, self.origin_ns, self._w)
-        for kk, lo, hi in runs:
+            return self.push_one(int(t[0]), float(xv[0]))
+        events: list[SlipEvent] = []
+        tl, xl = t.tolist(), xv.tolist()
+        for kk, lo, hi in window_runs(t, self.origin_ns, self._w):
             if self._open is not None and kk < self._open.k:
-                raise _out_of_order(f"{self.finger}/{self.channel}", int(t[lo]))
+                raise _out_of_order(f"{self.finger}/{self.channel}", tl[lo])
             if self._open is not None and kk > self._open.k:
                 events.extend(self._close())
             if self._open is None:
                 self._open = _Window(kk)
-            self._open.t.append(t[lo:hi])
-            self._open.x.append(xv[lo:hi])
+            self._open.t.extend(tl[lo:hi])
+            self._open.x.extend(xl[lo:hi])
+        return events
+
+    def push_one(self, t_ns: int, x: float) -> list[SlipEvent]:
+        """:meth:`push` of one sample given as Python numbers (the live case: one frame per
+        finger per tick; the array path cost ~70 us a call, a third of a simulated trial's
+        loop)."""
+        kk = (t_ns - self.origin_ns) // self._w
+        win = self._open
+        if win is not None and kk == win.k:  # the open window: no close
+            win.t.append(t_ns)
+            win.x.append(x)
+            return []
+        if win is not None and kk < win.k:
+            raise _out_of_order(f"{self.finger}/{self.channel}", t_ns)
+        events = self._close() if win is not None else []
+        self._open = _Window(kk, [t_ns], [x])
         return events
 
     def flush(self) -> list[SlipEvent]:
@@ -346,13 +382,10 @@ class SlipDetector:
         win = self._open
         assert win is not None
         self._open = None
-        t = np.concatenate(win.t)
-        xv = np.concatenate(win.x)
-        sw = window_slopes(t, xv, self.window_s, self.min_samples, self.origin_ns)
-        slope = float(sw.slope[0])
+        start = self.origin_ns + win.k * self._w
+        slope = _window_slope(win.t, win.x, start, self.min_samples)
         events: list[SlipEvent] = []
         consecutive = self._prev_k is not None and win.k == self._prev_k + 1
-        start = int(sw.start_ns[0])
         still: list[tuple[SlipEvent, int]] = []
         for ev, due in self._pending if consecutive else ():
             if _confirms(slope, ev.slope, self.confirm_slope, self.direction):
