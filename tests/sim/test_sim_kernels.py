@@ -92,6 +92,7 @@ def test_frames_built_without_init_have_every_field(
         frames = [rig.tactile.read_biotac()[0], rig.fsr.read_fsr()[0]]
         assert rig.truth is not None
         frames.append(rig.truth.read_truth()[0])
+        frames += [rig.hand.read_joints(), rig.arm.read_arm()]
     for fr in frames:
         names = [f.name for f in dataclasses.fields(fr)]
         assert sorted(vars(fr)) == sorted(names), type(fr).__name__

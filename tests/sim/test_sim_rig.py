@@ -313,6 +313,32 @@ def test_hand_limits_and_j0_coupling(rig_profile, bottle) -> None:  # type: igno
         assert set(rig.hand.joint_limits) >= {f"rh_FFJ{i}" for i in (1, 2, 3, 4)}
 
 
+def test_repeated_hand_command_reapplied_once_targets_moved(rig_profile, bottle) -> None:  # type: ignore[no-untyped-def]
+    """SimHand.command skips a command equal to the one before (every joint named) only
+    while nothing else has set the targets: make_safe and a partial command do."""
+    with SimRig(rig_profile, bottle, seed=0) as rig:
+        e = rig._eng()
+        full = dict(e.targets)
+        full["rh_FFJ3"] = 0.4
+        full["rh_MFJ2"], full["rh_MFJ1"] = 0.3, 0.2  # split again: J2 first
+        rig.hand.command(HandCommand(0, full))
+        want = e.ctrl.copy()
+        assert e.targets["rh_MFJ2"] == pytest.approx(0.5) and e.targets["rh_MFJ1"] == 0.0
+        rig.hand.command(HandCommand(1, dict(full)))
+        assert np.array_equal(e.ctrl, want)
+        rig.hand.command(HandCommand(2, {"rh_FFJ3": 0.1}))  # partial: FFJ3 moves
+        assert e.targets["rh_FFJ3"] == 0.1
+        rig.hand.command(HandCommand(3, dict(full)))
+        assert np.array_equal(e.ctrl, want)
+        rig.clock.wait_until(50_000_000)
+        rig.hand.make_safe()  # targets := where the joints are
+        assert not np.array_equal(e.ctrl, want)
+        rig.hand.command(HandCommand(4, dict(full)))
+        assert np.array_equal(e.ctrl, want)
+        with pytest.raises(SafetyError):
+            rig.hand.command(HandCommand(5, {**full, "rh_FFJ3": math.radians(95)}))
+
+
 def test_arm_moves_to_height_at_speed_and_stops(rig_profile, bottle) -> None:  # type: ignore[no-untyped-def]
     with SimRig(rig_profile, bottle, seed=0) as rig:
         rig.arm.command_arm(ArmCommand(0, ArmMode.MOVE, 0.03, 0.05))

@@ -33,6 +33,7 @@ parts (clock, hand, arm, sensors) that read them; splitting it would pass those 
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -91,6 +92,9 @@ FSR_TABLE_MAX_N = 200.0
 
 
 _T = TypeVar("_T")
+_ALL_TARGETS = operator.itemgetter(*ALL_JOINTS)
+"""A targets dict's values in ALL_JOINTS order, as one tuple (one C call, no comprehension)."""
+_ALL_KEYS = frozenset(ALL_JOINTS)
 
 
 def _span(idx: npt.NDArray[np.int_]) -> slice | npt.NDArray[np.int_]:
@@ -241,8 +245,8 @@ class _Engine:
         self.z_rest = float(d.xipos[self.obj_body][2])
 
     def _apply_targets(self) -> None:
-        t = self.targets  # every joint of ALL_JOINTS (SimHand.command keeps the keys)
-        self.ctrl[self.act_span] = [t[j] for j in ALL_JOINTS]
+        # every joint of ALL_JOINTS (SimHand.command keeps the keys), in actuator order
+        self.ctrl[self.act_span] = _ALL_TARGETS(self.targets)
 
     # -------------------------------------------------------------------------- time ---
 
@@ -628,6 +632,9 @@ class SimHand:
                 self._limits[j] = JointLimit(
                     math.radians(lim[j].lower_deg), math.radians(lim[j].upper_deg)
                 )
+        # The last command that named every joint and the targets it gave (command()).
+        self._last_cmd: Mapping[str, float] | None = None
+        self._last_targets: dict[str, float] | None = None
         # Each coupled finger's (J1, J2, J1's and J2's upper target limits) for command().
         self._coupled: list[tuple[str, str, float, float]] = []
         for f in FINGERS[:-1]:
@@ -642,12 +649,13 @@ class SimHand:
 
     def read_joints(self) -> JointState:
         e = self._rig._eng()
-        q = e.qpos[e.q_span]
-        eff = e.act_force[e.act_span]
-        return JointState(
-            stamp_ns=e.now_ns(),
-            position_rad=dict(zip(ALL_JOINTS, q.tolist(), strict=True)),
-            effort_nm=dict(zip(ALL_JOINTS, eff.tolist(), strict=True)),
+        return frozen_new(
+            JointState,
+            {
+                "stamp_ns": e.steps * e.dt_ns,
+                "position_rad": dict(zip(ALL_JOINTS, e.qpos[e.q_span].tolist(), strict=True)),
+                "effort_nm": dict(zip(ALL_JOINTS, e.act_force[e.act_span].tolist(), strict=True)),
+            },
         )
 
     def command(self, cmd: HandCommand) -> None:
@@ -659,9 +667,16 @@ class SimHand:
         unknown joint raises :class:`SafetyError` and nothing of the command is applied.
         """
         e = self._rig._eng()
+        got = cmd.targets_rad
+        if e.targets is self._last_targets and got == self._last_cmd:
+            # The command before again (the controller holds its targets most ticks), every
+            # joint named, and nothing has moved the targets since: they would come out the
+            # same (the split below depends on the command alone then), and it passed the
+            # check. (== takes -0.0 for 0.0: a zero target of either sign drives the servo
+            # the same.)
+            return
         check_hand_command(cmd, self._limits)
         new = dict(e.targets)
-        got = cmd.targets_rad
         new.update(got)
         for j1, j2, hi1, hi2 in self._coupled:
             if j1 in got or j2 in got:
@@ -671,6 +686,9 @@ class SimHand:
                 new[j1] = min(max(j0 - t2, 0.0), hi1)
         e.targets = new
         e._apply_targets()
+        full = got.keys() == _ALL_KEYS
+        self._last_cmd = dict(got) if full else None
+        self._last_targets = new if full else None
 
     def make_safe(self) -> None:
         e = self._rig._eng_or_none()
@@ -690,10 +708,13 @@ class SimArm:
 
     def read_arm(self) -> ArmState:
         e = self._rig._eng()
-        return ArmState(
-            stamp_ns=e.now_ns(),
-            height_m=float(e.qpos[e.arm_z_q]),
-            velocity_mps=float(e.qvel[e.arm_z_v]),
+        return frozen_new(
+            ArmState,
+            {
+                "stamp_ns": e.steps * e.dt_ns,
+                "height_m": float(e.qpos[e.arm_z_q]),
+                "velocity_mps": float(e.qvel[e.arm_z_v]),
+            },
         )
 
     def command_arm(self, cmd: ArmCommand) -> None:
