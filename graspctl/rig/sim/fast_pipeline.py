@@ -51,7 +51,51 @@ def pipeline(eng: _Engine) -> FastPipeline | None:
     return FastPipeline(eng, k)
 
 
-_Schedule = tuple[int, int, int, list[int], I64, list[int], "slice | list[int]", F64, int, F64, F64]
+class _Plan:
+    """What one batch samples (:meth:`FastPipeline._plan`) and the buffer views it works in,
+    taken once: a batch that repeats (the control tick's) reuses them, so the tick slices no
+    array and allocates only the counts its frames keep."""
+
+    __slots__ = (
+        "npac", "nbt", "nfsr", "rel_b", "sel", "rel_f", "fsel", "w", "npac_c", "h_full",
+        "h_last", "pdc_off", "nel", "nslow", "ebuf", "lg", "aug_log", "g", "q", "fcounts",
+        "truth", "felt_last", "walk_scale", "a_cool", "carry_to", "carry_from", "interp_f",
+        "interp_s", "felt_w", "slip_w", "pdc_in",
+    )  # fmt: skip
+
+    def __init__(self, fp: FastPipeline, k: int, npac: int, nbt: int, nfsr: int) -> None:
+        e = fp.e
+        nsf = e._nsf
+        self.npac, self.nbt, self.nfsr = npac, nbt, nfsr
+        self.rel_b: list[int] = []
+        self.sel: I64 = fp.sel
+        self.rel_f: list[int] = []
+        self.fsel: slice | list[int] = slice(0, 0)
+        self.w: F64 = fp.no_w
+        self.npac_c = 0  # PAC samples interpolated in the loop (the rest: numpy, see process)
+        self.h_full: F64 = fp.no_w
+        self.h_last: F64 = fp.no_w
+        self.pdc_off = npac * _NF
+        self.nel = nbt * _NF * _NE
+        # q: [electrodes | PDC, TDC, TAC | PAC (finger-major)], scratch of this plan's size
+        self.nslow = self.nel + nbt * _NF * 3
+        self.q = np.empty(self.nslow + npac * _NF)
+        self.ebuf = fp.ebuf[: self.pdc_off + nbt * _NF]
+        self.lg = fp.lg[:nbt]
+        self.aug_log = fp.aug[:nbt, :, 5]
+        self.g = fp.g[:nbt]
+        self.fcounts = np.empty((nfsr, _NF), dtype=np.int32)  # scratch: only its tolist() leaves
+        self.truth = fp.truth[:nbt]
+        self.felt_last = fp.hp_z  # placeholder where no BioTac sample is due
+        self.walk_scale = math.sqrt(nbt * fp.dt_bt)
+        self.a_cool = min(1.0, nbt * fp.dt_bt / 8.0)
+        self.carry_to = nsf[:, 0]
+        self.carry_from = nsf[:, k]
+        self.interp_f = fp.interp[:npac, :_NF]
+        self.interp_s = fp.interp[:npac, _NF:]
+        self.felt_w = nsf[2, : k + 1]
+        self.slip_w = nsf[1, : k + 1]
+        self.pdc_in = fp.ebuf[: self.pdc_off].reshape(-1, 5)
 
 
 class FastPipeline:
@@ -63,7 +107,7 @@ class FastPipeline:
             k[n] for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")
         )
         self._checked: dict[tuple[int, int], bool] = {}
-        self._sched: dict[tuple[int, int, int, int], _Schedule] = {}
+        self._plans: dict[tuple[int, int, int, int], _Plan] = {}
         self._int_periods = all(
             float(p).is_integer() for p in (eng.pac_period, eng.bt_period, eng.fsr_period)
         )
@@ -126,7 +170,7 @@ class FastPipeline:
             self._checked[(m, n)] = ok
         return ok
 
-    def _schedule(self, k: int, step0: int, t_end: int) -> _Schedule:
+    def _plan(self, k: int, step0: int, t_end: int) -> _Plan:
         """What this batch of ``k`` steps samples: counts, stamps (relative to the batch's
         start), rows, PAC weights and high-pass matrices. With integer-ns periods it depends
         only on where the next samples fall in the batch, so repeating batches (the control
@@ -141,44 +185,35 @@ class FastPipeline:
                 round(e.next_bt * e.bt_period) - base,
                 round(e.next_fsr * e.fsr_period) - base,
             )
-            got = self._sched.get(key)
+            got = self._plans.get(key)
             if got is not None:
                 return got
         p0, p1 = e._due(e.next_pac, e.pac_period, t_end)
         b0, b1 = e._due(e.next_bt, e.bt_period, t_end)
         f0, f1 = e._due(e.next_fsr, e.fsr_period, t_end)
         npac = max(0, p1 - p0 + 1)
-        nbt = max(0, b1 - b0 + 1)
-        nfsr = max(0, f1 - f0 + 1)
-        rel_b: list[int] = []
-        sel = self.sel
-        if nbt:
+        plan = _Plan(self, k, npac, max(0, b1 - b0 + 1), max(0, f1 - f0 + 1))
+        if plan.nbt:
             stamps = e._stamps(b0, b1, e.bt_period)
-            sel = _as_idx(e._rows(stamps, step0, k))
-            rel_b = [t - base for t in stamps]
-        rel_f: list[int] = []
-        fsel: slice | list[int] = slice(0, 0)
-        if nfsr:
+            plan.sel = _as_idx(e._rows(stamps, step0, k))
+            plan.rel_b = [t - base for t in stamps]
+            plan.felt_last = e._nsf[2, int(plan.sel[-1]) + 1]
+        if plan.nfsr:
             stamps = e._stamps(f0, f1, e.fsr_period)
-            fsel = e._rows(stamps, step0, k)
-            rel_f = [t - base for t in stamps]
-        w = self.no_w
-        npac_c = 0  # PAC samples interpolated in the loop (the rest: numpy, see process)
+            plan.fsel = e._rows(stamps, step0, k)
+            plan.rel_f = [t - base for t in stamps]
         if npac:
-            w = e._pac_weights(p0, npac, step0, k)
+            plan.w = e._pac_weights(p0, npac, step0, k)
             if npac >= 2 and k + 1 <= MAX_K and self._interp_checked(npac, k + 1):
-                npac_c = npac
+                plan.npac_c = npac
         last = npac - (npac - 1) // HP_BLOCK * HP_BLOCK if npac else 1
-        bt = e.bt
-        sched = (
-            npac, nbt, nfsr, rel_b, sel, rel_f, fsel, w, npac_c,
-            bt._hp_matrix(HP_BLOCK), bt._hp_matrix(last),
-        )  # fmt: skip
+        plan.h_full = e.bt._hp_matrix(HP_BLOCK)
+        plan.h_last = e.bt._hp_matrix(last)
         if key is not None:
-            if len(self._sched) > 256:
-                self._sched.clear()
-            self._sched[key] = sched
-        return sched
+            if len(self._plans) > 256:
+                self._plans.clear()
+            self._plans[key] = plan
+        return plan
 
     def process(self) -> None:
         e = self.e
@@ -190,84 +225,71 @@ class FastPipeline:
         step0 = e.steps - k
         t_end = e.steps * e.dt_ns
         base = step0 * e.dt_ns
-        rows = e.buf
-        npac, nbt, nfsr, rel_b, sel, rel_f, fsel, w, npac_c, h_full, h_last = self._schedule(
-            k, step0, t_end
-        )
+        pl = self._plan(k, step0, t_end)
+        npac, nbt, nfsr, pdc_off = pl.npac, pl.nbt, pl.nfsr, pl.pdc_off
         p0 = e.next_pac
         nsf = e._nsf
-        pdc_off = npac * _NF
         self.a(
-            rows, k, self.tip_c, self.net_c, self.fsr_c, self.obj_c, nsf, self.skin_z,
-            self.skin_a, self.skin_r, sel, e.xmat, e.xpos, self.distal, self.aug,
-            self.lg, self.tl, self.ebuf, pdc_off, self.truth, self.fsr_f, w, npac_c,
+            e.buf, k, self.tip_c, self.net_c, self.fsr_c, self.obj_c, nsf, self.skin_z,
+            self.skin_a, self.skin_r, pl.sel, e.xmat, e.xpos, self.distal, self.aug,
+            self.lg, self.tl, self.ebuf, pdc_off, self.truth, self.fsr_f, pl.w, pl.npac_c,
             self.interp,
         )  # fmt: skip
-        interp = self.interp
-        if npac and not npac_c:  # numpy's product where the loop's is not checked (gemv, long)
-            interp[:npac, :_NF] = w @ nsf[2, : k + 1]
-            interp[:npac, _NF:] = w @ nsf[1, : k + 1]
-            np.multiply(
-                interp[:npac, :_NF], -1.0 / PDC_F0_N, out=self.ebuf[:pdc_off].reshape(-1, 5)
-            )
-        ne = pdc_off + nbt * _NF
-        if ne:
-            ebuf = self.ebuf[:ne]
-            np.exp(ebuf, out=ebuf)
+        if npac and not pl.npac_c:  # numpy's product where the loop's is not checked (gemv, long)
+            pl.interp_f[...] = pl.w @ pl.felt_w  # into a strided view: @, then a copy
+            pl.interp_s[...] = pl.w @ pl.slip_w
+            np.multiply(pl.interp_f, -1.0 / PDC_F0_N, out=pl.pdc_in)
+        if pl.ebuf.shape[0]:
+            np.exp(pl.ebuf, out=pl.ebuf)
         if nbt:
-            np.log(self.lg[:nbt], out=self.aug[:nbt, :, 5])
+            np.log(pl.lg, out=pl.aug_log)
         # FSR: the hysteresis state and the noise, as _emit_fsr does them.
         fvals = fnoise = self.no_fsr_noise
         if nfsr:
             e.next_fsr += nfsr
-            fvals = self.fsr_f[fsel]
+            fvals = self.fsr_f[pl.fsel]
             if fvals.base is not None:  # a copy: the hysteresis keeps it
                 fvals = fvals.copy()
             e._fsr_hysteresis(fvals, t_end)
             if e._fsr_noise is not None:
                 fnoise = e._fsr_noise.take(nfsr)
-        nel = nbt * _NF * _NE
-        nslow = nel + nbt * _NF * 3  # q: [electrodes | PDC, TDC, TAC | PAC (finger-major)]
-        q = np.empty(nslow + npac * _NF)
+        q = pl.q
         vib = noise_idle = self.no_fsr_noise
         if npac:
             e.next_pac += npac
             vib = bt._vib.take(npac)
             noise_idle = bt._pac_noise.take(npac)
         self.b(
-            npac, self.ebuf, bt._p_scale, self.hp_z, self.hp_first, bt._hp_zi0, h_full, h_last,
-            interp, vib, noise_idle, q, nslow, nbt, self.aug, bt._elec_aug, self.g,
+            npac, self.ebuf, bt._p_scale, self.hp_z, self.hp_first, bt._hp_zi0, pl.h_full,
+            pl.h_last, self.interp, vib, noise_idle, q, pl.nslow, nbt, self.aug, bt._elec_aug,
+            self.g,
         )  # fmt: skip
         if npac:
             self.hp_first = False
         walk, enoise, snoise = self.no_walk, self.g, self.no_snoise
-        walk_scale = a_cool = 0.0
-        felt_last = self.hp_z
         if nbt:
             e.next_bt += nbt
-            g = self.g[:nbt]
+            g = pl.g
             np.exp(g, out=g)
             np.negative(g, out=g)
             np.exp(g, out=g)
             if bt.noise:
                 walk = bt._walk.take(1)[0]
-                walk_scale = math.sqrt(nbt * self.dt_bt)
             enoise = bt._elec_noise.take(nbt)
-            a_cool = min(1.0, nbt * self.dt_bt / 8.0)
             snoise = bt._slow_noise.take(nbt)
-            felt_last = nsf[2, int(sel[-1]) + 1]
-        counts = np.empty(q.shape[0], dtype=np.int32)
-        fcounts = np.empty((nfsr, _NF), dtype=np.int32)
+        counts = np.empty(q.shape[0], dtype=np.int32)  # the frames keep views of it
+        fcounts = pl.fcounts
         self.c(
             nbt, self.g, bt.elec_depth, bt._state, self.tl, bt._elec_shear, enoise, walk,
-            walk_scale, bt._drift_gain, bool(bt.noise), felt_last, a_cool, self.cool,
+            pl.walk_scale, bt._drift_gain, bool(bt.noise), pl.felt_last, pl.a_cool, self.cool,
             self.last_tdc, bt.tac_idle, snoise, self.ebuf, pdc_off, self.pdc_sat, q, counts,
             nfsr, fvals, e._fsr_u, self.u_max, self.u_off, self.fp, fnoise,
             e._fsr_noise is not None, fcounts,
         )  # fmt: skip
         if nfsr:
-            e._emit_fsr_rows([base + t for t in rel_f], fcounts.tolist())
+            e._emit_fsr_rows([base + t for t in pl.rel_f], fcounts.tolist())
         if npac:
+            nslow = pl.nslow
             pac = counts[nslow:].reshape(_NF, npac)
             if e.pac_pending is not None and e.pac_pending.shape[1]:
                 pac = np.concatenate((e.pac_pending, pac), axis=1)
@@ -275,14 +297,15 @@ class FastPipeline:
                 e.pac_pending_j = p0
             e.pac_pending = pac
         if nbt:
-            bstamps = [base + t for t in rel_b]
+            bstamps = [base + t for t in pl.rel_b]
+            nel = pl.nel
             e._emit_bt(
                 bstamps,
-                counts[nel:nslow].reshape(nbt, _NF, 3).tolist(),
+                counts[nel : pl.nslow].reshape(nbt, _NF, 3).tolist(),
                 counts[:nel].reshape(nbt, _NF, _NE),
             )
-            e._emit_truth_rows(bstamps, self.truth[:nbt].tolist())
-        nsf[:, 0] = nsf[:, k]
+            e._emit_truth_rows(bstamps, pl.truth.tolist())
+        pl.carry_to[...] = pl.carry_from
 
 
 def _as_idx(sel: slice | list[int]) -> I64:

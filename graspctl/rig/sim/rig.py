@@ -109,9 +109,13 @@ def frozen_new(cls: type[_T], values: dict[str, Any]) -> _T:
     built without its ``__init__``, which sets each field through ``object.__setattr__``: the
     rig builds 11 frames a 10 ms tick, and that was ~half of their cost. The same object as the
     constructor's (tests/sim/test_sim_kernels.py checks the fields)."""
-    obj = object.__new__(cls)
-    object.__setattr__(obj, "__dict__", values)
+    obj = _new(cls)
+    _put(obj, "__dict__", values)
     return obj
+
+
+_new = object.__new__
+_put = object.__setattr__
 
 
 class _Engine:
@@ -192,6 +196,7 @@ class _Engine:
         self.fsr_period = 1e9 / sim.fsr_rate_hz
         self.bt_period = 1e9 / sim.biotac_rate_hz
         self.pac_period = 1e9 / sim.pac_rate_hz
+        self.pac_rate_hz = sim.pac_rate_hz
         self._pac_int = float(self.pac_period).is_integer()
         self._pac_w: dict[tuple[int, int, int], npt.NDArray[np.float64]] = {}
         self.next_fsr = 1
@@ -412,18 +417,16 @@ class _Engine:
         self._emit_fsr_rows(stamps, quantise_counts(ideal).tolist())
 
     def _emit_fsr_rows(self, stamps: list[int], counts: list[list[int]]) -> None:
-        out = self.out_fsr
+        add = self.out_fsr.append
         f0, f1, f2, f3, f4 = FINGERS
-        for stamp, c in zip(stamps, counts, strict=True):
-            out.append(
-                frozen_new(
-                    FsrFrame,
-                    {
-                        "stamp_ns": stamp,
-                        "counts": {f0: c[0], f1: c[1], f2: c[2], f3: c[3], f4: c[4]},
-                    },
-                )
+        for stamp, (c0, c1, c2, c3, c4) in zip(stamps, counts, strict=True):
+            fr = _new(FsrFrame)  # frozen_new, inlined: 5 frames a tick
+            _put(
+                fr,
+                "__dict__",
+                {"stamp_ns": stamp, "counts": {f0: c0, f1: c1, f2: c2, f3: c3, f4: c4}},
             )
+            add(fr)
 
     def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
@@ -490,36 +493,44 @@ class _Engine:
         npend = pac.shape[1]
         pj = self.pac_pending_j
         period = self.pac_period
-        rate = self.rig.sim.pac_rate_hz
+        p_int = int(period) if self._pac_int else 0
+        rate = self.pac_rate_hz
         absent = self._absent_idx
         out = self.out_bt
+        add = out.append
         start = 0
         for i, stamp in enumerate(stamps):
-            j = int(stamp // period)  # last PAC sample with round(j * period) <= stamp
-            while round((j + 1) * period) <= stamp:
-                j += 1
-            while j >= 0 and round(j * period) > stamp:
-                j -= 1
+            # last PAC sample with round(j * period) <= stamp
+            if p_int:
+                j = stamp // p_int
+            else:
+                j = int(stamp // period)
+                while round((j + 1) * period) <= stamp:
+                    j += 1
+                while j >= 0 and round(j * period) > stamp:
+                    j -= 1
             e = min(max(j - pj + 1, start), npend)
-            p0 = round((pj + start) * period) if e > start else stamp
-            seg = pac[:, start:e]
-            for finger, s3, el, sg in zip(FINGERS, scal[i], elec[i], seg, strict=True):
-                out.append(
-                    frozen_new(
-                        BioTacFrame,
-                        {
-                            "finger": finger,
-                            "stamp_ns": stamp,
-                            "pdc": s3[0],
-                            "tdc": s3[1],
-                            "tac": s3[2],
-                            "electrodes": el,
-                            "pac": sg,
-                            "pac_start_ns": p0,
-                            "pac_rate_hz": rate,
-                        },
-                    )
+            j0 = pj + start
+            p0 = (j0 * p_int if p_int else round(j0 * period)) if e > start else stamp
+            seg = pac if start == 0 and e == npend else pac[:, start:e]
+            for finger, (pdc, tdc, tac), el, sg in zip(FINGERS, scal[i], elec[i], seg, strict=True):
+                fr = _new(BioTacFrame)  # frozen_new, inlined: 5 frames a tick
+                _put(
+                    fr,
+                    "__dict__",
+                    {
+                        "finger": finger,
+                        "stamp_ns": stamp,
+                        "pdc": pdc,
+                        "tdc": tdc,
+                        "tac": tac,
+                        "electrodes": el,
+                        "pac": sg,
+                        "pac_start_ns": p0,
+                        "pac_rate_hz": rate,
+                    },
                 )
+                add(fr)
             for fi in absent:  # what a Shadow hand publishes for a disconnected BioTac
                 out[-_NF + fi] = BioTacFrame(
                     FINGERS[fi],
