@@ -136,6 +136,11 @@ def run_trial(
     last_pdc: dict[str, int] = {}
     last_now = t0
     keep_all_forces = getattr(recorder, "records_fsr_forces", True)
+    # A recorder that converts the other frames itself, off the loop (TrialRecorder: on its
+    # worker, with the same converter): the loop converts only the controller's frame.
+    defer = getattr(recorder, "defer_fsr_forces", None)
+    if keep_all_forces and defer is not None and defer(converter.convert):
+        keep_all_forces = False
 
     def now_or_last() -> int:
         # After a transport fault the rig's clock may be gone too; the log keeps its last time.

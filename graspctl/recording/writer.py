@@ -147,6 +147,7 @@ class TrialRecorder:
         self._pending = 0
         self._chunk_t0: int | None = None
         self._enc = BatchEncoder(self.path, yield_between=threaded)
+        self._fsr_converter: Callable[[FsrFrame], FsrForces] | None = None
         if hand_model is not None:
             from graspctl.recording.tf import TfTrack
 
@@ -312,6 +313,15 @@ class TrialRecorder:
         if s >= self._flush_at or self._pending >= self._max_pending:
             self._boundary(max(f.stamp_ns for f in frames))
 
+    def defer_fsr_forces(self, convert: Callable[[FsrFrame], FsrForces]) -> bool:
+        """From now on an FSR frame given without forces gets ``convert(frame)``'s, computed
+        when its chunk is encoded (on the worker) rather than on the control loop: the trial
+        loop converts only the frame the controller reads (5 frames a tick at 500 Hz, ~50 us
+        each on the loop, where the caches are cold after the physics). ``convert`` must be a
+        pure function of the frame (a calibration's). Returns True (the trial loop asks)."""
+        self._fsr_converter = convert
+        return True
+
     def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
         self._p.fsr.append((frame, forces))
         self._pending += 1
@@ -475,7 +485,14 @@ class TrialRecorder:
         if self._thread is not None:
             self._queue.put(job)
         else:
-            self._write_job(self._enc.encode(job))
+            self._write_job(self._enc.encode(self._converted(job)))
+
+    def _converted(self, job: Pending) -> Pending:
+        """``job`` with the forces of its FSR frames given without them (defer_fsr_forces)."""
+        conv = self._fsr_converter
+        if conv is not None and job.fsr:
+            job.fsr = [(fr, conv(fr) if fo is None else fo) for fr, fo in job.fsr]
+        return job
 
     def _raise_worker_error(self) -> None:
         if self._error is not None:
@@ -492,7 +509,7 @@ class TrialRecorder:
             if self._error is not None:
                 continue  # drain: the main thread reports the first error
             try:
-                self._write_job(self._enc.encode(job))
+                self._write_job(self._enc.encode(self._converted(job)))
             except BaseException as e:  # noqa: BLE001 - reported to the main thread
                 self._error = e
 

@@ -448,3 +448,40 @@ def test_controller_state_objects_are_compact_cdr_and_read_back_as_to_dict(tmp_p
                 want["targets_rad"] = dict(states[-2].targets_rad)
             assert plain(d) == plain(want)
         assert log.baseline() == plain(states[-1].baseline.to_dict())
+
+
+@pytest.mark.parametrize("threaded", [True, False])
+def test_deferred_fsr_forces_are_the_converters_as_if_given(tmp_path: Path, threaded: bool) -> None:
+    """defer_fsr_forces: frames given without forces are logged with convert(frame)'s, the
+    same bytes as if the loop had converted them; frames given with forces keep theirs."""
+    rng = np.random.default_rng()
+    frames = [
+        FsrFrame(
+            i * 2_000_000,
+            {f: int(c) for f, c in zip(FINGERS, rng.integers(0, 1024, 5), strict=True)},
+        )
+        for i in range(1500)  # 3 s: several chunks
+    ]
+
+    def convert(fr: FsrFrame) -> FsrForces:
+        return FsrForces(
+            fr.stamp_ns, {p: 0.01 * c + 1e-3 * fr.stamp_ns / NS for p, c in fr.counts.items()}
+        )
+
+    logs = []
+    for deferred in (False, True):
+        path = tmp_path / f"fsr{int(deferred)}.mcap"
+        rec = TrialRecorder(path, {}, threaded=threaded)
+        rec.open()
+        if deferred:
+            assert rec.defer_fsr_forces(convert)
+        for i, fr in enumerate(frames):
+            given = not deferred or i % 5 == 4  # as the trial loop: the controller's frame
+            rec.fsr(fr, convert(fr) if given else None)
+        rec.close("success", {})
+        with open_log(path) as log:
+            fs = log.fsr()
+            logs.append((fs.stamp_ns, fs.counts, fs.force_n))
+    assert not np.isnan(logs[0][2]).any()
+    for a, b in zip(*logs, strict=True):
+        assert np.array_equal(a, b)
