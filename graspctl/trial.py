@@ -21,6 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from graspctl.control.grasp import (
+    ControlEvent,
     ControlOutput,
     GraspController,
     Observation,
@@ -72,6 +73,10 @@ class TrialResult:
     final_object_height_m: float | None = None
     tick_lateness_ms: np.ndarray | None = None  # realtime pacing: wall lateness per tick
     attempts: int = 1  # grasp attempts (re-grasps after failures recognised from touch)
+    failures: list[dict[str, Any]] = field(default_factory=list)
+    """The grasp failures recognised from touch, in order (the controller's ``grasp_failure``
+    events): attempt, check, reason, action ("retry" or "none") and the time (s from the start).
+    A trial that lands "dropped" after three attempts says here why each one was given up."""
 
     @property
     def exit_code(self) -> int:
@@ -92,6 +97,7 @@ class TrialResult:
             "final_object_height_m": self.final_object_height_m,
             "attempts": self.attempts,
             "first_try_success": self.outcome is Outcome.SUCCESS and self.attempts == 1,
+            "failures": [dict(f) for f in self.failures],
         }
         if self.tick_lateness_ms is not None and self.tick_lateness_ms.size:
             lat = self.tick_lateness_ms
@@ -128,6 +134,7 @@ def run_trial(
     ticks = 0
     lateness: list[float] = []
     phases: list[tuple[str, float]] = []
+    failures: list[dict[str, Any]] = []
     last_phase: Phase | None = None
     last_truth: SimTruth | None = None
     last_forces: FsrForces | None = None
@@ -158,6 +165,8 @@ def run_trial(
         recorder.controller_state(o.state.stamp_ns, o.state)
         for ev in o.events:
             recorder.event(ev.stamp_ns, ev.kind, ev.finger, ev.detail)
+            if ev.kind == "grasp_failure":
+                failures.append(_failure_entry(ev, t0))
 
     try:
         while True:
@@ -263,7 +272,19 @@ def run_trial(
         final_object_height_m=last_truth.object_height_m if last_truth else None,
         tick_lateness_ms=np.asarray(lateness) if realtime else None,
         attempts=out.state.attempt,
+        failures=failures,
     )
+
+
+def _failure_entry(ev: ControlEvent, t0_ns: int) -> dict[str, Any]:
+    d = ev.detail
+    return {
+        "attempt": d.get("attempt"),
+        "check": d.get("check"),
+        "reason": d.get("reason"),
+        "action": d.get("action"),
+        "t_s": round((ev.stamp_ns - t0_ns) / 1e9, 3),
+    }
 
 
 SPIN_S = 0.0015

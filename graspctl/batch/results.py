@@ -42,6 +42,9 @@ PAPER_OVERALL = 0.735
 
 OUTCOMES = ("success", "dropped", "failed_to_close", "fault", "aborted")
 
+FAILURES_FIELD = "failures"
+"""A trial line's list of grasp failures recognised from touch (attempt, check, reason, action,
+t_s); the summary counts them by check (``failure_checks``)."""
 ATTEMPTS_FIELD = "attempts"
 """First-try vs with-retry success: a trial's result line carries ``attempts`` (grasp attempts
 made, 1 = first try; ``TrialResult.summary()``). Every group whose rows all carry it gets
@@ -148,7 +151,26 @@ def _success_block(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         out["first_try_rate"] = _rate(first, n)
         fci = wilson_interval(first, n)
         out["first_try_ci95"] = list(fci) if fci else None
+    checks = _failure_checks(rows)
+    if checks is not None:
+        out["failure_checks"] = checks
     return out
+
+
+def _failure_checks(rows: Sequence[Mapping[str, Any]]) -> dict[str, int] | None:
+    """How often each touch check gave an attempt up (``failures`` of the trial lines), or None
+    when no line carries failures (an older results file): which failure a controller change
+    should go after, at a glance."""
+    lists = [r.get(FAILURES_FIELD) for r in rows]
+    if not rows or not all(isinstance(f, list) for f in lists):
+        return None
+    counts: Counter[str] = Counter()
+    for fails in lists:
+        assert isinstance(fails, list)
+        for f in fails:
+            if isinstance(f, Mapping):
+                counts[str(f.get("check"))] += 1
+    return dict(sorted(counts.items()))
 
 
 def slip_block(rows: Iterable[Mapping[str, Any]]) -> dict[str, Any] | None:
@@ -287,6 +309,10 @@ def _table_md(table: Mapping[str, Any]) -> list[str]:
                 else f"{s['drops']} objects lost after being held, none warned."
             ),
         ]
+    checks = table["overall"].get("failure_checks")
+    if checks:
+        given_up = ", ".join(f"{check} {n}" for check, n in checks.items())
+        lines += ["", f"Grasp attempts given up, by the touch check that gave them up: {given_up}."]
     return lines
 
 
@@ -315,6 +341,7 @@ def write_summary(out_dir: Path, rows: Sequence[Mapping[str, Any]]) -> dict[str,
 
 __all__ = [
     "ATTEMPTS_FIELD",
+    "FAILURES_FIELD",
     "OUTCOMES",
     "PAPER_TABLE_I",
     "RESULTS_FILE",

@@ -87,6 +87,24 @@ def test_paper_overall_only_over_its_ten_objects() -> None:
     assert summarise(rows[:9])["overall"]["paper_rate"] is None
 
 
+def test_failure_checks_counted_per_object_and_overall() -> None:
+    nl = {"attempt": 1, "check": "not_lifted", "reason": "r", "action": "retry", "t_s": 3.0}
+    nc = {"attempt": 2, "check": "no_contact", "reason": "r", "action": "none", "t_s": 8.0}
+    rows = [
+        _row("bottle", 0, "success", attempts=1, failures=[]),
+        _row("bottle", 1, "dropped", attempts=2, failures=[nl, nc]),
+        _row("apple", 0, "success", attempts=2, failures=[nl]),
+    ]
+    s = summarise(rows)
+    assert s["objects"]["bottle"]["failure_checks"] == {"no_contact": 1, "not_lifted": 1}
+    assert s["objects"]["apple"]["failure_checks"] == {"not_lifted": 1}
+    assert s["overall"]["failure_checks"] == {"no_contact": 1, "not_lifted": 2}
+    md = summary_markdown(s)
+    assert "gave them up: no_contact 1, not_lifted 2." in md
+    # An older results file (lines without failures) has no such field, not a zero count.
+    assert "failure_checks" not in summarise([_row("bottle", 0, "success")])["overall"]
+
+
 def test_first_try_and_with_retry_separately() -> None:
     rows = [
         _row("bottle", 0, "success", attempts=1),

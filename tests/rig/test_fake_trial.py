@@ -47,6 +47,20 @@ def test_a_grasp_on_the_fake_object_closes_lifts_and_holds(tmp_path: Path) -> No
 def test_an_empty_hand_fails_to_close() -> None:
     result, _ = _run(FakeScript(obj=None))
     assert result.outcome.value == "failed_to_close"
+    # Every attempt's failure is in the result, in order: all but the last re-grasp.
+    fails = result.failures
+    assert [f["attempt"] for f in fails] == list(range(1, result.attempts + 1))
+    assert result.attempts > 1, "the sim profile's retries should have re-grasped"
+    assert [f["action"] for f in fails] == ["retry"] * (result.attempts - 1) + ["none"]
+    assert all(f["check"] and f["reason"] for f in fails), fails
+    assert [f["t_s"] for f in fails] == sorted(f["t_s"] for f in fails)
+    assert result.summary()["failures"] == fails
+
+
+def test_a_grasp_that_holds_first_time_has_no_failures() -> None:
+    result, _ = _run(FakeScript())
+    assert result.outcome.value == "success", result.reason
+    assert result.failures == [] and result.summary()["failures"] == []
 
 
 def test_a_stopped_tactile_stream_is_a_fault_with_a_readable_log(tmp_path: Path) -> None:
