@@ -61,6 +61,9 @@ def slip_metrics(log_path: Path) -> dict[str, Any]:
         "detected": s.detected,
         "detections": s.detections,
         "false_alarms": s.false_alarms,
+        "alarms_on_minor_slips": s.alarms_on_minor_slips,
+        "stable_holds": s.stable_holds,
+        "false_alarms_in_stable_holds": s.false_alarms_in_stable_holds,
         "drop": s.drop_ns is not None,
         "lead_time_s": s.lead_time_s,
     }

@@ -189,6 +189,10 @@ def slip_block(rows: Iterable[Mapping[str, Any]]) -> dict[str, Any] | None:
     false_alarms = sum(int(s.get("false_alarms", 0)) for s in scored)
     leads = sorted(float(s["lead_time_s"]) for s in scored if s.get("lead_time_s") is not None)
     drops = sum(1 for s in scored if s.get("drop"))
+    # Stable holds (a lift-and-hold with no true slide) are where the false-alarm
+    # target is set; lines from before these fields count none.
+    stable = sum(int(s.get("stable_holds", 0)) for s in scored)
+    fa_stable = sum(int(s.get("false_alarms_in_stable_holds", 0)) for s in scored)
     return {
         "trials_scored": len(scored),
         "episodes": episodes,
@@ -197,6 +201,10 @@ def slip_block(rows: Iterable[Mapping[str, Any]]) -> dict[str, Any] | None:
         "detections": sum(int(s.get("detections", 0)) for s in scored),
         "false_alarms": false_alarms,
         "false_alarms_per_trial": false_alarms / len(scored),
+        "false_alarms_on_minor_slips": sum(int(s.get("alarms_on_minor_slips", 0)) for s in scored),
+        "stable_holds": stable,
+        "false_alarms_in_stable_holds": fa_stable,
+        "false_alarms_per_stable_hold": _rate(fa_stable, stable),
         "drops": drops,
         "drops_warned": len(leads),
         "lead_time_s": {"median": _median(leads), "min": leads[0], "max": leads[-1]}
@@ -300,7 +308,14 @@ def _table_md(table: Mapping[str, Any]) -> list[str]:
             "",
             f"Slip detector over {s['trials_scored']} logged trials: recall "
             f"{_recall(s)} true slip episodes ({_pct(s['recall'])}), {s['false_alarms']} false "
-            f"alarms ({s['false_alarms_per_trial']:.2f} per trial); "
+            f"alarms ({s['false_alarms_per_trial']:.2f} per trial; "
+            f"{s.get('false_alarms_on_minor_slips', 0)} of them at slips under the episode size"
+            + (
+                f"; {s['false_alarms_in_stable_holds']} in {s['stable_holds']} stable holds"
+                if s.get("stable_holds")
+                else "; no stable hold"
+            )
+            + "); "
             + (
                 f"{s['drops_warned']} of {s['drops']} objects lost after being held were warned, "
                 f"lead time median {lead['median']:.2f} s (min {lead['min']:.2f}, "

@@ -75,7 +75,28 @@ def test_summary_schema_and_numbers() -> None:
     assert sd["lead_time_s"]["median"] == pytest.approx(0.4)
     assert s["objects"]["mug"]["slip_detector"] is None  # nothing scored
     assert "first_try_rate" not in o  # lines without attempts (an older results file)
+    # Older lines carry no stable-hold fields: no stable hold, no rate (never 0 of 0).
+    assert (sd["stable_holds"], sd["false_alarms_per_stable_hold"]) == (0, None)
     json.dumps(s)  # the summary is plain JSON
+
+
+def test_false_alarms_split_into_minor_slips_and_stable_holds() -> None:
+    def slip(fa: int, minor: int, stable: int, fa_stable: int) -> dict[str, Any]:
+        return _slip(1, 1, fa, None) | {"alarms_on_minor_slips": minor, "stable_holds": stable,
+                                         "false_alarms_in_stable_holds": fa_stable}  # fmt: skip
+
+    rows = [
+        _row("bottle", 0, "success", slip=slip(3, 2, 0, 0)),
+        _row("bottle", 1, "success", slip=slip(1, 0, 1, 1)),
+        _row("bottle", 2, "success", slip=slip(0, 0, 2, 0)),
+    ]
+    sd = summarise(rows)["overall"]["slip_detector"]
+    assert sd["false_alarms"] == 4 and sd["false_alarms_on_minor_slips"] == 2
+    assert (sd["stable_holds"], sd["false_alarms_in_stable_holds"]) == (3, 1)
+    assert sd["false_alarms_per_stable_hold"] == pytest.approx(1 / 3)
+    assert "2 of them at slips under the episode size; 1 in 3 stable holds" in summary_markdown(
+        summarise(rows)
+    )
 
 
 def test_paper_overall_only_over_its_ten_objects() -> None:
