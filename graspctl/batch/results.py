@@ -311,7 +311,7 @@ def _table_md(table: Mapping[str, Any]) -> list[str]:
             f"alarms ({s['false_alarms_per_trial']:.2f} per trial; "
             f"{s.get('false_alarms_on_minor_slips', 0)} of them at slips under the episode size"
             + (
-                f"; {s['false_alarms_in_stable_holds']} in {s['stable_holds']} stable holds"
+                f"; {s['false_alarms_in_stable_holds']} of them in {s['stable_holds']} stable holds"
                 if s.get("stable_holds")
                 else "; no stable hold"
             )

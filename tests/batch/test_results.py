@@ -94,8 +94,9 @@ def test_false_alarms_split_into_minor_slips_and_stable_holds() -> None:
     assert sd["false_alarms"] == 4 and sd["false_alarms_on_minor_slips"] == 2
     assert (sd["stable_holds"], sd["false_alarms_in_stable_holds"]) == (3, 1)
     assert sd["false_alarms_per_stable_hold"] == pytest.approx(1 / 3)
-    assert "2 of them at slips under the episode size; 1 in 3 stable holds" in summary_markdown(
-        summarise(rows)
+    assert (
+        "2 of them at slips under the episode size; 1 of them in 3 stable holds"
+        in summary_markdown(summarise(rows))
     )
 
 
