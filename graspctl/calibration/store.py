@@ -76,6 +76,12 @@ DEFAULT_DIR = Path("calibration")
 
 FloatArray = npt.NDArray[np.float64]
 
+_TABLE_MAX_STEPS = 1 << 14
+"""ADCs up to 14 bits get a count -> force table per pad (16k floats); wider ones go through
+force_n for every count."""
+_new = object.__new__
+_put = object.__setattr__
+
 
 # ------------------------------------------------------------------------- file schema ---
 
@@ -177,6 +183,20 @@ class FsrCalibration:
             )
             for pad, pc in data.pads.items()
         }
+        # pad -> {count: force_n(count)} over the ADC's range, built on a pad's first
+        # conversion: the trial converts 5 pads a frame at 500 Hz, ~10 us a pad through
+        # force_n on a loaded machine against a dict lookup here. The values are force_n's own
+        # (the same floats); a count the table lacks (out of range, not an int) goes through
+        # force_n. Bound to this object's models, which never change after
+        # __init__ (tests/calibration/test_calib_store_tare.py: the table equals force_n).
+        self._tables: dict[str, dict[int, float]] = {}
+
+    def _table(self, pad: str) -> dict[int, float]:
+        m = self.model(pad)
+        steps = m.adc_steps if m.adc_steps <= _TABLE_MAX_STEPS else 0
+        table = {c: m.force_n(c) for c in range(steps)}
+        self._tables[pad] = table
+        return table
 
     @property
     def pads(self) -> tuple[str, ...]:
@@ -197,7 +217,7 @@ class FsrCalibration:
         """A mapping pad -> counts gives pad -> newtons; an array (..., n_pads) in ``pads``
         order gives an array of the same shape."""
         if isinstance(counts, Mapping):
-            return {p: self.model(p).force_n(c) for p, c in counts.items()}
+            return self._forces(counts)
         arr = np.asarray(counts, dtype=np.float64)
         if arr.shape[-1] != len(self.pads):
             raise CalibrationError(
@@ -208,10 +228,23 @@ class FsrCalibration:
             out[..., i] = self._models[p].predict(arr[..., i])
         return out
 
+    def _forces(self, counts: Mapping[str, int]) -> dict[str, float]:
+        """pad -> newtons: :meth:`FsrModel.force_n` of each count, through the pad's table."""
+        tables = self._tables
+        out: dict[str, float] = {}
+        for p, c in counts.items():
+            table = tables.get(p)
+            if table is None:
+                table = self._table(p)  # unknown pad: CalibrationError, as model() says
+            # Integers only: a float count (-0.0, 700.0) goes through force_n as before.
+            f = table.get(c) if type(c) is int else None
+            out[p] = f if f is not None else self._models[p].force_n(c)
+        return out
+
     def convert(self, frame: FsrFrame) -> FsrForces:
-        forces = self.to_newtons(frame.counts)
-        assert isinstance(forces, dict)
-        return FsrForces(stamp_ns=frame.stamp_ns, force_n=forces)
+        out = _new(FsrForces)  # without the frozen __init__'s per-field __setattr__: 500 Hz
+        _put(out, "__dict__", {"stamp_ns": frame.stamp_ns, "force_n": self._forces(frame.counts)})
+        return out
 
     def in_range(self, pad: str, counts: int) -> bool:
         lo, hi = self.data.pads[pad].valid_counts

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +14,7 @@ import yaml
 from graspctl.calibration.procedure import PressPlan, calibrate_fsr, tare
 from graspctl.calibration.store import (
     FSR_FILE,
+    FsrCalibration,
     build_fsr_file,
     build_tare_file,
     load_fsr_calibration,
@@ -21,7 +24,7 @@ from graspctl.calibration.store import (
     write_tare,
 )
 from graspctl.errors import CalibrationError, ProfileError, RigError, SensorAbsentError
-from graspctl.frames import FINGERS, SHADOW_ABSENT_PDC, BioTacFrame, FsrFrame
+from graspctl.frames import FINGERS, SHADOW_ABSENT_PDC, BioTacFrame, FsrForces, FsrFrame
 from graspctl.profiles import TareParams, load_rig
 from graspctl.rig.sim.backend import fsr_calibration
 from graspctl.rig.sim.press import PressProfile, SimPress
@@ -210,3 +213,50 @@ def test_tare_times_out_without_frames() -> None:
     clock = FakeClock()
     with pytest.raises(RigError, match="too few BioTac frames"):
         tare(FakeTactile(clock, silent=True), clock, TareParams(), timeout_s=0.5)
+
+
+def _bits(x: float) -> bytes:
+    return struct.pack("<d", x)
+
+
+@pytest.mark.parametrize("kind", ["linear_counts", "linear_conductance", "power_law"])
+def test_convert_table_gives_force_n_bit_for_bit(run_ff_mf, kind: str) -> None:  # type: ignore[no-untyped-def]
+    """convert() reads a per-pad table built from force_n: every count of the ADC's range, and
+    every count outside it or not an int (force_n itself), gives force_n's own float."""
+    data = build_fsr_file(run_ff_mf, rig="r", reference="x")
+    coeffs = {"linear_counts": (-0.5, 0.01), "linear_conductance": (0.1, 0.05)}
+    pads = {
+        p: dataclasses.replace(
+            pc, model=kind, coefficients=coeffs.get(kind, pc.coefficients), formula=""
+        )
+        for p, pc in data.pads.items()
+    }
+    cal = FsrCalibration(dataclasses.replace(data, pads=pads))
+    m = cal.model("ff")
+    odd: list[float] = [-5, -1, data.adc_steps, data.adc_steps + 7, 700.0, 700.5, -0.0, math.nan]
+    for c in [*range(data.adc_steps), *odd]:
+        got = cal.convert(FsrFrame(stamp_ns=c if isinstance(c, int) else 0, counts={"ff": c}))  # type: ignore[dict-item]
+        want = m.force_n(c)
+        assert _bits(got.force_n["ff"]) == _bits(want), c
+        assert cal.to_newtons({"ff": c}) == {"ff": want} or math.isnan(want)  # type: ignore[dict-item]
+    f = cal.convert(FsrFrame(stamp_ns=9, counts={"mf": 3, "ff": 500}))
+    assert f == FsrForces(9, {"mf": cal.model("mf").force_n(3), "ff": m.force_n(500)})
+    assert list(f.force_n) == ["mf", "ff"] and list(vars(f)) == ["stamp_ns", "force_n"]
+    with pytest.raises(CalibrationError, match="no calibration for pad 'th'"):
+        cal.convert(FsrFrame(stamp_ns=0, counts={"th": 500}))
+
+
+def test_convert_tables_are_each_calibrations_own(run_ff_mf) -> None:  # type: ignore[no-untyped-def]
+    """Two calibrations in one process (a recalibration, a sweep) never share a table: the
+    second one's forces are its own model's, after the first one's table was built."""
+    data = build_fsr_file(run_ff_mf, rig="r", reference="x")
+    a = FsrCalibration(data)
+    pc = data.pads["ff"]
+    k, p = pc.coefficients if pc.model == "power_law" else (2.0, 0.8)
+    other = dataclasses.replace(pc, model="power_law", coefficients=(2 * k, p), formula="")
+    b = FsrCalibration(dataclasses.replace(data, pads={**data.pads, "ff": other}))
+    frame = FsrFrame(stamp_ns=1, counts={"ff": 800, "mf": 800})
+    fa, fb = a.convert(frame), b.convert(frame)
+    assert fa.force_n["ff"] == a.model("ff").force_n(800)
+    assert fb.force_n["ff"] == b.model("ff").force_n(800) != fa.force_n["ff"]
+    assert fb.force_n["mf"] == fa.force_n["mf"]
