@@ -58,6 +58,7 @@ data types live in :mod:`graspctl.control.state`.
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -95,6 +96,13 @@ from graspctl.frames import (
 
 _EPS = 1e-9  # rad: "at the limit" tolerance for float targets
 
+# The published frozen dataclasses (a command, a state and five finger states a tick) are built
+# without their __init__, which sets each field through object.__setattr__: ~9 us a FingerState
+# here against ~3 us this way. Every field is given, by name, in field order
+# (tests/unit/test_control_fast_output.py: the objects equal their constructors').
+_new = object.__new__
+_put = object.__setattr__
+
 
 @dataclass
 class _Finger:
@@ -122,6 +130,10 @@ class _Finger:
     pad_seen: bool = False  # its FSR read contact during this attempt's contact/wrap
     limit_no_pad: bool = False  # contact joint ended at its limit without pad contact
     tip_j0_fraction: float | None = None  # J0 (fraction of its range) when the tip touched
+    joints: tuple[str, ...] = ()  # contact joint, then the wrap's: checked present every tick
+
+    def __post_init__(self) -> None:
+        self.joints = (self.contact_joint, *self.wrap.names)
 
     def reset_attempt(self) -> None:
         """Forget one attempt's contact history (a re-grasp starts from the pre-grasp pose)."""
@@ -156,6 +168,12 @@ class GraspController:
         }
         self._lead = math.radians(control.safety.max_lead_deg)
         self._targets: dict[str, float] = {}
+        # The last targets that passed _check_targets, as published (a copy) and as their
+        # exact bits with their joint order: a tick whose targets are the same (the controller
+        # holds them most ticks) publishes that copy again without re-checking it.
+        self._published: dict[str, float] = {}
+        self._published_key: tuple[tuple[str, ...], bytes] | None = None
+        self._pack = struct.Struct("0d")  # the targets' floats as bytes (one per joint count)
         self._phase = Phase.PREGRASP
         self._phase_started: int | None = None
         self._outcome: Outcome | None = None
@@ -186,7 +204,7 @@ class GraspController:
         self._stamp = int(obs.stamp_ns)
         self._obs = obs
         if self._phase is Phase.DONE:  # finished: nothing new to command
-            return ControlOutput(None, None, self._state(), ())
+            return ControlOutput(None, None, self._state(dict(self._targets)), ())
         events: list[ControlEvent] = []
         for fi in self._fingers.values():
             fi.slip_now = False
@@ -304,19 +322,20 @@ class GraspController:
                 )
             latest[fr.finger] = fr
         if obs.fsr is not None:
+            force = obs.fsr.force_n
+            watch = self._phase in (Phase.CONTACT, Phase.WRAP)
+            pad = self.control.contact.fsr_contact_force_n
             for f, fi in self._fingers.items():
-                if f not in obs.fsr.force_n:
+                if f not in force:
                     fi.status = FingerStatus.ABSENT
                     raise _Fault(f"FSR {f}: no reading in the FSR forces (sensor absent)", f)
-                fi.fsr_force_n = float(obs.fsr.force_n[f])
-                if (
-                    self._phase in (Phase.CONTACT, Phase.WRAP)
-                    and fi.fsr_force_n >= self.control.contact.fsr_contact_force_n
-                ):
+                fi.fsr_force_n = float(force[f])
+                if watch and fi.fsr_force_n >= pad:
                     fi.pad_seen = True
         pos = obs.joints.position_rad
+        baseline, channel = self._baseline, self.control.wrap.channel
         for f, fi in self._fingers.items():
-            for j in (fi.contact_joint, *fi.wrap.names):
+            for j in fi.joints:
                 if j not in pos:
                     raise _Fault(f"joint {j} missing from the joint state", f)
             fi.j0_measured = fi.wrap.measured(pos)
@@ -324,9 +343,9 @@ class GraspController:
             if new is None:
                 continue
             fi.last_frame = new
-            if self._baseline is not None:
-                b = self._baseline[f]
-                fi.s = contact_signal(new, b, tare, self.control.wrap.channel)
+            if baseline is not None:
+                b = baseline[f]
+                fi.s = contact_signal(new, b, tare, channel)
                 fi.pdc_above = float(new.pdc) - b.pdc_mean
 
     def _advance(self, obs: Observation, events: list[ControlEvent]) -> None:
@@ -706,11 +725,15 @@ class GraspController:
 
     def _enforce_lead(self, pos: Mapping[str, float]) -> None:
         """No closing target leads its measured joint by more than max_lead (module docstring)."""
-        for fi in self._fingers.values():
+        t, lead, limits = self._targets, self._lead, self._limits
+        for fi in self._fingers.values():  # _clamp and WrapJoint.clamp inlined: every tick
             j = fi.contact_joint
-            self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + self._lead))
-            fi.j0_target = fi.wrap.clamp(min(fi.j0_target, fi.j0_measured + self._lead))
-            self._targets.update(fi.wrap.targets(fi.j0_target))
+            lo, hi = limits[j]
+            t[j] = min(max(min(t[j], pos[j] + lead), lo), hi)
+            w = fi.wrap
+            j0 = min(max(min(fi.j0_target, fi.j0_measured + lead), w.j0_min_rad), w.j0_max_rad)
+            fi.j0_target = j0
+            w.put_targets(j0, t)
 
     def _finish(self, outcome: Outcome, reason: str, events: list[ControlEvent]) -> None:
         self._outcome = outcome
@@ -729,19 +752,53 @@ class GraspController:
                 self._phase_started = self._stamp
             self._finish(outcome, reason, events)
         arm = ArmCommand(self._stamp, ArmMode.STOP)
-        return ControlOutput(None, arm, self._state(), tuple(events))
+        return ControlOutput(None, arm, self._state(dict(self._targets)), tuple(events))
 
     def _output(self, obs: Observation, events: list[ControlEvent]) -> ControlOutput:
-        self._check_targets()
-        hand = HandCommand(self._stamp, dict(self._targets))
-        lp = self.control.lift
+        targets = self._checked_targets()
+        stamp = self._stamp
+        hand = _new(HandCommand)
+        _put(hand, "__dict__", {"stamp_ns": stamp, "targets_rad": targets})
         if (self._phase is Phase.LIFT or self._phase is Phase.RELEASE) and not (
-            self._pause_until is not None and self._stamp < self._pause_until
+            self._pause_until is not None and stamp < self._pause_until
         ):
-            arm = ArmCommand(self._stamp, ArmMode.MOVE, self._arm_target, lp.speed_mps)
+            mode, speed = ArmMode.MOVE, self.control.lift.speed_mps
         else:
-            arm = ArmCommand(self._stamp, ArmMode.HOLD, self._arm_target, 0.0)
-        return ControlOutput(hand, arm, self._state(), tuple(events))
+            mode, speed = ArmMode.HOLD, 0.0
+        arm = _new(ArmCommand)
+        _put(
+            arm,
+            "__dict__",
+            {
+                "stamp_ns": stamp,
+                "mode": mode,
+                "target_height_m": self._arm_target,
+                "speed_mps": speed,
+            },
+        )
+        out = _new(ControlOutput)
+        _put(
+            out,
+            "__dict__",
+            {"hand": hand, "arm": arm, "state": self._state(targets), "events": tuple(events)},
+        )
+        return out
+
+    def _checked_targets(self) -> dict[str, float]:
+        """The targets, checked (:meth:`_check_targets`), as one copy for the command and the
+        state. Targets bit for bit those last published (same joints, same order, every float
+        the same, -0.0 told from 0.0) are that copy again: they passed the check already."""
+        t = self._targets
+        pack = self._pack
+        if pack.size != 8 * len(t):
+            pack = self._pack = struct.Struct(f"{len(t)}d")
+        key = (tuple(t), pack.pack(*t.values()))
+        if key == self._published_key:
+            return self._published
+        self._check_targets()
+        self._published = dict(t)
+        self._published_key = key
+        return self._published
 
     def _check_targets(self) -> None:
         """Last line of defence: a bug here must not reach the servos."""
@@ -755,41 +812,60 @@ class GraspController:
                 if self._targets[j1] > self._targets[j2] + _EPS:
                     raise SafetyError(f"controller bug: {j1} > {j2} (J1 <= J2 violated)")
 
-    def _state(self) -> ControllerState:
-        fingers = {
-            f: FingerState(
-                status=fi.status,
-                s=fi.s,
-                fsr_force_n=fi.fsr_force_n,
-                slope=fi.detector.last_slope if fi.detector is not None else None,
-                slip=fi.slip_now,
-                contact_time_ns=fi.contact_time_ns,
-                tip_contact_time_ns=fi.tip_time_ns,
-                contact_target_rad=self._targets.get(fi.contact_joint, 0.0),
-                j0_target_rad=fi.j0_target,
-                j0_measured_rad=fi.j0_measured,
-                pdc_above_baseline=fi.pdc_above,
-                at_force_ceiling=self._at_ceiling(fi),
-                n_slips=fi.n_slips,
-                n_tightens=fi.n_tightens,
+    def _state(self, targets: dict[str, float]) -> ControllerState:
+        """The published state; ``targets`` is the targets' copy it holds (not copied again)."""
+        fingers: dict[str, FingerState] = {}
+        sp = self.control.safety
+        force_ceiling, pdc_ceiling = sp.force_ceiling_n, sp.pdc_ceiling_counts
+        for f, fi in self._fingers.items():
+            det = fi.detector
+            pdc_above = fi.pdc_above
+            fsr = fi.fsr_force_n
+            fs = _new(FingerState)
+            _put(
+                fs,
+                "__dict__",
+                {
+                    "status": fi.status,
+                    "s": fi.s,
+                    "fsr_force_n": fsr,
+                    "slope": det.last_slope if det is not None else None,
+                    "slip": fi.slip_now,
+                    "contact_time_ns": fi.contact_time_ns,
+                    "tip_contact_time_ns": fi.tip_time_ns,
+                    "contact_target_rad": targets.get(fi.contact_joint, 0.0),
+                    "j0_target_rad": fi.j0_target,
+                    "j0_measured_rad": fi.j0_measured,
+                    "pdc_above_baseline": pdc_above,
+                    # _at_ceiling, inlined
+                    "at_force_ceiling": fsr >= force_ceiling
+                    or (pdc_above is not None and pdc_above >= pdc_ceiling),
+                    "n_slips": fi.n_slips,
+                    "n_tightens": fi.n_tightens,
+                },
             )
-            for f, fi in self._fingers.items()
-        }
-        return ControllerState(
-            stamp_ns=self._stamp,
-            phase=self._phase,
-            outcome=self._outcome,
-            fingers=fingers,
-            arm_target_m=self._arm_target,
-            phase_started_ns=self._phase_started
-            if self._phase_started is not None
-            else self._stamp,
-            baseline=self._baseline,
-            targets_rad=dict(self._targets),
-            reason=self._reason,
-            lift_started_ns=self._lift_start_ns,
-            attempt=self._attempt,
+            fingers[f] = fs
+        st = _new(ControllerState)
+        _put(
+            st,
+            "__dict__",
+            {
+                "stamp_ns": self._stamp,
+                "phase": self._phase,
+                "outcome": self._outcome,
+                "fingers": fingers,
+                "arm_target_m": self._arm_target,
+                "phase_started_ns": self._phase_started
+                if self._phase_started is not None
+                else self._stamp,
+                "baseline": self._baseline,
+                "targets_rad": targets,
+                "reason": self._reason,
+                "lift_started_ns": self._lift_start_ns,
+                "attempt": self._attempt,
+            },
         )
+        return st
 
 
 __all__ = [

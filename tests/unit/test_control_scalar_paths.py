@@ -1,7 +1,8 @@
 """The control core's one-value fast paths (Python floats) agree bit for bit with numpy's.
 
 ``normalise``, ``split_j0`` and ``wrap_step_rad`` take a scalar path on a Python float (the
-controller calls them per finger per tick). Each is compared here with the array path on the
+controller calls them per finger per tick), and ``WrapJoint.put_targets`` / ``measured`` inline
+``split_j0``'s and ``sum``'s. Each is compared here with the array path on the
 same value, over edge values (signed zeros, bounds, ties, infinities, NaN) and a random sweep;
 the sign of a zero is compared too, since a log would write it.
 """
@@ -13,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from graspctl.control.coupling import HALF_PI, split_j0
+from graspctl.control.coupling import HALF_PI, WrapJoint, split_j0
 from graspctl.control.easing import wrap_step_rad
 from graspctl.control.params import TareParams, WrapParams
 from graspctl.control.tare import normalise
@@ -75,3 +76,45 @@ def test_wrap_step_scalar_path_matches_the_array_path(wrap: WrapParams) -> None:
         slow = wrap_step_rad(np.array([s]), wrap)
         assert isinstance(fast, float)
         assert _same(fast, float(np.asarray(slow)[0])), s
+
+
+def _same_dict(a: dict[str, float], b: dict[str, float]) -> bool:
+    return list(a) == list(b) and all(_same(a[k], b[k]) for k in a)
+
+
+@pytest.mark.parametrize(
+    "wrap",
+    [
+        WrapJoint(("J2", "J1"), 0.0, math.pi, HALF_PI, HALF_PI),
+        WrapJoint(("J2", "J1"), 0.0, 2.5, 1.5, 1.0),
+        WrapJoint(("J2", "J1"), 0.0, 2.0, 1.0, 1.0),
+        WrapJoint(("J",), -0.26, 1.57),
+    ],
+)
+def test_put_targets_is_update_with_targets(wrap: WrapJoint) -> None:
+    """The controller's in-place J0 split writes what ``update(targets(j0))`` would: the same
+    floats (zeros' signs included), in the same order, into a dict holding other joints."""
+    for j0 in [*EDGES, *SWEEP, HALF_PI, math.pi, 1, 0, -1, np.float64(0.7)]:
+        base = {"X": 1.0, "J1": 0.25, "J2": 0.5, "J": 0.0}
+        want, got = dict(base), dict(base)
+        want.update(wrap.targets(j0))
+        wrap.put_targets(j0, got)  # type: ignore[arg-type]
+        assert _same_dict(got, want), j0
+        fresh: dict[str, float] = {}  # joints not there yet: inserted in targets()' order
+        wrap.put_targets(j0, fresh)  # type: ignore[arg-type]
+        assert list(fresh) == list(wrap.targets(j0))
+    bad = WrapJoint(("J2", "J1"), 0.0, 1.0, 1.0, -0.5)  # split_j0 refuses: so does put_targets
+    with pytest.raises(ValueError, match="maxima"):
+        bad.put_targets(0.5, {})
+
+
+def test_measured_is_the_sum_of_its_joints() -> None:
+    coupled = WrapJoint(("J2", "J1"), 0.0, math.pi, HALF_PI, HALF_PI)
+    single = WrapJoint(("J",), -0.26, 1.57)
+    values = [*EDGES, *SWEEP[:40], 3, -2, 0]
+    for a in values:
+        for b in values:
+            pos = {"J2": a, "J1": b, "J": a}
+            assert _same(coupled.measured(pos), float(sum([a, b]))), (a, b)
+            assert type(coupled.measured(pos)) is float
+        assert _same(single.measured({"J": a}), float(sum([a])))
