@@ -6,10 +6,10 @@
    controller. Process CPU time (``time.process_time``: steadier than wall time on a shared
    machine), trial and bare replay alternated; prints each pair's ratio and their median (target
    <= 1.2x), and the trial's split: physics (inside the rig's step loop), the sensor pipeline
-   (``_Engine.process``) and the rest (controller, trial loop, FSR conversion). Then each
-   ``mj_step`` timed alone in both, to show where the physics' extra time goes. The sensor
-   pipeline is the compiled one where numba is installed (``GRASPCTL_SIM_KERNEL=numpy``: the
-   numpy one; same numbers either way).
+   (``_Engine.process``), the controller's steps, the FSR conversions and the rest (the trial
+   loop, the rig's reads and commands). Then each ``mj_step`` timed alone in both, to show
+   where the physics' extra time goes. The sensor pipeline is the compiled one where numba
+   is installed (``GRASPCTL_SIM_KERNEL=numpy``: the numpy one; same numbers either way).
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x).
@@ -30,6 +30,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from graspctl.control.grasp import ControlOutput, GraspController, Observation
+from graspctl.frames import FsrForces, FsrFrame
 from graspctl.profiles import load_object, load_rig
 from graspctl.rig.sim import SimRig, kernels
 from graspctl.session import TrialSetup, open_trial
@@ -49,18 +51,33 @@ def one(setup: TrialSetup) -> float:
     return res.wall_s
 
 
-def trial_cpu(setup: TrialSetup) -> tuple[float, float, float, int, Controls]:
-    """One trial, no log: (CPU s of the run, of its rig steps, of its sensor pipeline, steps,
-    the controls at every wait)."""
+def trial_cpu(setup: TrialSetup) -> tuple[float, float, float, float, float, int, Controls]:
+    """One trial, no log: (CPU s of the run, of its rig steps, of its sensor pipeline, of the
+    controller's steps, of the FSR conversions, steps, the controls at every wait)."""
     pt = time.process_time
-    split = [0.0, 0.0]
+    split = [0.0, 0.0, 0.0, 0.0]
+    step = GraspController.step
+
+    def timed_step(self: GraspController, obs: Observation) -> ControlOutput:
+        t0 = pt()
+        out = step(self, obs)
+        split[2] += pt() - t0
+        return out
+
     with open_trial(setup) as trial:
         rig = trial.rig
         assert isinstance(rig, SimRig)
         eng = rig._eng()
         m, d, a = eng.m, eng.d, eng.arm_z_act
         process, advance_to = eng.process, eng.advance_to
+        convert = trial.calibration.convert
         log: Controls = []
+
+        def timed_convert(frame: FsrFrame) -> FsrForces:
+            t0 = pt()
+            out = convert(frame)
+            split[3] += pt() - t0
+            return out
 
         def timed_process() -> None:
             t0 = pt()
@@ -75,12 +92,17 @@ def trial_cpu(setup: TrialSetup) -> tuple[float, float, float, int, Controls]:
 
         eng.process = timed_process  # type: ignore[method-assign]
         rig.clock.wait_until = recording_wait  # type: ignore[method-assign]
-        c0 = pt()
-        res = trial.run()
-        cpu = pt() - c0
+        trial.calibration.convert = timed_convert  # type: ignore[method-assign]
+        GraspController.step = timed_step  # type: ignore[method-assign]
+        try:
+            c0 = pt()
+            res = trial.run()
+            cpu = pt() - c0
+        finally:
+            GraspController.step = step  # type: ignore[method-assign]
         steps = eng.steps
     assert res.outcome.value == "success", res.summary()
-    return cpu, split[0] - split[1], split[1], steps, log
+    return cpu, split[0] - split[1], split[1], split[2], split[3], steps, log
 
 
 def bare_cpu(setup: TrialSetup, log: Controls) -> tuple[float, int]:
@@ -111,21 +133,23 @@ def bare_physics(setup: TrialSetup, repeats: int) -> None:
     """Part 0: the whole trial against bare mj_step, alternated, CPU time."""
     ratios, parts = [], []
     for _ in range(repeats):
-        cpu, phys, sens, steps, log = trial_cpu(setup)
+        cpu, phys, sens, ctrl, fsr, steps, log = trial_cpu(setup)
         bare, bsteps = bare_cpu(setup, log)
         assert bsteps == steps, (bsteps, steps)
         ratios.append(cpu / bare)
-        parts.append((phys / bare, sens / bare, (cpu - phys - sens) / bare, cpu, bare))
+        rest = cpu - phys - sens - ctrl - fsr
+        parts.append((phys / bare, sens / bare, ctrl / bare, fsr / bare, rest / bare, cpu, bare))
     med = statistics.median
     ticks = len(log)
     k = kernels.load()
     path = "compiled (numba)" if k is not None else f"numpy ({kernels.unavailable_reason()})"
     print(f"whole trial, no log ({ticks} ticks, {steps} steps) against bare mj_step, CPU time:")
     print(f"  sensor pipeline: {path}")
-    print(f"  trial {med(p[3] for p in parts):.3f} s, bare {med(p[4] for p in parts):.3f} s")
+    print(f"  trial {med(p[5] for p in parts):.3f} s, bare {med(p[6] for p in parts):.3f} s")
     print(
         f"  split / bare: physics {med(p[0] for p in parts):.2f}, sensors "
-        f"{med(p[1] for p in parts):.2f}, controller+loop {med(p[2] for p in parts):.2f}"
+        f"{med(p[1] for p in parts):.2f}, controller {med(p[2] for p in parts):.2f}, FSR "
+        f"conversion {med(p[3] for p in parts):.2f}, loop+rig I/O {med(p[4] for p in parts):.2f}"
     )
     print(
         f"  ratio trial / bare: {med(ratios):.2f}x (median of {repeats}: "
