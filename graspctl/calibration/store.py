@@ -189,6 +189,8 @@ class FsrCalibration:
         # (the same floats); a count the table lacks (out of range, not an int) goes through
         # force_n. Bound to this object's models, which never change after
         # __init__ (tests/calibration/test_calib_store_tare.py: the table equals force_n).
+        # The recorder's worker converts too: two threads building one pad's table at once
+        # build the same table twice, and either may stay.
         self._tables: dict[str, dict[int, float]] = {}
 
     def _table(self, pad: str) -> dict[int, float]:
