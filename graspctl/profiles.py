@@ -82,6 +82,10 @@ class SimParams:
     fsr_rate_hz: float = field(default=500.0, metadata=rng(1, 5000))
     loadcell_rate_hz: float = field(default=80.0, metadata=rng(1, 1000))
     servo_torque_nm: float = field(default=1.5, metadata=rng(0.01, 20))
+    arm_acceleration_mps2: float = field(default=0.5, metadata=rng(0.01, 100))
+    """The lift's acceleration and deceleration (the real rig's UR movel ``a``, the ``ur``
+    block's ``acceleration_mps2``): the simulated arm used to start and stop its lift within one
+    servo time constant (~1.5 m/s^2 and more), a jolt a UR does not give."""
     pad_seed: int = field(default=0, metadata=rng(0, 2**31 - 1))
     """Seed of the simulated FSR pads' part-to-part variation. The pads are hardware: fixed
     across trials (the trial seed randomises the object), so one calibration serves them all."""

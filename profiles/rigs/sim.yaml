@@ -94,5 +94,6 @@ sim:
   fsr_rate_hz: 500.0
   loadcell_rate_hz: 80.0
   servo_torque_nm: 1.5
+  arm_acceleration_mps2: 0.5  # the UR movel acceleration the real rig sends (ur.acceleration_mps2)
   pad_seed: 0  # the simulated FSR pads are fixed hardware; the trial seed moves the object
   noise: true

@@ -359,6 +359,40 @@ def test_arm_moves_to_height_at_speed_and_stops(rig_profile, bottle) -> None:  #
             rig.arm.command_arm(ArmCommand(0, ArmMode.MOVE, 0.1, 5.0))
 
 
+def test_arm_speeds_up_and_slows_down_at_the_profiles_acceleration(rig_profile, bottle) -> None:  # type: ignore[no-untyped-def]
+    """A UR's movel ramps its speed (a = ur.acceleration_mps2); the simulated lift does the same
+    with sim.arm_acceleration_mps2, also when a HOLD arrives mid-move (it comes to rest at that
+    rate, however often HOLD is repeated), while STOP stops at once."""
+    accel = rig_profile.sim.arm_acceleration_mps2
+    with SimRig(rig_profile, bottle, seed=0) as rig:
+        rig.arm.command_arm(ArmCommand(0, ArmMode.MOVE, 0.1, 0.05))
+        v = []
+        for k in range(1, 16):
+            rig.clock.wait_until(k * 10_000_000)
+            v.append(rig.arm.read_arm().velocity_mps)
+        # 0.05 m/s at 0.5 m/s^2 takes 100 ms: no faster than the ramp (servo lag aside).
+        for k, vk in enumerate(v, start=1):
+            assert vk <= accel * (k + 1) * 0.010 + 1e-3, (k, vk)
+        assert v[2] < 0.5 * 0.05 and v[-1] == pytest.approx(0.05, abs=3e-3)
+        h0 = rig.arm.read_arm().height_m
+        t = 150_000_000
+        for _ in range(20):  # the controller repeats HOLD every tick
+            rig.arm.command_arm(ArmCommand(t, ArmMode.HOLD))
+            t += 10_000_000
+            rig.clock.wait_until(t)
+        rest = rig.arm.read_arm()
+        assert abs(rest.velocity_mps) < 1e-3
+        # It came to rest about v^2 / 2a = 2.5 mm on, not within one servo time constant.
+        assert 0.0015 < rest.height_m - h0 < 0.0045, rest.height_m - h0
+        rig.arm.command_arm(ArmCommand(t, ArmMode.MOVE, 0.0, 0.05))
+        rig.clock.wait_until(t + 120_000_000)  # past the 100 ms ramp, ~7 mm from the target
+        moving = rig.arm.read_arm()
+        assert moving.velocity_mps == pytest.approx(-0.05, abs=3e-3)
+        rig.arm.stop()
+        rig.clock.wait_until(t + 160_000_000)
+        assert rig.arm.read_arm().height_m == pytest.approx(moving.height_m, abs=2.5e-3)
+
+
 # ---------------------------------------------------------------------- every object ---
 
 

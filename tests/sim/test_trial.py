@@ -164,14 +164,28 @@ def test_render_of_a_controller_trial(tmp_path: Path) -> None:
     assert len(pngs) == 1 and pngs[0].read_bytes()[:4] == b"\x89PNG"
 
 
-def test_replaying_the_trial_log_reproduces_its_slip_events(bottle_trial) -> None:  # type: ignore[no-untyped-def]
-    from graspctl.analysis.analyze import AnalyzeOptions, analyze_log
+def test_replaying_the_trial_log_reproduces_its_slip_events(tmp_path: Path) -> None:
+    import dataclasses
 
-    _, log, _ = bottle_trial
+    from graspctl.analysis.analyze import AnalyzeOptions, analyze_log
+    from graspctl.profiles import load_rig
+
+    # A touchy detector (0.3 S/s, no confirm window) so the bottle's lift gives it events to
+    # find whatever the physics: the replay must reproduce whatever the profile's detector did.
+    rig = load_rig("sim")
+    slip = dataclasses.replace(rig.control.slip, threshold=0.3, confirm_windows=0)
+    rig = dataclasses.replace(rig, control=dataclasses.replace(rig.control, slip=slip))
+    log = tmp_path / "touchy.mcap"
+    setup = TrialSetup(
+        rig_profile=rig, object_name="bottle", seed=0, log_path=log,
+        calibration_dir=tmp_path / "calibration", max_duration_s=8.0,
+    )  # fmt: skip
+    with open_trial(setup) as trial:
+        trial.run()
     a = analyze_log(log, AnalyzeOptions())
     rep = a.to_dict()["replay"]
     assert rep["ran"], rep
-    assert rep["recorded"] > 0  # the lift's transients give the detector something to find
+    assert rep["recorded"] > 0, rep
     assert rep["missing"] == [] and rep["extra"] == [], rep
     assert rep["max_delta_error"] < 1e-9, rep
 

@@ -85,6 +85,8 @@ a call (this pipeline makes a few dozen numpy calls per 10 ms tick; their overhe
 SETTLE_S = 0.3
 """Physics run before t = 0 so the object rests on the table and the hand holds its pose."""
 MAX_LIFT_SPEED_MPS = 0.5
+ARM_RAMP_NS = 10_000_000
+"""The simulated lift sets its velocity once per this slice while it speeds up or slows down."""
 SAFE_TORQUE_FRACTION = 0.3
 FSR_TABLE_MAX_N = 200.0
 """FSR lookup table range; beyond it the pad reads as at this force (long saturated by then)."""
@@ -142,6 +144,10 @@ class _Engine:
         self.qpos, self.qvel, self.qacc, self.ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
         self.act_state, self.sensordata, self.act_force = d.act, d.sensordata, d.actuator_force
         self.xmat, self.xpos, self.actrange = d.xmat, d.xpos, m.actuator_actrange
+        # The arm's move in progress (target height, speed, acceleration), ramped in
+        # advance_to: a UR's movel accelerates to its speed and decelerates into its target.
+        self.arm_move: tuple[float, float, float] | None = None
+        self.arm_stopping = False  # arm_move is a HOLD's deceleration to rest
         sim = rig.sim
         self.dt_ns = int(round(m.opt.timestep * 1e9))
         self.steps = 0
@@ -259,6 +265,32 @@ class _Engine:
         return self.steps * self.dt_ns
 
     def advance_to(self, t_ns: int) -> None:
+        if self.arm_move is not None:
+            # The lift's speed is set per slice of ARM_RAMP_NS (5 physics steps at 2 ms).
+            while self.arm_move is not None and self.now_ns() + ARM_RAMP_NS < t_ns:
+                self._ramp_arm()
+                self._advance(self.now_ns() + ARM_RAMP_NS)
+            if self.arm_move is not None:
+                self._ramp_arm()
+        self._advance(t_ns)
+
+    def _ramp_arm(self) -> None:
+        """The lift's velocity for the next slice: speed up at the acceleration, slow down so it
+        stops at the target (v = sqrt(2 a d)), the integrated reference saturating there."""
+        assert self.arm_move is not None
+        target, speed, accel = self.arm_move
+        a = self.arm_z_act
+        ref = float(self.act_state[self.arm_z_actadr])
+        left = abs(target - ref)
+        if left <= 1e-9:
+            self.ctrl[a] = 0.0
+            self.arm_move = None
+            return  # (arm_stopping stays: resting there is the HOLD it was asked for)
+        dt = ARM_RAMP_NS / 1e9
+        v = min(speed, abs(float(self.ctrl[a])) + accel * dt, math.sqrt(2.0 * accel * left))
+        self.ctrl[a] = math.copysign(v, target - ref)
+
+    def _advance(self, t_ns: int) -> None:
         n = -(-(int(t_ns) - self.now_ns()) // self.dt_ns)  # ceil
         if n <= 0:
             return
@@ -736,8 +768,19 @@ class SimArm:
             self.stop()
             return
         ref = float(e.act_state[e.arm_z_actadr])
+        if cmd.mode is ArmMode.HOLD and e.arm_stopping:
+            return  # already coming to rest (the controller repeats HOLD every tick)
+        e.arm_move, e.arm_stopping = None, False
         if cmd.mode is ArmMode.HOLD:
-            ctrl[a] = 0.0
+            v = float(ctrl[a])
+            accel = e.rig.sim.arm_acceleration_mps2
+            if v != 0.0:
+                # Still moving: come to rest at the acceleration (v^2 / 2a further on), as the
+                # real arm's move does, not within one servo time constant.
+                stop_at = ref + math.copysign(v * v / (2.0 * accel), v)
+                actrange[a] = (min(ref, stop_at), max(ref, stop_at))
+                e.arm_move, e.arm_stopping = (stop_at, abs(v), accel), True
+                return
             actrange[a] = (ref - 1e-9, ref + 1e-9)
             return
         h = cmd.target_height_m
@@ -745,9 +788,16 @@ class SimArm:
             raise SafetyError(f"arm target height {h:.3f} m outside [{lo:.2f}, {hi:.2f}] m")
         if not 0.0 < cmd.speed_mps <= MAX_LIFT_SPEED_MPS:
             raise SafetyError(f"arm speed {cmd.speed_mps} m/s outside (0, {MAX_LIFT_SPEED_MPS}]")
-        # The reference integrates the velocity and saturates at the target (actrange).
+        # The reference integrates the velocity and saturates at the target (actrange); the
+        # velocity ramps at the rig's arm acceleration (advance_to), as a UR's movel does.
         actrange[a] = (min(ref, h), max(ref, h))
-        ctrl[a] = math.copysign(cmd.speed_mps, h - ref) if h != ref else 0.0
+        if h == ref:
+            ctrl[a] = 0.0
+            e.arm_move = None
+            return
+        if (float(ctrl[a]) > 0.0) != (h > ref):
+            ctrl[a] = 0.0  # a move the other way starts from rest
+        e.arm_move = (h, cmd.speed_mps, e.rig.sim.arm_acceleration_mps2)
 
     def stop(self) -> None:
         e = self._rig._eng_or_none()
@@ -755,6 +805,7 @@ class SimArm:
             return
         m, d, a = e.m, e.d, e.arm_z_act
         z = float(d.qpos[e.arm_z_q])
+        e.arm_move, e.arm_stopping = None, False
         d.ctrl[a] = 0.0
         d.act[m.actuator_actadr[a]] = z
         m.actuator_actrange[a] = (z - 1e-9, z + 1e-9)
