@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypeVar
 
 if TYPE_CHECKING:  # numpy only for the types: profiles and the CLI import this module, and
     # `graspctl --help` must not pay numpy's import (frames carry arrays made elsewhere).
@@ -32,6 +32,23 @@ N_ELECTRODES = 24
 
 SHADOW_ABSENT_PDC = -9784
 """PDC value a Shadow hand reports for a disconnected BioTac (docs/sensors.md, BioTac SP)."""
+
+
+_T = TypeVar("_T")
+_new = object.__new__
+_put = object.__setattr__
+
+
+def frozen_new(cls: type[_T], values: dict[str, Any]) -> _T:
+    """An instance of the frozen dataclass ``cls`` holding ``values`` (every field, by name, in
+    field order), built without its ``__init__``, which sets each field through
+    ``object.__setattr__``: the per-tick paths (the simulated rig's frames, the controller's
+    command and state, the FSR forces) build a few dozen a 10 ms tick, and the constructor was
+    about half their cost. Equal to the constructor's object (tests/sim/test_sim_kernels.py,
+    tests/unit/test_control_fast_output.py check the fields)."""
+    obj = _new(cls)
+    _put(obj, "__dict__", values)
+    return obj
 
 
 def joint_name(finger: str, index: int) -> str:

@@ -67,7 +67,7 @@ from graspctl.calibration.procedure import FsrCalibrationRun
 from graspctl.config import from_data, read_yaml, rng, to_data
 from graspctl.control.tare import HandBaseline, TareBaseline
 from graspctl.errors import CalibrationError, ProfileError
-from graspctl.frames import FsrForces, FsrFrame
+from graspctl.frames import FsrForces, FsrFrame, frozen_new
 
 SCHEMA_VERSION = 1
 FSR_FILE = "fsr.yaml"
@@ -79,8 +79,6 @@ FloatArray = npt.NDArray[np.float64]
 _TABLE_MAX_STEPS = 1 << 14
 """ADCs up to 14 bits get a count -> force table per pad (16k floats); wider ones go through
 force_n for every count."""
-_new = object.__new__
-_put = object.__setattr__
 
 
 # ------------------------------------------------------------------------- file schema ---
@@ -244,9 +242,10 @@ class FsrCalibration:
         return out
 
     def convert(self, frame: FsrFrame) -> FsrForces:
-        out = _new(FsrForces)  # without the frozen __init__'s per-field __setattr__: 500 Hz
-        _put(out, "__dict__", {"stamp_ns": frame.stamp_ns, "force_n": self._forces(frame.counts)})
-        return out
+        # frozen_new: no per-field __init__ (5 pads at 500 Hz)
+        return frozen_new(
+            FsrForces, {"stamp_ns": frame.stamp_ns, "force_n": self._forces(frame.counts)}
+        )
 
     def in_range(self, pad: str, counts: int) -> bool:
         lo, hi = self.data.pads[pad].valid_counts

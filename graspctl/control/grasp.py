@@ -92,16 +92,10 @@ from graspctl.frames import (
     ArmMode,
     BioTacFrame,
     HandCommand,
+    frozen_new,
 )
 
 _EPS = 1e-9  # rad: "at the limit" tolerance for float targets
-
-# The published frozen dataclasses (a command, a state and five finger states a tick) are built
-# without their __init__, which sets each field through object.__setattr__: ~9 us a FingerState
-# here against ~3 us this way. Every field is given, by name, in field order
-# (tests/unit/test_control_fast_output.py: the objects equal their constructors').
-_new = object.__new__
-_put = object.__setattr__
 
 
 @dataclass
@@ -757,18 +751,17 @@ class GraspController:
     def _output(self, obs: Observation, events: list[ControlEvent]) -> ControlOutput:
         targets = self._checked_targets()
         stamp = self._stamp
-        hand = _new(HandCommand)
-        _put(hand, "__dict__", {"stamp_ns": stamp, "targets_rad": targets})
+        # Built with frames.frozen_new (no __init__): a command, a state and five finger
+        # states a tick (tests/unit/test_control_fast_output.py: equal to the constructors').
+        hand = frozen_new(HandCommand, {"stamp_ns": stamp, "targets_rad": targets})
         if (self._phase is Phase.LIFT or self._phase is Phase.RELEASE) and not (
             self._pause_until is not None and stamp < self._pause_until
         ):
             mode, speed = ArmMode.MOVE, self.control.lift.speed_mps
         else:
             mode, speed = ArmMode.HOLD, 0.0
-        arm = _new(ArmCommand)
-        _put(
-            arm,
-            "__dict__",
+        arm = frozen_new(
+            ArmCommand,
             {
                 "stamp_ns": stamp,
                 "mode": mode,
@@ -776,13 +769,10 @@ class GraspController:
                 "speed_mps": speed,
             },
         )
-        out = _new(ControlOutput)
-        _put(
-            out,
-            "__dict__",
+        return frozen_new(
+            ControlOutput,
             {"hand": hand, "arm": arm, "state": self._state(targets), "events": tuple(events)},
         )
-        return out
 
     def _checked_targets(self) -> dict[str, float]:
         """The targets, checked (:meth:`_check_targets`), as one copy for the command and the
@@ -815,20 +805,14 @@ class GraspController:
     def _state(self, targets: dict[str, float]) -> ControllerState:
         """The published state; ``targets`` is the targets' copy it holds (not copied again)."""
         fingers: dict[str, FingerState] = {}
-        sp = self.control.safety
-        force_ceiling, pdc_ceiling = sp.force_ceiling_n, sp.pdc_ceiling_counts
         for f, fi in self._fingers.items():
             det = fi.detector
-            pdc_above = fi.pdc_above
-            fsr = fi.fsr_force_n
-            fs = _new(FingerState)
-            _put(
-                fs,
-                "__dict__",
+            fingers[f] = frozen_new(
+                FingerState,
                 {
                     "status": fi.status,
                     "s": fi.s,
-                    "fsr_force_n": fsr,
+                    "fsr_force_n": fi.fsr_force_n,
                     "slope": det.last_slope if det is not None else None,
                     "slip": fi.slip_now,
                     "contact_time_ns": fi.contact_time_ns,
@@ -836,19 +820,14 @@ class GraspController:
                     "contact_target_rad": targets.get(fi.contact_joint, 0.0),
                     "j0_target_rad": fi.j0_target,
                     "j0_measured_rad": fi.j0_measured,
-                    "pdc_above_baseline": pdc_above,
-                    # _at_ceiling, inlined
-                    "at_force_ceiling": fsr >= force_ceiling
-                    or (pdc_above is not None and pdc_above >= pdc_ceiling),
+                    "pdc_above_baseline": fi.pdc_above,
+                    "at_force_ceiling": self._at_ceiling(fi),
                     "n_slips": fi.n_slips,
                     "n_tightens": fi.n_tightens,
                 },
             )
-            fingers[f] = fs
-        st = _new(ControllerState)
-        _put(
-            st,
-            "__dict__",
+        return frozen_new(
+            ControllerState,
             {
                 "stamp_ns": self._stamp,
                 "phase": self._phase,
@@ -865,7 +844,6 @@ class GraspController:
                 "attempt": self._attempt,
             },
         )
-        return st
 
 
 __all__ = [

@@ -84,7 +84,7 @@ def test_numpy_mode_turns_the_compiled_path_off(monkeypatch: pytest.MonkeyPatch)
 def test_frames_built_without_init_have_every_field(
     monkeypatch: pytest.MonkeyPatch, mode: str
 ) -> None:
-    """rig.frozen_new skips the dataclass __init__: each frame must still hold exactly its
+    """frames.frozen_new skips the dataclass __init__: each frame must still hold exactly its
     fields, compare equal to the constructor's and stay frozen."""
     monkeypatch.setenv(kernels.ENV, mode)
     with SimRig(load_rig("sim"), load_object("bottle"), seed=SEED) as rig:

@@ -289,13 +289,7 @@ class FastPipeline:
         if nfsr:
             e._emit_fsr_rows([base + t for t in pl.rel_f], fcounts.tolist())
         if npac:
-            nslow = pl.nslow
-            pac = counts[nslow:].reshape(_NF, npac)
-            if e.pac_pending is not None and e.pac_pending.shape[1]:
-                pac = np.concatenate((e.pac_pending, pac), axis=1)
-            else:
-                e.pac_pending_j = p0
-            e.pac_pending = pac
+            e._queue_pac(counts[pl.nslow :].reshape(_NF, npac), p0)
         if nbt:
             bstamps = [base + t for t in pl.rel_b]
             nel = pl.nel

@@ -36,7 +36,7 @@ import math
 import operator
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -55,6 +55,7 @@ from graspctl.frames import (
     HandCommand,
     JointState,
     SimTruth,
+    frozen_new,
     joint_name,
 )
 from graspctl.profiles import ObjectProfile, RigProfile
@@ -93,7 +94,6 @@ FSR_TABLE_MAX_N = 200.0
 """make_safe(): servos hold where they are with this fraction of their torque."""
 
 
-_T = TypeVar("_T")
 _ALL_TARGETS = operator.itemgetter(*ALL_JOINTS)
 """A targets dict's values in ALL_JOINTS order, as one tuple (one C call, no comprehension)."""
 _ALL_KEYS = frozenset(ALL_JOINTS)
@@ -104,20 +104,6 @@ def _span(idx: npt.NDArray[np.int_]) -> slice | npt.NDArray[np.int_]:
     if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
         return slice(int(idx[0]), int(idx[0]) + idx.size)
     return idx
-
-
-def frozen_new(cls: type[_T], values: dict[str, Any]) -> _T:
-    """An instance of the frozen dataclass ``cls`` holding ``values`` (every field by name),
-    built without its ``__init__``, which sets each field through ``object.__setattr__``: the
-    rig builds 11 frames a 10 ms tick, and that was ~half of their cost. The same object as the
-    constructor's (tests/sim/test_sim_kernels.py checks the fields)."""
-    obj = _new(cls)
-    _put(obj, "__dict__", values)
-    return obj
-
-
-_new = object.__new__
-_put = object.__setattr__
 
 
 class _Engine:
@@ -396,12 +382,7 @@ class _Engine:
             )
         counts = quantise(q)
         if npac:
-            pac = counts[nslow:].reshape(_NF, npac)
-            if self.pac_pending is not None and self.pac_pending.shape[1]:
-                pac = np.concatenate((self.pac_pending, pac), axis=1)
-            else:
-                self.pac_pending_j = p0
-            self.pac_pending = pac
+            self._queue_pac(counts[nslow:].reshape(_NF, npac), p0)
         if nbt:
             self._emit_bt(
                 stamps,
@@ -411,6 +392,15 @@ class _Engine:
             self._emit_truth(stamps, rows, sel, normal, tangential, slip, fsr_f)
         nsf = self._nsf
         nsf[:, 0] = nsf[:, k]
+
+    def _queue_pac(self, pac: npt.NDArray[np.int32], p0: int) -> None:
+        """Append this batch's PAC counts (fingers x samples, the first sample's index ``p0``)
+        to those not yet in a BioTac frame."""
+        if self.pac_pending is not None and self.pac_pending.shape[1]:
+            pac = np.concatenate((self.pac_pending, pac), axis=1)
+        else:
+            self.pac_pending_j = p0
+        self.pac_pending = pac
 
     def _pac_weights(self, j0: int, m: int, step0: int, k: int) -> npt.NDArray[np.float64]:
         """(m, k+1) linear interpolation of the per-step rows (row 0: the previous batch's last)
@@ -452,13 +442,12 @@ class _Engine:
         add = self.out_fsr.append
         f0, f1, f2, f3, f4 = FINGERS
         for stamp, (c0, c1, c2, c3, c4) in zip(stamps, counts, strict=True):
-            fr = _new(FsrFrame)  # frozen_new, inlined: 5 frames a tick
-            _put(
-                fr,
-                "__dict__",
-                {"stamp_ns": stamp, "counts": {f0: c0, f1: c1, f2: c2, f3: c3, f4: c4}},
+            add(
+                frozen_new(
+                    FsrFrame,
+                    {"stamp_ns": stamp, "counts": {f0: c0, f1: c1, f2: c2, f3: c3, f4: c4}},
+                )
             )
-            add(fr)
 
     def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
@@ -546,10 +535,8 @@ class _Engine:
             p0 = (j0 * p_int if p_int else round(j0 * period)) if e > start else stamp
             seg = pac if start == 0 and e == npend else pac[:, start:e]
             for finger, (pdc, tdc, tac), el, sg in zip(FINGERS, scal[i], elec[i], seg, strict=True):
-                fr = _new(BioTacFrame)  # frozen_new, inlined: 5 frames a tick
-                _put(
-                    fr,
-                    "__dict__",
+                fr = frozen_new(
+                    BioTacFrame,
                     {
                         "finger": finger,
                         "stamp_ns": stamp,
