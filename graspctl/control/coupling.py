@@ -98,23 +98,15 @@ class WrapJoint:
         return {self.names[0]: float(j2), self.names[1]: float(j1)}
 
     def put_targets(self, j0: float, out: dict[str, float]) -> None:
-        """``out.update(self.targets(j0))`` without the dict and the calls: the controller
-        does it for every finger every tick. The same values, written in the same order: the
-        scalar path of :func:`split_j0` inlined (NaN, a non-float and negative maxima, which
-        split_j0 refuses, take the general path)."""
+        """``out.update(self.targets(j0))`` without the dict: the controller does it for every
+        finger every tick. The same values, written in the same order."""
         names = self.names
         if len(names) != 2:  # not coupled: targets()' one entry
             out[names[0]] = self.clamp(j0)
             return
-        j2_max, j1_max = self.j2_max_rad, self.j1_max_rad
-        if not (isinstance(j0, float) and j0 == j0 and j2_max >= 0 and j1_max >= 0):
-            out.update(self.targets(j0))
-            return
-        a_s = min(max(j0, 0.0), j2_max + j1_max)
-        j2_s = a_s if a_s < j2_max else j2_max
-        r = min(max(a_s - j2_s, 0.0), j1_max)
-        out[names[0]] = float(j2_s)
-        out[names[1]] = float(r if r < j2_s else j2_s)
+        j1, j2 = split_j0(j0, self.j2_max_rad, self.j1_max_rad)
+        out[names[0]] = float(j2)
+        out[names[1]] = float(j1)
 
     def measured(self, position_rad: Mapping[str, float]) -> float:
         """J0 from measured joint positions (rad): J1 + J2, or the single joint."""

@@ -55,7 +55,7 @@ from graspctl.control.slip import (
 from graspctl.control.tare import (
     ELECTRODE_SIGN,
     TareBaseline,
-    channel_value,
+    channel_sample,
     electrode_value,
     pac_energy,
     pdc_value,
@@ -415,12 +415,12 @@ class FingerSlip:
         sp = self.params
         det = self.detector
         if isinstance(det, SlipDetector):
-            if sp.channel not in _SCALAR_CHANNELS:
-                t, x = channel_value(seq, self.baseline, sp.channel, self.tare, sp.clip_signal)
-                return det.push(t, x)
             # channel_value's samples as Python numbers, every frame's first (so that a frame
             # it would refuse still refuses the whole call), then the detector's scalar path.
-            got = [_scalar_value(fr, self.baseline, sp, self.tare) for fr in seq]
+            got = [
+                channel_sample(fr, self.baseline, sp.channel, self.tare, sp.clip_signal)
+                for fr in seq
+            ]
             events: list[SlipEvent] = []
             for fr, val in zip(seq, got, strict=True):
                 if val is not None:
@@ -428,22 +428,6 @@ class FingerSlip:
             return events
         t, x, p, v = frame_inputs(seq, self.baseline, self.tare, sp)
         return det.push(t, x, p if p.shape[1] else None, v)
-
-
-_SCALAR_CHANNELS = ("pdc", "electrodes", "pac_energy")
-
-
-def _scalar_value(
-    fr: BioTacFrame, baseline: TareBaseline, sp: SlipParams, tare: TareParams
-) -> float | None:
-    """One frame's :func:`~graspctl.control.tare.channel_value` sample (None: it has none)."""
-    if fr.finger != baseline.finger:
-        raise ValueError(f"frame of {fr.finger} given with the baseline of {baseline.finger}")
-    if sp.channel == "pdc":
-        return pdc_value(fr, baseline, tare, sp.clip_signal)
-    if sp.channel == "electrodes":
-        return electrode_value(fr, baseline, tare, sp.clip_signal)
-    return pac_energy(fr, baseline)
 
 
 def cue_events(

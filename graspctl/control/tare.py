@@ -274,17 +274,28 @@ def channel_value(
     stamps: list[int] = []
     values: list[float] = []
     for f in seq:
-        if f.finger != baseline.finger:
-            raise ValueError(f"frame of {f.finger} given with the baseline of {baseline.finger}")
-        if channel == "pdc":
-            v: float | None = pdc_value(f, baseline, tare, clip)
-        elif channel == "electrodes":
-            v = electrode_value(f, baseline, tare, clip)
-        elif channel == "pac_energy":
-            v = pac_energy(f, baseline)
-        else:
-            raise ValueError(f"unknown slip channel {channel!r}")
+        v = channel_sample(f, baseline, channel, tare, clip)
         if v is not None:
             stamps.append(int(f.stamp_ns))
             values.append(v)
     return np.asarray(stamps, dtype=np.int64), np.asarray(values, dtype=np.float64)
+
+
+def channel_sample(
+    frame: BioTacFrame,
+    baseline: TareBaseline,
+    channel: Channel,
+    tare: TareParams,
+    clip: bool = False,
+) -> float | None:
+    """One frame's :func:`channel_value` sample as a Python float (None: the frame has none,
+    e.g. no PAC samples): the live detector takes one a tick."""
+    if frame.finger != baseline.finger:
+        raise ValueError(f"frame of {frame.finger} given with the baseline of {baseline.finger}")
+    if channel == "pdc":
+        return pdc_value(frame, baseline, tare, clip)
+    if channel == "electrodes":
+        return electrode_value(frame, baseline, tare, clip)
+    if channel == "pac_energy":
+        return pac_energy(frame, baseline)
+    raise ValueError(f"unknown slip channel {channel!r}")
