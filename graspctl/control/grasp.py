@@ -109,6 +109,7 @@ class _Finger:
     s: float = 0.0
     fsr_force_n: float = 0.0
     last_frame: BioTacFrame | None = None
+    baseline: TareBaseline | None = None  # this finger's entry of the controller's tare baseline
     pdc_above: float | None = None
     contact_time_ns: int | None = None
     tip_time_ns: int | None = None
@@ -161,6 +162,8 @@ class GraspController:
             for f in order
         }
         self._lead = math.radians(control.safety.max_lead_deg)
+        # Every joint some finger needs in the joint state (_ingest checks them all at once).
+        self._needed_joints = frozenset(j for fi in self._fingers.values() for j in fi.joints)
         self._targets: dict[str, float] = {}
         # The last targets that passed _check_targets, as published (a copy) and as their
         # exact bits with their joint order: a tick whose targets are the same (the controller
@@ -327,18 +330,22 @@ class GraspController:
                 if watch and fi.fsr_force_n >= pad:
                     fi.pad_seen = True
         pos = obs.joints.position_rad
-        baseline, channel = self._baseline, self.control.wrap.channel
+        # Every joint there (one set test a tick), or each finger's looked up in turn, the
+        # first missing one a fault once the fingers before it are updated.
+        complete = pos.keys() >= self._needed_joints
+        channel = self.control.wrap.channel
         for f, fi in self._fingers.items():
-            for j in fi.joints:
-                if j not in pos:
-                    raise _Fault(f"joint {j} missing from the joint state", f)
+            if not complete:
+                for j in fi.joints:
+                    if j not in pos:
+                        raise _Fault(f"joint {j} missing from the joint state", f)
             fi.j0_measured = fi.wrap.measured(pos)
             new = latest.get(f)
             if new is None:
                 continue
             fi.last_frame = new
-            if baseline is not None:
-                b = baseline[f]
+            b = fi.baseline
+            if b is not None:
                 fi.s = contact_signal(new, b, tare, channel)
                 fi.pdc_above = float(new.pdc) - b.pdc_mean
 
@@ -391,6 +398,8 @@ class GraspController:
             baselines[f] = b
             fi.tare_frames = []
         self._baseline = HandBaseline(baselines)
+        for f, fi in self._fingers.items():
+            fi.baseline = baselines[f]
         self._enter(Phase.CONTACT, events)
 
     def _contact(self, obs: Observation, events: list[ControlEvent]) -> None:
@@ -596,7 +605,9 @@ class GraspController:
         for f, frames in by_finger.items():
             fi = self._fingers[f]
             assert fi.detector is not None
-            for ev in fi.detector.push_frames(frames):
+            # A finger's one frame of the tick (nearly every tick) goes on its own: the
+            # detector's one-frame path, no lists.
+            for ev in fi.detector.push_frames(frames[0] if len(frames) == 1 else frames):
                 self._on_slip(fi, ev, events)
 
     def _at_ceiling(self, fi: _Finger) -> bool:

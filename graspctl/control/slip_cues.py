@@ -409,11 +409,16 @@ class FingerSlip:
 
     def push_frames(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
         """Feed frames (time-ordered); the slip events of every window they closed."""
+        sp = self.params
+        det = self.detector
+        if isinstance(frames, BioTacFrame) and isinstance(det, SlipDetector):
+            # One frame (the controller's usual tick: one frame a finger): the loop below on
+            # it without its lists, a few us a finger a tick.
+            val = channel_sample(frames, self.baseline, sp.channel, self.tare, sp.clip_signal)
+            return [] if val is None else det.push_one(int(frames.stamp_ns), val)
         seq = [frames] if isinstance(frames, BioTacFrame) else list(frames)
         if not seq:
             return []
-        sp = self.params
-        det = self.detector
         if isinstance(det, SlipDetector):
             # channel_value's samples as Python numbers, every frame's first (so that a frame
             # it would refuse still refuses the whole call), then the detector's scalar path.

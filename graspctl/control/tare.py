@@ -40,7 +40,7 @@ import numpy.typing as npt
 
 from graspctl.control.params import TareParams
 from graspctl.errors import SensorAbsentError
-from graspctl.frames import N_ELECTRODES, BioTacFrame
+from graspctl.frames import N_ELECTRODES, SHADOW_ABSENT_PDC, BioTacFrame
 
 Channel = Literal["pdc", "electrodes", "pac_energy"]
 FloatArray = npt.NDArray[np.float64]
@@ -181,6 +181,16 @@ def _u(x: float | FloatArray, baseline: float | FloatArray, sign: float, window:
     return sign * (np.asarray(x, dtype=np.float64) - baseline) / window
 
 
+def _normalise_one(x: float, baseline: float, sign: float, tare: TareParams, clip: bool) -> float:
+    """:func:`normalise` of one value (the controller, every frame of every finger): the same
+    IEEE operations in Python floats, without numpy's per-call overhead. min/max clip as np.clip
+    does, NaN and -0.0 included (tests/unit/test_control_scalar_paths.py: the two paths agree
+    bit for bit)."""
+    us = sign * (x - baseline) / tare.window_counts
+    vs = us if tare.normalisation == "signed" else (us + 1) / 2
+    return float(min(max(vs, 0.0), 1.0) if clip else vs)
+
+
 def normalise(
     x: float | FloatArray,
     baseline: float | FloatArray,
@@ -191,13 +201,7 @@ def normalise(
     """Normalised value in the profile's mode ('signed': idle 0; 'minmax': idle 0.5), clipped
     to [0, 1] unless ``clip`` is False (the slip signal, see SlipParams.clip_signal)."""
     if isinstance(x, float) and isinstance(baseline, float):
-        # One value (the controller, every frame of every finger): the same IEEE operations in
-        # Python floats, without numpy's per-call overhead. min/max clip as np.clip does, NaN
-        # and -0.0 included (tests/unit/test_control_scalar_paths.py: the two paths agree bit
-        # for bit).
-        us = sign * (x - baseline) / tare.window_counts
-        vs = us if tare.normalisation == "signed" else (us + 1) / 2
-        return float(min(max(vs, 0.0), 1.0) if clip else vs)
+        return _normalise_one(x, baseline, sign, tare, clip)
     u = _u(x, baseline, sign, tare.window_counts)
     v = u if tare.normalisation == "signed" else (u + 1) / 2
     if clip:
@@ -212,8 +216,12 @@ def _combine_electrodes(values: FloatArray, top_k: int) -> float:
 
 def pdc_value(frame: BioTacFrame, b: TareBaseline, tare: TareParams, clip: bool = True) -> float:
     """PDC normalised in the profile's mode."""
-    check_present(frame)
-    return float(normalise(float(frame.pdc), b.pdc_mean, PDC_SIGN, tare, clip))
+    # Every finger's frame every tick (twice in the lift: contact signal and slip channel):
+    # check_present's test and normalise's one-value path called directly, three Python calls
+    # fewer (~0.3-0.5 us each on the loop's machine).
+    if frame.pdc == SHADOW_ABSENT_PDC:
+        check_present(frame)
+    return _normalise_one(float(frame.pdc), b.pdc_mean, PDC_SIGN, tare, clip)
 
 
 def electrode_value(
@@ -241,7 +249,7 @@ def contact_signal(
 ) -> float:
     """The S of eq. 2 and of the termination test ``S >= tau`` (idle 0 in both modes)."""
     v = pdc_value(frame, b, tare) if channel == "pdc" else electrode_value(frame, b, tare)
-    return to_contact_signal(v, tare)
+    return v if tare.normalisation == "signed" else to_contact_signal(v, tare)
 
 
 def pac_energy(frame: BioTacFrame, b: TareBaseline) -> float | None:
