@@ -98,6 +98,17 @@ from graspctl.frames import (
 _EPS = 1e-9  # rad: "at the limit" tolerance for float targets
 
 
+def _capped(target: float, cap: float, lo: float, hi: float) -> float:
+    """``min(max(min(target, cap), lo), hi)``: a target held within its lead cap, then within
+    its range. Written as comparisons, which give the same float for any input, NaN and the
+    sign of a zero included (``min`` keeps its first argument unless the second is smaller,
+    ``max`` unless it is larger), without three builtin calls: ~0.7 us against ~0.2 here, ten
+    a tick in :meth:`GraspController._enforce_lead` (tests/unit/test_control_tick_paths.py)."""
+    v = cap if cap < target else target
+    v = lo if lo > v else v
+    return hi if hi < v else v
+
+
 @dataclass
 class _Finger:
     """Mutable per-finger bookkeeping (private; published as FingerState)."""
@@ -734,9 +745,9 @@ class GraspController:
         for fi in self._fingers.values():  # _clamp and WrapJoint.clamp inlined: every tick
             j = fi.contact_joint
             lo, hi = limits[j]
-            t[j] = min(max(min(t[j], pos[j] + lead), lo), hi)
+            t[j] = _capped(t[j], pos[j] + lead, lo, hi)
             w = fi.wrap
-            j0 = min(max(min(fi.j0_target, fi.j0_measured + lead), w.j0_min_rad), w.j0_max_rad)
+            j0 = _capped(fi.j0_target, fi.j0_measured + lead, w.j0_min_rad, w.j0_max_rad)
             fi.j0_target = j0
             w.put_targets(j0, t)
 

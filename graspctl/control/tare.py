@@ -188,7 +188,13 @@ def _normalise_one(x: float, baseline: float, sign: float, tare: TareParams, cli
     bit for bit)."""
     us = sign * (x - baseline) / tare.window_counts
     vs = us if tare.normalisation == "signed" else (us + 1) / 2
-    return float(min(max(vs, 0.0), 1.0) if clip else vs)
+    if not clip:
+        return float(vs)
+    # min(max(vs, 0.0), 1.0) as comparisons (the same float, NaN and zeros' signs included:
+    # max keeps its first argument unless the second is larger, min unless it is smaller),
+    # without two builtin calls (~0.5 us a frame).
+    v = 0.0 if vs < 0.0 else vs
+    return float(1.0 if v > 1.0 else v)
 
 
 def normalise(

@@ -5,6 +5,7 @@
   still raises;
 - ``FingerSlip.push_frames`` on one frame: the same events, slopes and deltas as the list
   path (one frame a call, or all at once), on every slip channel; a refused frame raises;
+- ``_capped`` (the lead cap and range in _enforce_lead): builtin min/max's float, bit for bit;
 - the controller's joint check (one set test a tick): a joint missing from the joint state
   still faults naming it and its finger, after the fingers before it took this tick's angles.
 """
@@ -18,7 +19,7 @@ import numpy as np
 import pytest
 from synthetic import FakePlant, FingerScript, absent_frame, make_frame
 
-from graspctl.control.grasp import GraspController, Outcome, Phase
+from graspctl.control.grasp import GraspController, Outcome, Phase, _capped
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip_cues import FingerSlip
 from graspctl.control.tare import (
@@ -128,3 +129,14 @@ def test_a_missing_joint_faults_after_the_fingers_before_it() -> None:
         assert after[f].j0_measured_rad != before[f].j0_measured_rad
     for f in ("rf", "lf", "th"):  # rf and after: the tick before's
         assert after[f].j0_measured_rad == before[f].j0_measured_rad
+
+
+def test_capped_is_min_max_min() -> None:
+    """_enforce_lead's comparisons give builtin min/max's float, bit for bit, on edge values."""
+    vals = [0.0, -0.0, 1e-300, -1e-300, 0.5, 1.0, -1.0, math.inf, -math.inf, math.nan]
+    vals += [float(v) for v in np.random.default_rng(5).uniform(-2, 2, 6)]
+    for target in vals:
+        for cap in vals:
+            for lo, hi in [(0.0, 1.0), (-0.0, 0.0), (0.0, -0.0), (-1.0, math.inf), (1.0, 0.5)]:
+                want = min(max(min(target, cap), lo), hi)
+                assert _same(_capped(target, cap, lo, hi), want), (target, cap, lo, hi)
