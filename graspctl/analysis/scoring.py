@@ -7,7 +7,13 @@ True slip episodes come from the truth channels, two ways, merged:
   an episode starts when the relative position starts moving (speed above ``speed_floor_mps``)
   and ends when it stops, and counts only if its total slide reaches ``slide_m``;
 - *contact slide*: a fingertip's integrated slip speed exceeds ``slide_m`` within one run of
-  slip speed above the floor (per finger; episodes of all fingers are merged in time).
+  slip speed above the floor (per finger; episodes of all fingers are merged in time), counted
+  only once that fingertip has touched (normal force above ``contact_floor_n``) for
+  ``contact_settle_s``. A fingertip still closing lands on the surface with the speed of its
+  sweep and skids while its force builds: 2-7 mm in the first 50-150 ms, on the bottle, the
+  electronics box and the soft toy where one finger's wrap ended at the lift start. That is
+  the finger arriving, not a grasp slipping, and no detector watching for a release could
+  see it (the PDC rises).
 
 The floor defaults to 2 mm/s: held simulated grasps creep at 0.15-1.5 mm/s (docs/sensors.md),
 which any slip threshold must clear. Detections are the slip events (recorded by the trial,
@@ -190,6 +196,8 @@ def true_episodes(
     speed_floor_mps: float = 0.002,
     min_held_s: float = 0.0,
     spans: Sequence[RemitSpan] | None = None,
+    contact_settle_s: float = 0.15,
+    contact_floor_n: float = 0.05,
 ) -> list[Episode]:
     """True slip episodes (see the module docstring), merged where they overlap; with ``spans``
     only the motion inside them (an episode crossing a span's edge is cut there)."""
@@ -217,13 +225,24 @@ def true_episodes(
         inside = _in_spans(tc, spans)
         for j, f in enumerate(truth.fingers):
             sp = np.nan_to_num(truth.slip_speed_mps[:, j])
-            for lo, hi in _runs((sp > speed_floor_mps) & inside):
+            fn = np.nan_to_num(truth.normal_force_n[:, j])
+            settled = _settled(tc, fn > contact_floor_n, contact_settle_s)
+            for lo, hi in _runs((sp > speed_floor_mps) & inside & settled):
                 dist = float(np.sum(sp[lo:hi] * dtc[lo:hi]))
                 if dist >= slide_m:
                     eps.append(
                         Episode(int(tc[max(lo - 1, 0)]), int(tc[hi - 1]), dist, f"contact:{f}")
                     )
     return merge(eps)
+
+
+def _settled(t: np.ndarray, touching: np.ndarray, settle_s: float) -> np.ndarray:
+    """Where a contact has lasted ``settle_s`` (each run of ``touching`` from its start)."""
+    out = np.zeros(t.shape, dtype=bool)
+    settle = int(settle_s * NS)
+    for lo, hi in _runs(touching):
+        out[lo:hi] = t[lo:hi] - t[lo] >= settle
+    return out
 
 
 def merge(eps: Sequence[Episode]) -> list[Episode]:

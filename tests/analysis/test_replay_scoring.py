@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -116,3 +117,24 @@ def test_drop_needs_a_lasting_hold_then_a_lasting_loss() -> None:
     # held 3-6 s, a 0.1 s contact loss at 4 s (re-grip), lost for good at 6 s: drop at 6 s
     held = (t >= 3.0) & (t < 6.0) & ~((t >= 4.0) & (t < 4.1))
     assert drop_time(_truth(t, zero, zero, held)) == int(round(6.0 * 100)) * 10_000_000
+
+
+def test_a_fingertip_skidding_as_it_lands_is_no_slip_but_the_same_skid_later_is() -> None:
+    t = np.arange(0, 6, 0.01)
+    arm = ArmSeries((t * NS).astype(np.int64), np.full(t.shape, 0.1), np.zeros(t.shape))
+    held = np.ones(t.shape, dtype=bool)
+    zero = np.zeros_like(t)
+
+    def skid(at_s: float) -> np.ndarray:  # 100 mm/s decaying over ~0.1 s: ~4 mm
+        dt = t - at_s
+        return np.where((dt >= 0) & (dt < 0.12), 0.1 * np.exp(-np.clip(dt, 0, None) / 0.04), 0.0)
+
+    tr = _truth(t, zero, skid(2.0), held)
+    force = np.where(t >= 2.0, 2.0, 0.0)  # the finger lands at 2 s, skidding as it does
+    tr_landing = dataclasses.replace(tr, normal_force_n=force[:, None])
+    assert true_episodes(tr_landing, arm) == []
+    assert len(true_episodes(tr_landing, arm, contact_settle_s=0.0)) == 1
+    # the same skid 2 s into a contact is a slide of an established grip
+    tr_later = dataclasses.replace(_truth(t, zero, skid(4.0), held), normal_force_n=force[:, None])
+    (ep,) = true_episodes(tr_later, arm)
+    assert ep.source == "contact:ff" and ep.slide_m > 0.003
