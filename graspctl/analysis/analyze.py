@@ -370,7 +370,7 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
                 t, x, finger=f, channel=ch, window_s=window_s, threshold=threshold,
                 min_samples=min_samples, origin_ns=origin, direction=direction,
                 confirm_windows=sp.confirm_windows if ch == sp.channel else 0,
-                confirm_slope=sp.confirm_slope,
+                confirm_slope=sp.confirm_slope, strong_factor=sp.strong_factor,
             )  # fmt: skip
             slopes[(f, ch)] = fs
             checks.append(check_signal(t, x, fs, span, t0))

@@ -215,7 +215,7 @@ def _detect(t: np.ndarray, x: np.ndarray, f: str, sp: Any, origin: int) -> list[
     w = window_slopes(t, x, sp.window_s, sp.min_samples, origin)
     evs = slip_events(
         w, sp.threshold, f, sp.channel, sp.window_s, sp.direction,
-        sp.confirm_windows, sp.confirm_slope,
+        sp.confirm_windows, sp.confirm_slope, sp.strong_factor,
     )  # fmt: skip
     last = int(t[-1])
     return [e for e in evs if e.stamp_ns <= last]

@@ -117,6 +117,7 @@ def finger_slopes(
     direction: SlipDirection = "both",
     confirm_windows: int = 0,
     confirm_slope: float = 0.0,
+    strong_factor: float = 0.0,
 ) -> FingerSlopes:
     """Windows, slope changes and slip events of one finger's signal, with the core's maths and
     event rule (``direction``: which changes count, control.slip.direction)."""
@@ -127,8 +128,9 @@ def finger_slopes(
         d = np.diff(w.slope)
         delta[1:] = np.where(consecutive, d, np.nan)
     ev = slip_events(
-        w, threshold, finger, channel, window_s, direction, confirm_windows, confirm_slope
-    )
+        w, threshold, finger, channel, window_s, direction, confirm_windows, confirm_slope,
+        strong_factor,
+    )  # fmt: skip
     return FingerSlopes(finger, channel, window_s, threshold, min_samples, origin_ns, w, delta, ev)
 
 

@@ -114,6 +114,12 @@ class SlipParams:
     latency."""
     confirm_slope: float = field(default=0.0, metadata=rng(0, 1e9))
     """Slope (same units as the signal per second) a confirming window must exceed."""
+    strong_factor: float = field(default=0.0, metadata=rng(0, 1e9))
+    """``slope`` method with ``confirm_windows`` > 0: a change of at least ``strong_factor`` x
+    ``threshold`` is slip at once, without confirmation (0: every change waits). A grip settling
+    at the lift onset kinks by a few thresholds and levels off, which the confirmation rejects;
+    an object that slides several mm within one window releases the finger by ten or more, then
+    rests, and the confirmation missed it (docs/slip.md)."""
     method: SlipMethod = "slope"
     """``slope``: the paper's change of slope on ``channel`` (with ``direction`` and the
     confirmation below); ``load_compensated``: the same rule on slope / max(level,

@@ -191,6 +191,7 @@ def slip_events(
     direction: SlipDirection = "both",
     confirm_windows: int = 0,
     confirm_slope: float = 0.0,
+    strong_factor: float = 0.0,
 ) -> list[SlipEvent]:
     """Slip wherever consecutive windows k-1, k (both present, finite slopes) differ by more
     than ``threshold`` in slope (in ``direction``, see :data:`SlipDirection`). A gap (an empty
@@ -199,7 +200,8 @@ def slip_events(
     ``confirm_windows`` > 0: the change counts only if each of the next that many consecutive
     windows confirms it (:func:`_confirms`); the event then belongs to the last of them. A grip
     settling at the lift onset gives one window's kink and levels off; a slide keeps releasing
-    the fingertip (SlipParams.confirm_windows)."""
+    the fingertip (SlipParams.confirm_windows). A change of at least ``strong_factor`` x
+    ``threshold`` (> 0) needs no confirmation: the event belongs to its own window."""
     w = window_ns(window_s)
     if len(windows) < 2:
         return []
@@ -219,7 +221,9 @@ def slip_events(
     for i in np.flatnonzero(hit):
         j = int(i) + 1
         last = j + confirm_windows
-        if last >= n or any(
+        if _strong(float(delta[i]), threshold, strong_factor):
+            last = j
+        elif last >= n or any(
             windows.start_ns[c] - windows.start_ns[c - 1] != w
             or not _confirms(float(windows.slope[c]), float(s1[i]), confirm_slope, direction)
             for c in range(j + 1, last + 1)
@@ -239,6 +243,11 @@ def slip_events(
             )
         )
     return out
+
+
+def _strong(delta: float, threshold: float, strong_factor: float) -> bool:
+    """A change so large it is slip without confirmation (SlipParams.strong_factor)."""
+    return strong_factor > 0.0 and abs(delta) >= strong_factor * threshold
 
 
 def _strength(delta: float, threshold: float) -> float:
@@ -299,6 +308,7 @@ class SlipDetector:
         direction: SlipDirection = "both",
         confirm_windows: int = 0,
         confirm_slope: float = 0.0,
+        strong_factor: float = 0.0,
     ) -> None:
         if min_samples < 2:
             raise ValueError("min_samples must be at least 2 (a slope needs two points)")
@@ -311,6 +321,7 @@ class SlipDetector:
         self.direction = direction
         self.confirm_windows = int(confirm_windows)
         self.confirm_slope = float(confirm_slope)
+        self.strong_factor = float(strong_factor)
         self._pending: list[tuple[SlipEvent, int]] = []
         """Slope changes waiting for confirmation: (the change as an event, windows still due)."""
         self._w = window_ns(window_s)
@@ -411,7 +422,9 @@ class SlipDetector:
                         delta=delta,
                         strength=_strength(delta, self.threshold),
                     )
-                    if self.confirm_windows > 0:
+                    if self.confirm_windows > 0 and not _strong(
+                        delta, self.threshold, self.strong_factor
+                    ):
                         self._pending.append((change, self.confirm_windows))
                     else:
                         events.append(change)

@@ -391,6 +391,7 @@ class FingerSlip:
             self.detector = SlipDetector(
                 finger, params.channel, params.window_s, params.threshold, params.min_samples,
                 origin_ns, params.direction, params.confirm_windows, params.confirm_slope,
+                params.strong_factor,
             )  # fmt: skip
         else:
             self.detector = CueDetector(finger, params, origin_ns)

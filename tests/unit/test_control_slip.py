@@ -235,20 +235,26 @@ def test_falling_separates_release_from_loading() -> None:
 
 def _settle_or_slide(kind: str, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """100 Hz, noisy: flat 0.5 s, then a one-window dip (a grip settling: falls 3 S/s for
-    0.1 s, then level) or a slide (falls 3 S/s for 0.4 s)."""
+    0.1 s, then level), a slide (falls 3 S/s for 0.4 s) or a jump (a finger released by a
+    sudden slide: falls 60 S/s for 30 ms, then level)."""
     t = np.arange(120, dtype=np.int64) * 10_000_000
     s = (t - 500_000_000) * 1e-9
-    span = 0.1 if kind == "settle" else 0.4
-    x = 2.0 - 3.0 * np.clip(s, 0.0, span)
+    if kind == "jump":
+        x = 2.0 - 60.0 * np.clip(s, 0.0, 0.03)
+    else:
+        span = 0.1 if kind == "settle" else 0.4
+        x = 2.0 - 3.0 * np.clip(s, 0.0, span)
     x += np.random.default_rng(seed).normal(0.0, 0.003, t.shape[0])
     return t, x
 
 
-def _events(t: np.ndarray, x: np.ndarray, confirm: int, online: bool) -> list[object]:
+def _events(
+    t: np.ndarray, x: np.ndarray, confirm: int, online: bool, strong: float = 0.0
+) -> list[object]:
     if not online:
         w = window_slopes(t, x, 0.1, 3)
-        return list(slip_events(w, 1.0, "ff", "pdc", 0.1, "falling", confirm, 1.0))
-    det = SlipDetector("ff", "pdc", 0.1, 1.0, 3, 0, "falling", confirm, 1.0)
+        return list(slip_events(w, 1.0, "ff", "pdc", 0.1, "falling", confirm, 1.0, strong))
+    det = SlipDetector("ff", "pdc", 0.1, 1.0, 3, 0, "falling", confirm, 1.0, strong)
     out = [e for i in range(t.shape[0]) for e in det.push(t[i : i + 1], x[i : i + 1])]
     return out + det.flush()
 
@@ -265,8 +271,19 @@ def test_confirmation_drops_a_settling_kink_and_keeps_a_slide() -> None:
 
 
 @pytest.mark.parametrize("confirm", [0, 1, 2, 3])
-def test_confirmation_online_matches_offline(confirm: int) -> None:
-    for kind in ("settle", "slide"):
+@pytest.mark.parametrize("strong", [0.0, 2.0, 12.0])
+def test_confirmation_online_matches_offline(confirm: int, strong: float) -> None:
+    for kind in ("settle", "slide", "jump"):
         for seed in range(3):
             t, x = _settle_or_slide(kind, seed)
-            assert _events(t, x, confirm, True) == _events(t, x, confirm, False)
+            assert _events(t, x, confirm, True, strong) == _events(t, x, confirm, False, strong)
+
+
+def test_a_strong_release_needs_no_confirmation() -> None:
+    for seed in range(5):
+        t, x = _settle_or_slide("jump", seed)  # falls 1.8 within one window, then rests
+        assert _events(t, x, 1, False) == []  # the confirmation misses it
+        (ev,) = _events(t, x, 1, False, strong=12.0)
+        assert ev.window_start_ns == 500_000_000  # type: ignore[attr-defined]  # its own window
+        # the settling kink (a 3 S/s change) stays below 12 thresholds: still rejected
+        assert _events(*_settle_or_slide("settle", seed), 1, False, strong=12.0) == []
