@@ -29,7 +29,7 @@ from graspctl.control.grasp import (
     Phase,
 )
 from graspctl.errors import GraspctlError, RecordingError, RigError
-from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth
+from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth, frozen_new
 from graspctl.recording.api import NullRecorder, Recorder
 from graspctl.rig.base import Rig
 
@@ -169,8 +169,15 @@ def run_trial(
                 failures.append(_failure_entry(ev, t0))
 
     try:
+        # The rig's and the recorder's per-tick methods, looked up once (two dozen attribute
+        # lookups a tick otherwise). The rig is connected: its parts are in place.
+        now_ns, read_biotac, read_fsr = clock.now_ns, rig.tactile.read_biotac, rig.fsr.read_fsr
+        read_joints, read_arm, truth = rig.hand.read_joints, rig.arm.read_arm, rig.truth
+        rec_biotac, rec_fsr, convert = recorder.biotac, recorder.fsr, converter.convert
+        rec_joints, rec_arm, rec_truth = recorder.joints, recorder.arm, recorder.truth
+        step = controller.step
         while True:
-            now = last_now = clock.now_ns()
+            now = last_now = now_ns()
             if stop.is_set():
                 out = controller.abort(now, "interrupted by the operator (SIGINT/SIGTERM)")
                 reason = "interrupted"
@@ -181,28 +188,37 @@ def run_trial(
                 reason = "timeout"
                 apply(out)
                 break
-            frames = rig.tactile.read_biotac()
-            fsr_frames = rig.fsr.read_fsr()
-            joints = rig.hand.read_joints()
-            arm = rig.arm.read_arm()
-            recorder.biotac(frames)
+            frames = read_biotac()
+            fsr_frames = read_fsr()
+            joints = read_joints()
+            arm = read_arm()
+            rec_biotac(frames)
             # Only the last frame's forces reach the controller: when the recorder keeps no
             # forces, the others need no conversion (5 frames a tick at 500 Hz).
             last = len(fsr_frames) - 1
             for i, f in enumerate(fsr_frames):
-                forces = converter.convert(f) if keep_all_forces or i == last else None
-                recorder.fsr(f, forces)
+                forces = convert(f) if keep_all_forces or i == last else None
+                rec_fsr(f, forces)
                 if i == last:
                     last_forces = forces
-            recorder.joints(joints)
-            recorder.arm(arm)
-            if rig.truth is not None:
-                for t in rig.truth.read_truth():
-                    recorder.truth(t)
+            rec_joints(joints)
+            rec_arm(arm)
+            if truth is not None:
+                for t in truth.read_truth():
+                    rec_truth(t)
                     last_truth = t
-            out = controller.step(
-                Observation(stamp_ns=now, biotac=frames, fsr=last_forces, joints=joints, arm=arm)
+            # frozen_new: the Observation's fields without its __init__ (one a tick)
+            obs = frozen_new(
+                Observation,
+                {
+                    "stamp_ns": now,
+                    "biotac": frames,
+                    "fsr": last_forces,
+                    "joints": joints,
+                    "arm": arm,
+                },
             )
+            out = step(obs)
             apply(out)
             if out.state.phase != last_phase:
                 last_phase = out.state.phase
