@@ -37,6 +37,11 @@ class ProfileError(GraspctlError):
         where = f"{source}: {field}" if field else source
         super().__init__(f"{where}: {problem}")
 
+    def __reduce__(self) -> tuple[type[ProfileError], tuple[str, str | None, str]]:
+        # Rebuilt from its three parts: the default (from args, the one message) fails to
+        # unpickle, and a batch worker's error then killed the pool's result thread.
+        return (type(self), (self.source, self.field, self.problem))
+
 
 class CalibrationError(GraspctlError):
     """A calibration cannot be computed, written or used."""
