@@ -9,22 +9,31 @@ passes its dashboard to :meth:`OpenTrial.run`).
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import graspctl
 from graspctl.calibration.procedure import PadProgress
 from graspctl.calibration.store import FsrCalibration, load_fsr_calibration
 from graspctl.control.grasp import GraspController
-from graspctl.errors import RecordingError
+from graspctl.control.params import Approach
+from graspctl.errors import ProfileError, RecordingError
 from graspctl.paths import calibration_dir
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
 from graspctl.recording.api import NullRecorder, Recorder
 from graspctl.rig.base import Rig
-from graspctl.rig.factory import RigBuilder, RigOptions, build_rig, fsr_calibration_path
+from graspctl.rig.factory import (
+    RigBuilder,
+    RigOptions,
+    build_rig,
+    fsr_calibration_path,
+    resolve_approach,
+)
 from graspctl.trial import Display, TrialResult, VerdictRule, run_trial
 
 
@@ -47,10 +56,17 @@ class TrialSetup:
     """Real rig: the FSR Arduino's serial port or pyserial URL (default: the profile's)."""
     rig_profile: RigProfile | None = None
     """A rig profile built in code (e.g. a parameter sweep's); replaces loading ``rig_name``."""
+    approach: Approach | Literal["auto"] = "auto"
+    """``side`` or ``top`` (palm down over a low object); ``auto``: the backend's choice by the
+    object's size class (the simulator's; a real rig: side)."""
 
-    def rig_options(self) -> RigOptions:
+    def rig_options(self, approach: Approach = "side") -> RigOptions:
         return RigOptions(
-            seed=self.seed, absent=self.absent, arm_host=self.arm_host, fsr_port=self.fsr_port
+            seed=self.seed,
+            absent=self.absent,
+            arm_host=self.arm_host,
+            fsr_port=self.fsr_port,
+            approach=approach,
         )
 
 
@@ -73,6 +89,8 @@ class OpenTrial:
         self.calibration = calibration
         self.recorder = recorder
         self.result: TrialResult | None = None
+        self.approach: Approach = "side"
+        """The approach this trial runs with (``setup.approach`` resolved)."""
 
     @property
     def title(self) -> str:
@@ -135,7 +153,12 @@ def open_trial(
     make it (several seconds); ``rig_factory`` replaces the backend factory (tests)."""
     rig_profile = setup.rig_profile or load_rig(setup.rig_name)
     obj = load_object(setup.object_name)
-    rig = rig_factory(rig_profile, obj, setup.rig_options())  # no I/O yet
+    approach = resolve_approach(rig_profile, obj, setup.approach)
+    try:  # the approach's pre-grasp pose is the one the controller commands and the log keeps
+        rig_profile = dataclasses.replace(rig_profile, hand=rig_profile.hand.for_approach(approach))
+    except ValueError as e:
+        raise ProfileError(rig_profile.name, "hand.top_pregrasp_deg", str(e)) from None
+    rig = rig_factory(rig_profile, obj, setup.rig_options(approach))  # no I/O yet
     calib_dir = calibration_dir(rig_profile.name, setup.calibration_dir)
     calib_path = fsr_calibration_path(rig_profile, calib_dir, on_calibration_progress)
     calibration = load_fsr_calibration(calib_path)
@@ -178,6 +201,7 @@ def open_trial(
             rec = None
             recorder = NullRecorder()
         trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder)
+        trial.approach = approach
         try:
             yield trial
         finally:

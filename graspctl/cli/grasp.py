@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import json
 from contextlib import nullcontext
 from datetime import datetime
@@ -17,6 +18,14 @@ from graspctl.cli.common import CalibrationProgress, guarded, stop_on_signals
 
 # Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
 _EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
+
+
+class ApproachChoice(enum.StrEnum):
+    """``--approach`` (graspctl.control.params.Approach, plus auto)."""
+
+    auto = "auto"
+    side = "side"
+    top = "top"
 
 
 def register(app: typer.Typer) -> None:
@@ -70,6 +79,16 @@ def grasp_cmd(
         str | None,
         typer.Option(help="Real rig: the FSR Arduino's serial port or pyserial URL."),
     ] = None,
+    approach: Annotated[
+        ApproachChoice,
+        typer.Option(
+            case_sensitive=False,
+            help="How the arm presents the hand: side (palm upright beside the object, the "
+            "paper's), top (palm down over a low object; the rig profile's "
+            "hand.top_pregrasp_deg), or auto: the simulator picks top for objects up to 45 mm "
+            "tall, a real rig side.",
+        ),
+    ] = ApproachChoice.auto,
     realtime: Annotated[
         bool, typer.Option("--realtime", help="Pace the simulator at wall-clock speed.")
     ] = False,
@@ -111,6 +130,7 @@ def grasp_cmd(
         realtime=realtime,
         arm_host=arm_host,
         fsr_port=fsr_port,
+        approach=approach.value,
     )
     from rich.console import Console
 

@@ -9,6 +9,7 @@ the controller converts to radians. The method behind each constant: docs/method
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -250,13 +251,51 @@ class JointLimitDeg:
         return None
 
 
+Approach = Literal["side", "top"]
+"""How the arm presents the hand (docs/method.md, "Approach"): ``side`` with the palm upright
+beside the object (the paper's), ``top`` palm down over a low object."""
+
+
 @dataclass(frozen=True)
 class HandParams:
     fingers: dict[str, FingerJoints]
     joint_limits: dict[str, JointLimitDeg]
+    top_pregrasp_deg: dict[str, float] = field(default_factory=dict, metadata=rng(-180, 180))
+    """The pre-grasp angles that replace the digits' own ``pregrasp_deg`` when the hand comes
+    down palm first over a low object (approach ``top``); empty: this hand has no top approach.
+    A joint given here must belong to a digit in ``fingers``."""
+
+    def for_approach(self, approach: Approach) -> HandParams:
+        """This hand with the approach's pre-grasp pose: ``top`` sets each joint of
+        ``top_pregrasp_deg`` in the digit that owns it (ValueError if there is none)."""
+        if approach == "side":
+            return self
+        if not self.top_pregrasp_deg:
+            raise ValueError("this rig profile has no top approach (hand.top_pregrasp_deg)")
+        fingers = dict(self.fingers)
+        for j, v in self.top_pregrasp_deg.items():
+            f = _digit_of(j)
+            if f not in fingers:
+                raise ValueError(f"hand.top_pregrasp_deg.{j}: no digit {f!r} in hand.fingers")
+            fingers[f] = dataclasses.replace(
+                fingers[f], pregrasp_deg={**fingers[f].pregrasp_deg, j: v}
+            )
+        return dataclasses.replace(self, fingers=fingers)
 
     def validate(self) -> Problems:
         problems: list[tuple[str, str]] = []
+        for j, v in self.top_pregrasp_deg.items() if self.fingers else ():
+            lim = self.joint_limits.get(j)
+            if _digit_of(j) not in self.fingers:
+                problems.append((f"top_pregrasp_deg.{j}", "not a joint of a digit in hand.fingers"))
+            elif lim is not None and not lim.lower_deg <= v <= lim.upper_deg:
+                problems.append(
+                    (
+                        f"top_pregrasp_deg.{j}",
+                        f"{v:g} lies outside the joint's limits "
+                        f"[{lim.lower_deg:g}, {lim.upper_deg:g}]",
+                    )
+                )
         if not self.fingers:
             problems.append(("fingers", f"give at least one finger of: {', '.join(FINGERS)}"))
         for name in self.joint_limits:
@@ -299,7 +338,13 @@ class HandParams:
         return problems
 
 
+def _digit_of(joint: str) -> str:
+    """``rh_THJ5`` -> ``th``: the digit a Shadow joint name belongs to."""
+    return joint.removeprefix("rh_")[:2].lower()
+
+
 __all__ = [
+    "Approach",
     "SHADOW_JOINTS",
     "ContactParams",
     "ControlParams",

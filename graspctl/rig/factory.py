@@ -16,8 +16,9 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Literal, Protocol
 
+from graspctl.control.params import Approach
 from graspctl.errors import CalibrationError, RigError
 
 if TYPE_CHECKING:
@@ -40,6 +41,8 @@ class RigOptions:
     """ROS 1 master (real rig); ``None`` takes ``ROS_MASTER_URI`` from the environment."""
     fsr_port: str | None = None
     """Serial port (or pyserial URL) of the FSR Arduino; ``None`` takes the profile's."""
+    approach: Approach = "side"
+    """How the arm presents the hand (the simulator places it so; a real rig's operator does)."""
 
 
 class RigBuilder(Protocol):
@@ -82,6 +85,19 @@ def _module(profile: RigProfile) -> object:
             f"rig {profile.name!r}: backend {profile.backend!r} needs the Python module "
             f"{e.name!r}, which is not installed (see `graspctl doctor` and docs/real-rig.md)"
         ) from None
+
+
+def resolve_approach(
+    profile: RigProfile, obj: ObjectProfile | None, requested: Approach | Literal["auto"]
+) -> Approach:
+    """``auto``: the backend's choice for this object by its size class (the simulator's
+    operator rule, graspctl.rig.sim.approach); a backend without one, or no object: ``side``."""
+    if requested != "auto":
+        return requested
+    chooser: Callable[[ObjectProfile], Approach] | None = getattr(
+        _module(profile), "default_approach", None
+    )
+    return "side" if chooser is None or obj is None else chooser(obj)
 
 
 def build_rig(profile: RigProfile, obj: ObjectProfile | None, options: RigOptions) -> Rig:

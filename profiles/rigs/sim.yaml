@@ -62,6 +62,11 @@ hand:
     # toppled the wine glass and pressed the tomato at 8 N in an earlier THJ5 try.
     th: {contact_joint: rh_THJ5, wrap_joints: [rh_THJ1], tip_stop: true,
          pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: 0.0}}
+  # Palm down over a low object (approach top, docs/method.md): the thumb starts at the wrist
+  # end of its THJ5 sweep, pointing down beside the object; the sweep then carries its tip along
+  # the table-level arc into the object's near side, against the first finger coming down on
+  # its far side. Swept on the tuna can only (random seeds, docs/sensors.md).
+  top_pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: -60.0}
   # Shadow Dexterous Hand joint ranges (Shadow documentation; docs/sensors.md). Every one of the
   # 21 joints needs its limits, also those no finger drives: the controller clamps every target.
   joint_limits:

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from graspctl.control.params import Approach
 from graspctl.errors import ProfileError, RigError
 from graspctl.profiles import ObjectProfile, RigProfile, load_object
 from graspctl.rig.base import Rig, TactileRig
@@ -27,7 +28,14 @@ def build_rig(profile: RigProfile, obj: ObjectProfile | None, options: RigOption
         raise RigError(f"rig {profile.name!r}: the simulated rig needs an object (--object)")
     from graspctl.rig.sim.rig import SimRig
 
-    return SimRig(profile, obj, seed=options.seed, absent=options.absent)
+    return SimRig(profile, obj, seed=options.seed, absent=options.absent, approach=options.approach)
+
+
+def default_approach(obj: ObjectProfile) -> Approach:
+    """The simulated operator's approach for this object's size class."""
+    from graspctl.rig.sim.approach import default_approach as by_size
+
+    return by_size(obj)
 
 
 def build_tactile(profile: RigProfile, options: RigOptions) -> TactileRig:

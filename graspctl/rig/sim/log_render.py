@@ -37,6 +37,7 @@ def render_log(
     import mujoco
 
     from graspctl.config import from_data
+    from graspctl.control.params import Approach
     from graspctl.profiles import ObjectProfile, RigProfile
     from graspctl.recording import open_log
     from graspctl.rig.sim.render import SceneRenderer, choose_gl_backend, write_png
@@ -56,6 +57,11 @@ def render_log(
         if rig_p.backend != "sim":
             raise RecordingError(f"{log_path}: rig {rig_p.name!r} is not simulated")
         seed = int(meta.get("seed", 0))
+        scene = meta.get("scene")
+        logged = scene.get("approach", "side") if isinstance(scene, dict) else "side"
+        if logged not in ("side", "top"):
+            raise RecordingError(f"{log_path}: scene.approach {logged!r} is not side or top")
+        approach: Approach = "top" if logged == "top" else "side"
         joints = log.joints()
         arm = log.arm()
         truth = log.truth()
@@ -63,7 +69,7 @@ def render_log(
     choose_gl_backend()
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    with SimRig(rig_p, obj, seed=seed) as rig:
+    with SimRig(rig_p, obj, seed=seed, approach=approach) as rig:
         m, d = rig.physics
         eng: Any = rig._eng()
         obj_body = m.body("object")

@@ -42,6 +42,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from graspctl.control.params import Approach
 from graspctl.errors import RigError, SafetyError, SensorAbsentError
 from graspctl.frames import (
     FINGERS,
@@ -61,6 +62,7 @@ from graspctl.frames import (
 from graspctl.profiles import ObjectProfile, RigProfile
 from graspctl.rig.base import Connection, JointLimit, check_hand_command
 from graspctl.rig.sim import fast_pipeline
+from graspctl.rig.sim.approach import top_placement
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
@@ -110,13 +112,21 @@ class _Engine:
     """Model, data, step loop, sample schedules and the buffered sensor pipeline."""
 
     def __init__(
-        self, rig: RigProfile, obj: ObjectProfile, seed: int, absent: frozenset[str]
+        self,
+        rig: RigProfile,
+        obj: ObjectProfile,
+        seed: int,
+        absent: frozenset[str],
+        approach: Approach = "side",
     ) -> None:
         self.rig = rig
         self.obj = obj
         self.seed = seed
         self.absent = absent
-        self.placement: Placement = clear_placement(rig, obj, sample_placement(obj, seed))
+        placement = sample_placement(obj, seed)
+        if approach == "top":
+            placement = top_placement(obj, placement)
+        self.placement: Placement = clear_placement(rig, obj, placement)
         self.xml = build_mjcf(rig, obj, self.placement)
         try:
             self.m = mujoco.MjModel.from_xml_string(self.xml)
@@ -858,8 +868,10 @@ class SimRig(Connection):
         seed: int = 0,
         absent: Iterable[str] = (),
         missing: Iterable[str] = (),
+        approach: Approach = "side",
     ) -> None:
         self.profile = rig
+        self.approach: Approach = approach
         self.object = obj
         self.seed = int(seed)
         self.absent = frozenset(absent)
@@ -882,7 +894,7 @@ class SimRig(Connection):
     # lifecycle
     def connect(self) -> None:
         if self._engine is None:
-            self._engine = _Engine(self.profile, self.object, self.seed, self.absent)
+            self._engine = _Engine(self.profile, self.object, self.seed, self.absent, self.approach)
 
     def close(self) -> None:
         self._engine = None
@@ -918,6 +930,7 @@ class SimRig(Connection):
             "object_mass_kg": p.mass_kg,
             "object_friction": p.friction,
             "palm_tilt_deg": list(p.palm_tilt_deg),
+            "approach": p.approach,
             "absent": sorted(self.absent),
         }
 

@@ -176,6 +176,8 @@ class Placement:
     palm_tilt_deg: tuple[float, float] = (0.0, 0.0)
     """Pre-grasp wrist tilt (roll about the fingers' axis, pitch about the palm normal) from the
     upright side-on pose (:func:`palm_tilt_deg`)."""
+    approach: str = "side"
+    """``side`` (the paper's) or ``top`` (palm down over a low object: graspctl.rig.sim.approach)."""
 
 
 def _near_half_width(obj: ObjectProfile, yaw_rad: float = 0.0) -> float:
@@ -414,9 +416,12 @@ def clear_placement(rig: RigProfile, obj: ObjectProfile, placement: Placement) -
     along = r[:, 2]  # palm z (towards the fingertips) in world
     normal = -r[:, 1]  # out of the palm's face, towards the object
     if p.palm_tilt_deg != (0.0, 0.0):
-        # A tilted hand: the arm raises it until its lowest geom clears the table.
+        # A tilted hand: the arm raises it until its lowest geom clears the table (palm down,
+        # only raises: its height above the object is the approach's own).
         low = _table_clearance(rig, obj, p)
         need = LOWEST_FINGER_CLEARANCE_M - low
+        if p.approach == "top":
+            need = max(need, 0.0)
         palm = np.array(p.palm_pos_m) + np.array([0.0, 0.0, need])
         p = dataclasses.replace(p, palm_pos_m=(float(palm[0]), float(palm[1]), float(palm[2])))
     for _ in range(60):

@@ -1,0 +1,88 @@
+"""The top approach: chosen by size class, its pre-grasp pose, its placement, and the trial."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graspctl.control.params import HandParams
+from graspctl.errors import ProfileError
+from graspctl.profiles import load_object, load_rig
+from graspctl.rig.factory import resolve_approach
+from graspctl.rig.sim import approach as ap
+from graspctl.rig.sim.rig import SimRig
+from graspctl.rig.sim.scene import clear_placement, palm_to_world, sample_placement
+from graspctl.session import TrialSetup, open_trial
+
+
+def test_low_objects_come_from_the_top_and_the_others_from_the_side() -> None:
+    sim = load_rig("sim")
+    assert resolve_approach(sim, load_object("tuna_can"), "auto") == "top"
+    for name in ("bottle", "tomato", "jello_box"):
+        assert resolve_approach(sim, load_object(name), "auto") == "side"
+    assert resolve_approach(sim, load_object("tuna_can"), "side") == "side"
+    # a real rig's operator places the hand: auto is the paper's side-on approach
+    assert resolve_approach(load_rig("shadow"), load_object("tuna_can"), "auto") == "side"
+
+
+def test_the_top_pregrasp_replaces_the_thumbs_own_angles() -> None:
+    hand = load_rig("sim").hand
+    assert hand.for_approach("side") is hand
+    top = hand.for_approach("top")
+    assert top.fingers["th"].pregrasp_deg == {"rh_THJ4": 70.0, "rh_THJ5": -60.0}
+    assert top.fingers["ff"] == hand.fingers["ff"]
+    with pytest.raises(ValueError, match="no top approach"):
+        load_rig("shadow").hand.for_approach("top")
+
+
+def test_a_top_pregrasp_joint_outside_its_limits_or_digits_is_a_problem() -> None:
+    hand = load_rig("sim").hand
+    bad = HandParams(hand.fingers, hand.joint_limits, {"rh_THJ5": -75.0})
+    assert any(f == "top_pregrasp_deg.rh_THJ5" for f, _ in bad.validate())
+    fingers = {f: fj for f, fj in hand.fingers.items() if f != "th"}
+    no_thumb = HandParams(fingers, hand.joint_limits, {"rh_THJ5": -60.0})
+    assert any("not a joint of a digit" in p for _, p in no_thumb.validate())
+
+
+def test_top_placement_puts_the_palm_face_down_above_the_object() -> None:
+    profile = load_rig("sim")
+    profile = dataclasses.replace(profile, hand=profile.hand.for_approach("top"))
+    obj = load_object("tuna_can")
+    for seed in (3, 4):
+        p = ap.top_placement(obj, sample_placement(obj, seed))
+        r = palm_to_world(p.palm_tilt_deg)
+        assert p.approach == "top"
+        assert r[:, 1] @ np.array([0.0, 0.0, 1.0]) == pytest.approx(1.0)  # back of the hand up
+        h = obj.shape.height_extent_m()
+        face = p.palm_pos_m[2] - ap.PALM_FACE_M
+        assert face - h == pytest.approx(ap.TOP_PALM_CLEARANCE_M, abs=1e-9)
+        cleared = clear_placement(profile, obj, p)
+        assert cleared.palm_pos_m[2] >= p.palm_pos_m[2] - 1e-9  # never lowered
+
+
+def test_a_tuna_can_trial_starts_palm_down_with_the_top_pregrasp(tmp_path: Path) -> None:
+    setup = TrialSetup(
+        object_name="tuna_can", seed=11, calibration_dir=tmp_path, max_duration_s=0.6
+    )
+    with open_trial(setup) as trial:
+        assert trial.approach == "top"
+        rig = trial.rig
+        assert isinstance(rig, SimRig)
+        assert rig.metadata()["approach"] == "top"
+        trial.run()
+        m, d = rig.physics
+        thj5 = math.degrees(float(d.qpos[m.joint("rh_THJ5").qposadr[0]]))
+        assert thj5 == pytest.approx(-60.0, abs=3.0)  # commanded by the controller, held
+        palm_z = float(d.xpos[m.body("palm").id][2])
+        assert palm_z > load_object("tuna_can").shape.height_extent_m() + 0.06
+
+
+def test_profile_errors_survive_a_trip_to_a_worker_process() -> None:
+    e = ProfileError("sim", "hand.top_pregrasp_deg", "no top approach")
+    back = pickle.loads(pickle.dumps(e))
+    assert isinstance(back, ProfileError) and str(back) == str(e) and back.field == e.field
