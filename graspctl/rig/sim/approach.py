@@ -18,8 +18,9 @@ from (x 112, z -3) to (2, 107), so with the palm ~107 mm up it runs at table lev
 object's near side, pushing towards the first finger. The placement error drawn from the seed
 moves the object within the palm plane (both axes), as an operator's would.
 
-The constants were swept on the tuna can only (the paper's low object; random seeds, 6 per
-setting): x 45-60 mm, z 60-74 mm; the unseen low objects were never part of it.
+The constants were swept on the tuna can only (the paper's low object; random seeds, 6-12 per
+setting): x 35-60 mm, z 60-92 mm, clearance 50-70 mm; z 80 held 21 of 30 against 14 of 30 at
+74 on the same seeds. The unseen low objects were never part of it.
 """
 
 from __future__ import annotations
@@ -42,8 +43,9 @@ TOP_TILT_DEG = (-90.0, 0.0)
 TOP_GRASP_X_PALM_M = 0.045
 """Object axis across the palm, towards the thumb: under the first and middle fingers and
 in the thumb sweep's path."""
-TOP_GRASP_Z_PALM_M = 0.074
-"""Object axis along the fingers (the knuckles are at 87-99 mm)."""
+TOP_GRASP_Z_PALM_M = 0.080
+"""Object axis along the fingers (the knuckles are at 87-99 mm): the far side of an 85 mm disc
+then lies under the fingertips' last 20 deg of J3."""
 TOP_PALM_CLEARANCE_M = 0.06
 """Palm face above the object's top: puts the thumb's sweep at table level."""
 PALM_FACE_M = 0.012
