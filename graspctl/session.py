@@ -81,6 +81,7 @@ class OpenTrial:
         rig: Rig,
         calibration: FsrCalibration,
         recorder: Recorder,
+        approach: Approach = "side",
     ) -> None:
         self.setup = setup
         self.rig_profile = rig_profile
@@ -89,7 +90,7 @@ class OpenTrial:
         self.calibration = calibration
         self.recorder = recorder
         self.result: TrialResult | None = None
-        self.approach: Approach = "side"
+        self.approach = approach
         """The approach this trial runs with (``setup.approach`` resolved)."""
 
     @property
@@ -200,8 +201,7 @@ def open_trial(
         else:
             rec = None
             recorder = NullRecorder()
-        trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder)
-        trial.approach = approach
+        trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder, approach)
         try:
             yield trial
         finally:

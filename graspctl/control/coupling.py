@@ -92,16 +92,15 @@ class WrapJoint:
 
     def targets(self, j0: float) -> dict[str, float]:
         """Joint targets (rad) for a J0 target, within limits, J1 <= J2."""
-        if not self.coupled:
-            return {self.names[0]: self.clamp(j0)}
-        j1, j2 = split_j0(j0, self.j2_max_rad, self.j1_max_rad)
-        return {self.names[0]: float(j2), self.names[1]: float(j1)}
+        out: dict[str, float] = {}
+        self.put_targets(j0, out)
+        return out
 
     def put_targets(self, j0: float, out: dict[str, float]) -> None:
         """``out.update(self.targets(j0))`` without the dict: the controller does it for every
         finger every tick. The same values, written in the same order."""
         names = self.names
-        if len(names) != 2:  # not coupled: targets()' one entry
+        if not self.coupled:
             out[names[0]] = self.clamp(j0)
             return
         j1, j2 = split_j0(j0, self.j2_max_rad, self.j1_max_rad)

@@ -271,12 +271,12 @@ class HandParams:
         if approach == "side":
             return self
         if not self.top_pregrasp_deg:
-            raise ValueError("this rig profile has no top approach (hand.top_pregrasp_deg)")
+            raise ValueError("not set: this rig has no top approach (use --approach side)")
         fingers = dict(self.fingers)
         for j, v in self.top_pregrasp_deg.items():
             f = _digit_of(j)
-            if f not in fingers:
-                raise ValueError(f"hand.top_pregrasp_deg.{j}: no digit {f!r} in hand.fingers")
+            if f not in fingers:  # validate() reports it when the profile loads
+                raise ValueError(f"{j}: no digit {f!r} in hand.fingers")
             fingers[f] = dataclasses.replace(
                 fingers[f], pregrasp_deg={**fingers[f].pregrasp_deg, j: v}
             )
@@ -288,7 +288,9 @@ class HandParams:
             lim = self.joint_limits.get(j)
             if _digit_of(j) not in self.fingers:
                 problems.append((f"top_pregrasp_deg.{j}", "not a joint of a digit in hand.fingers"))
-            elif lim is not None and not lim.lower_deg <= v <= lim.upper_deg:
+            elif lim is None:
+                problems.append((f"top_pregrasp_deg.{j}", "joint has no entry in joint_limits"))
+            elif not lim.lower_deg <= v <= lim.upper_deg:
                 problems.append(
                     (
                         f"top_pregrasp_deg.{j}",

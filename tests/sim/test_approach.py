@@ -47,6 +47,16 @@ def test_a_top_pregrasp_joint_outside_its_limits_or_digits_is_a_problem() -> Non
     fingers = {f: fj for f, fj in hand.fingers.items() if f != "th"}
     no_thumb = HandParams(fingers, hand.joint_limits, {"rh_THJ5": -60.0})
     assert any("not a joint of a digit" in p for _, p in no_thumb.validate())
+    unknown = HandParams(hand.fingers, hand.joint_limits, {"rh_THJ9": 10.0})
+    assert ("top_pregrasp_deg.rh_THJ9", "joint has no entry in joint_limits") in unknown.validate()
+
+
+def test_a_simulated_rig_told_top_starts_in_the_top_pregrasp_whatever_profile_it_got() -> None:
+    # The plain sim profile (side pre-grasp, THJ5 0): the rig applies the approach's pose itself
+    with SimRig(load_rig("sim"), load_object("tuna_can"), seed=2, approach="top") as rig:
+        m, d = rig.physics
+        thj5 = math.degrees(float(d.qpos[m.joint("rh_THJ5").qposadr[0]]))
+        assert thj5 == pytest.approx(-60.0, abs=3.0)
 
 
 def test_top_placement_puts_the_palm_face_down_above_the_object() -> None:

@@ -32,7 +32,7 @@ import numpy as np
 
 from graspctl.control.params import Approach
 from graspctl.profiles import ObjectProfile
-from graspctl.rig.sim.scene import Placement, palm_to_world
+from graspctl.rig.sim.scene import PALM_FACE_M, Placement, palm_to_world, quarter_turn_residual
 from graspctl.rig.sim.shapes import footprint_size_m
 
 LOW_OBJECT_HEIGHT_M = 0.045
@@ -48,8 +48,6 @@ TOP_GRASP_Z_PALM_M = 0.080
 then lies under the fingertips' last 20 deg of J3."""
 TOP_PALM_CLEARANCE_M = 0.06
 """Palm face above the object's top: puts the thumb's sweep at table level."""
-PALM_FACE_M = 0.012
-"""Palm face below the palm frame's origin (scene.py)."""
 
 
 def default_approach(obj: ObjectProfile) -> Approach:
@@ -60,10 +58,8 @@ def default_approach(obj: ObjectProfile) -> Approach:
 def top_yaw(obj: ObjectProfile, presented_yaw_rad: float) -> float:
     """Palm down, a box or a lying shape shows its longer footprint side across the palm
     (world x), keeping the drawn misalignment (within +-45 deg) of the side-on presentation."""
-    q = math.pi / 2
-    residual = (presented_yaw_rad + q / 2) % q - q / 2
     fx, fy = footprint_size_m(obj.shape)
-    return residual + (0.0 if fx >= fy else q)
+    return quarter_turn_residual(presented_yaw_rad) + (0.0 if fx >= fy else math.pi / 2)
 
 
 def top_placement(obj: ObjectProfile, side: Placement) -> Placement:

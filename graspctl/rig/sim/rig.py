@@ -32,6 +32,7 @@ parts (clock, hand, arm, sensors) that read them; splitting it would pass those 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import operator
 from collections.abc import Iterable, Mapping, Sequence
@@ -91,9 +92,9 @@ MAX_LIFT_SPEED_MPS = 0.5
 ARM_RAMP_NS = 10_000_000
 """The simulated lift sets its velocity once per this slice while it speeds up or slows down."""
 SAFE_TORQUE_FRACTION = 0.3
+"""make_safe(): servos hold where they are with this fraction of their torque."""
 FSR_TABLE_MAX_N = 200.0
 """FSR lookup table range; beyond it the pad reads as at this force (long saturated by then)."""
-"""make_safe(): servos hold where they are with this fraction of their torque."""
 
 
 _ALL_TARGETS = operator.itemgetter(*ALL_JOINTS)
@@ -119,13 +120,16 @@ class _Engine:
         absent: frozenset[str],
         approach: Approach = "side",
     ) -> None:
+        placement = sample_placement(obj, seed)
+        if approach == "top":
+            placement = top_placement(obj, placement)
+            # The scene's start pose is the approach's pre-grasp (the session hands the
+            # controller the same profile; applying it twice changes nothing).
+            rig = dataclasses.replace(rig, hand=rig.hand.for_approach(approach))
         self.rig = rig
         self.obj = obj
         self.seed = seed
         self.absent = absent
-        placement = sample_placement(obj, seed)
-        if approach == "top":
-            placement = top_placement(obj, placement)
         self.placement: Placement = clear_placement(rig, obj, placement)
         self.xml = build_mjcf(rig, obj, self.placement)
         try:

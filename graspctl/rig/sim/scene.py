@@ -62,6 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graspctl.control.params import Approach
 from graspctl.frames import FINGERS, joint_name
 from graspctl.profiles import ObjectProfile, RigProfile
 from graspctl.rig.sim.shapes import footprint_size_m, footprint_support_m, object_geoms
@@ -140,6 +141,8 @@ length. A box thicker than this both ways is presented with its narrower side al
 fingers instead (:func:`presented_yaw`)."""
 MAX_GRASP_HEIGHT_M = 0.11
 LOWEST_FINGER_CLEARANCE_M = 0.004
+PALM_FACE_M = 0.012
+"""The palm's face below the palm frame's origin (the palm box's half-thickness)."""
 TABLE_TOP_Z_M = 0.0
 
 PALM_TO_WORLD = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
@@ -176,7 +179,7 @@ class Placement:
     palm_tilt_deg: tuple[float, float] = (0.0, 0.0)
     """Pre-grasp wrist tilt (roll about the fingers' axis, pitch about the palm normal) from the
     upright side-on pose (:func:`palm_tilt_deg`)."""
-    approach: str = "side"
+    approach: Approach = "side"
     """``side`` (the paper's) or ``top`` (palm down over a low object: graspctl.rig.sim.approach)."""
 
 
@@ -224,7 +227,7 @@ def presented_yaw(obj: ObjectProfile, drawn_yaw_rad: float) -> float:
     """
     s = obj.shape
     quarter = math.pi / 2
-    residual = (drawn_yaw_rad + quarter / 2) % quarter - quarter / 2
+    residual = quarter_turn_residual(drawn_yaw_rad)
     if s.kind == "mug":
         return residual  # at yaw 0 the handle (the body's +x) points away from the palm
     if s.kind not in ("box", "rounded_box", "ellipsoid") and s.orientation != "lying":
@@ -240,6 +243,13 @@ def presented_yaw(obj: ObjectProfile, drawn_yaw_rad: float) -> float:
     if s.com_offset_m is not None and math.cos(drawn_yaw_rad - yaw) < 0.0:
         yaw += math.pi
     return yaw
+
+
+def quarter_turn_residual(yaw_rad: float) -> float:
+    """``yaw_rad`` less the nearest multiple of a quarter turn (within +-45 deg): how far a
+    shape with four-fold symmetric poses lies from the nearest of them."""
+    quarter = math.pi / 2
+    return (yaw_rad + quarter / 2) % quarter - quarter / 2
 
 
 def _knuckle_z() -> float:
@@ -314,10 +324,9 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
     # PALM_STANDOFF off the palm's face. The sampled offset is the operator's placement error:
     # its world-y part (along the fingers) moves the object along the palm, its world-x part
     # (along the palm normal) only ever widens the gap (the arm stops short, it does not push).
-    palm_face = 0.012
     gap = PALM_STANDOFF_M + NORMAL_ERROR_FRACTION * abs(off[0])
     z_along = min(GRASP_Z_PALM_M - off[1], _knuckle_z() + MAX_ALONG_ERROR_PAST_KNUCKLE_M)
-    y_p = -(palm_face + gap + _near_half_width(obj, yaw))
+    y_p = -(PALM_FACE_M + gap + _near_half_width(obj, yaw))
     grasp_in_palm = np.array([GRASP_X_PALM_M, y_p, z_along])
     obj_xy = (0.0, 0.0)
     nominal_obj = np.array([obj_xy[0], obj_xy[1], h])
