@@ -84,9 +84,10 @@ def grasp_cmd(
         typer.Option(
             case_sensitive=False,
             help="How the arm presents the hand: side (palm upright beside the object, the "
-            "paper's), top (palm down over a low object; the rig profile's "
+            "paper's), top (palm down over the object; the rig profile's "
             "hand.top_pregrasp_deg), or auto: the simulator picks top for objects up to 45 mm "
-            "tall, a real rig side.",
+            "tall, flat-topped ones up to 65 mm and lying ones up to 80 mm thick; a real rig "
+            "side.",
         ),
     ] = ApproachChoice.auto,
     realtime: Annotated[

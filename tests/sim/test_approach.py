@@ -30,6 +30,43 @@ def test_low_objects_come_from_the_top_and_the_others_from_the_side() -> None:
     assert resolve_approach(load_rig("shadow"), load_object("tuna_can"), "auto") == "side"
 
 
+DEV = Path(__file__).resolve().parents[2] / "profiles" / "dev"
+
+
+@pytest.mark.parametrize(
+    ("name", "approach"),
+    [
+        ("dev_cube55", "top"),  # small, flat top
+        ("dev_small_cyl", "top"),
+        ("dev_small_ball", "side"),  # small but round: it rolls from under the palm
+        ("dev_box70", "side"),  # above the small class
+        ("dev_cyl68", "side"),
+        ("dev_tin_lying", "top"),  # lying on its side, 74 mm thick
+        ("dev_tube_lying", "top"),
+    ],
+)
+def test_small_flat_topped_and_lying_objects_come_from_the_top(name: str, approach: str) -> None:
+    assert ap.default_approach(load_object(str(DEV / f"{name}.yaml"))) == approach
+
+
+def test_a_lying_object_too_thick_to_reach_round_comes_from_the_side() -> None:
+    tin = load_object(str(DEV / "dev_tin_lying.yaml"))
+    fat = dataclasses.replace(tin.shape, radius_m=0.05)
+    assert ap.default_approach(dataclasses.replace(tin, shape=fat)) == "side"
+
+
+def test_over_a_lying_object_the_palm_face_sits_at_the_wrapping_height() -> None:
+    for name in ("dev_tin_lying", "dev_tube_lying"):
+        obj = load_object(str(DEV / f"{name}.yaml"))
+        p = ap.top_placement(obj, sample_placement(obj, 5))
+        face = p.palm_pos_m[2] - ap.PALM_FACE_M
+        assert face == pytest.approx(ap.TOP_LYING_PALM_HEIGHT_M, abs=1e-9)
+        assert face - obj.shape.height_extent_m() >= ap.TOP_MIN_CLEARANCE_M
+    # a low lying object (a torch) keeps the low class's clearance
+    torch = load_object(str(DEV.parent / "unseen" / "torch.yaml"))
+    assert ap.top_clearance_m(torch) == ap.TOP_PALM_CLEARANCE_M
+
+
 def test_the_top_pregrasp_replaces_the_thumbs_own_angles() -> None:
     hand = load_rig("sim").hand
     assert hand.for_approach("side") is hand

@@ -3,8 +3,11 @@
 Side-on, the four knuckles stand 20-80 mm above the table, so on an object under about 45 mm
 (the tuna can, a soap bar, a sponge, a torch lying down) only the little and ring fingers reach
 its side and the pre-shaped thumb lands on its top: none was ever lifted (docs/sensors.md, "Low
-objects"). An operator sees that an object is low; that size class, and nothing else about the
-object, picks the approach (:func:`default_approach`).
+objects"). Side-on also failed on small flat-topped objects (a 55 mm cube, a 54 mm can: the
+wrap closes past them, one finger in contact) and on every cylinder lying on its side (the
+fingers curl in a horizontal plane, round no axis of it). An operator sees which size and form
+class an object is in (low; small with a flat top; lying on its side); that class, and nothing
+else about the object, picks the approach (:func:`default_approach`).
 
 Top approach (``top``): the wrist rolled -90 deg so the palm faces the table, the palm face
 ``TOP_PALM_CLEARANCE_M`` above the object's top, the object's axis under the palm at
@@ -18,9 +21,16 @@ from (x 112, z -3) to (2, 107), so with the palm ~107 mm up it runs at table lev
 object's near side, pushing towards the first finger. The placement error drawn from the seed
 moves the object within the palm plane (both axes), as an operator's would.
 
+A lying object above the low class is wrapped, not pinched: its far side has to come under
+the fingers' sweep, so the palm face goes ``TOP_LYING_PALM_HEIGHT_M`` above the table (the height the tuna can's
+60 mm clearance gives), at least ``TOP_MIN_CLEARANCE_M`` over its top.
+
 The constants were swept on the tuna can only (the paper's low object; random seeds, 6-12 per
 setting): x 35-60 mm, z 60-92 mm, clearance 50-70 mm; z 80 held 21 of 30 against 14 of 30 at
-74 on the same seeds. The unseen low objects were never part of it.
+74 on the same seeds. The small and lying classes were set on tuning objects of their own
+(``profiles/dev``: three lying cylinders, five small standing shapes; random seeds; the
+unseen set was never part of it): side-on against top for each, then the lying palm height
+(85-105 mm) and z (55-80 mm). docs/sensors.md, "Low objects", has the figures.
 """
 
 from __future__ import annotations
@@ -38,6 +48,15 @@ from graspctl.rig.sim.shapes import footprint_size_m
 LOW_OBJECT_HEIGHT_M = 0.045
 """Objects no taller than this are grasped from the top (the side-on knuckles start at 20 mm
 and the thumb base at ~50 mm above the table)."""
+SMALL_OBJECT_HEIGHT_M = 0.065
+"""Standing objects with a flat top (box, can, cup) up to this height are grasped from the top
+too: side-on, 50-60 mm ones were lifted in 6 of 12 trials (palm down 11 of 12), 68-70 mm ones in
+10 of 10 (palm down 9 of 10)."""
+FLAT_TOP_KINDS = ("box", "rounded_box", "cylinder", "mug")
+"""Kinds whose top is flat when they stand: a sphere or an egg rolls out from under the palm."""
+LYING_MAX_HEIGHT_M = 0.08
+"""Lying objects up to this thick are grasped from the top: wider than that, the fingers
+cannot reach round the far side."""
 TOP_TILT_DEG = (-90.0, 0.0)
 """Wrist roll -90 deg from the upright side-on pose: the palm faces the table."""
 TOP_GRASP_X_PALM_M = 0.045
@@ -47,12 +66,34 @@ TOP_GRASP_Z_PALM_M = 0.080
 """Object axis along the fingers (the knuckles are at 87-99 mm): the far side of an 85 mm disc
 then lies under the fingertips' last 20 deg of J3."""
 TOP_PALM_CLEARANCE_M = 0.06
-"""Palm face above the object's top: puts the thumb's sweep at table level."""
+"""Palm face above a standing object's top: puts the thumb's sweep at table level."""
+TOP_LYING_PALM_HEIGHT_M = 0.095
+"""Palm face above the table over a lying object: the fingertips reach round its far side."""
+TOP_MIN_CLEARANCE_M = 0.02
+"""The least room between the palm face and a lying object's top."""
 
 
 def default_approach(obj: ObjectProfile) -> Approach:
-    """The approach an operator picks by eye: ``top`` for a low object, else ``side``."""
-    return "top" if obj.shape.height_extent_m() <= LOW_OBJECT_HEIGHT_M + 1e-9 else "side"
+    """The approach an operator picks by eye: ``top`` for a low object, a small flat-topped
+    one, or one lying on its side no thicker than the hand can reach round; else ``side``."""
+    shape = obj.shape
+    h = shape.height_extent_m() - 1e-9
+    if h <= LOW_OBJECT_HEIGHT_M:
+        return "top"
+    if shape.orientation == "lying":
+        return "top" if h <= LYING_MAX_HEIGHT_M else "side"
+    if shape.kind in FLAT_TOP_KINDS and h <= SMALL_OBJECT_HEIGHT_M:
+        return "top"
+    return "side"
+
+
+def top_clearance_m(obj: ObjectProfile) -> float:
+    """Palm face above the object's top, palm down. A low object keeps the tuna can's
+    clearance whether it stands or lies (a torch): the lying rule was set on thicker ones."""
+    h = obj.shape.height_extent_m()
+    if obj.shape.orientation == "lying" and h > LOW_OBJECT_HEIGHT_M + 1e-9:
+        return max(TOP_LYING_PALM_HEIGHT_M - h, TOP_MIN_CLEARANCE_M)
+    return TOP_PALM_CLEARANCE_M
 
 
 def top_yaw(obj: ObjectProfile, presented_yaw_rad: float) -> float:
@@ -72,7 +113,7 @@ def top_placement(obj: ObjectProfile, side: Placement) -> Placement:
     centre_in_palm = np.array(
         [
             TOP_GRASP_X_PALM_M + off_x,
-            -(PALM_FACE_M + TOP_PALM_CLEARANCE_M + 0.5 * h),
+            -(PALM_FACE_M + top_clearance_m(obj) + 0.5 * h),
             TOP_GRASP_Z_PALM_M - off_y,
         ]
     )
