@@ -86,7 +86,7 @@ def grasp_cmd(
             help="How the arm presents the hand: side (palm upright beside the object, the "
             "paper's), top (palm down over the object; the rig profile's "
             "hand.top_pregrasp_deg), or auto: the simulator picks top for objects up to 45 mm "
-            "tall, flat-topped ones up to 65 mm and lying ones up to 80 mm thick; a real rig "
+            "tall, flat-topped ones up to 65 mm and lying ones up to 100 mm thick; a real rig "
             "side.",
         ),
     ] = ApproachChoice.auto,

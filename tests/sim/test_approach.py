@@ -25,6 +25,9 @@ def test_low_objects_come_from_the_top_and_the_others_from_the_side() -> None:
     assert resolve_approach(sim, load_object("tuna_can"), "auto") == "top"
     for name in ("bottle", "tomato", "jello_box"):
         assert resolve_approach(sim, load_object(name), "auto") == "side"
+    # the rugby ball lies on its side (its long axis horizontal): wrapped from the top
+    assert resolve_approach(sim, load_object("football"), "auto") == "top"
+    assert ap.top_clearance_m(load_object("football")) == ap.TOP_MIN_CLEARANCE_M
     assert resolve_approach(sim, load_object("tuna_can"), "side") == "side"
     # a real rig's operator places the hand: auto is the paper's side-on approach
     assert resolve_approach(load_rig("shadow"), load_object("tuna_can"), "auto") == "side"
@@ -51,7 +54,7 @@ def test_small_flat_topped_and_lying_objects_come_from_the_top(name: str, approa
 
 def test_a_lying_object_too_thick_to_reach_round_comes_from_the_side() -> None:
     tin = load_object(str(DEV / "dev_tin_lying.yaml"))
-    fat = dataclasses.replace(tin.shape, radius_m=0.05)
+    fat = dataclasses.replace(tin.shape, radius_m=0.055)
     assert ap.default_approach(dataclasses.replace(tin, shape=fat)) == "side"
 
 

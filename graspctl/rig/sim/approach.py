@@ -54,9 +54,9 @@ too: side-on, 50-60 mm ones were lifted in 6 of 12 trials (palm down 11 of 12), 
 10 of 10 (palm down 9 of 10)."""
 FLAT_TOP_KINDS = ("box", "rounded_box", "cylinder", "mug")
 """Kinds whose top is flat when they stand: a sphere or an egg rolls out from under the palm."""
-LYING_MAX_HEIGHT_M = 0.08
-"""Lying objects up to this thick are grasped from the top: wider than that, the fingers
-cannot reach round the far side."""
+LYING_MAX_HEIGHT_M = 0.10
+"""Lying objects up to this thick are grasped from the top (tried up to the football's 100 mm;
+lying cylinders up to 74 mm)."""
 TOP_TILT_DEG = (-90.0, 0.0)
 """Wrist roll -90 deg from the upright side-on pose: the palm faces the table."""
 TOP_GRASP_X_PALM_M = 0.045
@@ -80,18 +80,30 @@ def default_approach(obj: ObjectProfile) -> Approach:
     h = shape.height_extent_m() - 1e-9
     if h <= LOW_OBJECT_HEIGHT_M:
         return "top"
-    if shape.orientation == "lying":
+    if lies(obj):
         return "top" if h <= LYING_MAX_HEIGHT_M else "side"
     if shape.kind in FLAT_TOP_KINDS and h <= SMALL_OBJECT_HEIGHT_M:
         return "top"
     return "side"
 
 
+def lies(obj: ObjectProfile) -> bool:
+    """Lying on its side: a cylinder or capsule laid down, or an egg-shaped object whose long
+    axis is horizontal (a rugby ball): what an operator sees, whatever its exact shape."""
+    shape = obj.shape
+    if shape.orientation == "lying":
+        return True
+    if shape.kind == "ellipsoid":
+        assert shape.size_m is not None
+        return shape.size_m[2] < max(shape.size_m[0], shape.size_m[1])
+    return False
+
+
 def top_clearance_m(obj: ObjectProfile) -> float:
     """Palm face above the object's top, palm down. A low object keeps the tuna can's
     clearance whether it stands or lies (a torch): the lying rule was set on thicker ones."""
     h = obj.shape.height_extent_m()
-    if obj.shape.orientation == "lying" and h > LOW_OBJECT_HEIGHT_M + 1e-9:
+    if lies(obj) and h > LOW_OBJECT_HEIGHT_M + 1e-9:
         return max(TOP_LYING_PALM_HEIGHT_M - h, TOP_MIN_CLEARANCE_M)
     return TOP_PALM_CLEARANCE_M
 
