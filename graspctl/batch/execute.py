@@ -86,6 +86,7 @@ def execute_trial(job: TrialJob, stop: threading.Event) -> dict[str, Any]:
             log_path=job.log_path,
             calibration_dir=Path(cal),
             max_duration_s=spec.max_duration_s,
+            approach=spec.approach,
         )
         with open_trial(setup) as trial:
             res = trial.run(stop=stop)
@@ -95,6 +96,7 @@ def execute_trial(job: TrialJob, stop: threading.Event) -> dict[str, Any]:
         "object": spec.object_name,
         "seed": spec.seed,
         "approach": approach,
+        "approach_option": spec.approach,
         "set": dict(spec.setting),
         "max_duration_s": spec.max_duration_s,
     } | res.summary()

@@ -2,8 +2,8 @@
 
 A *setting* is an ordered tuple of ``(dotted profile field, value)`` pairs from ``--set``; the
 grid is the product of every ``--set``'s values. A trial is identified by its rig, object, seed,
-setting and trial-length cap (:meth:`TrialSpec.key`): the simulator is deterministic for those,
-so ``--resume`` can skip any trial whose key is already in the results file.
+setting, trial-length cap and approach (:meth:`TrialSpec.key`): the simulator is deterministic
+for those, so ``--resume`` can skip any trial whose key is already in the results file.
 
 Overrides are validated by rebuilding the profile through :func:`graspctl.config.from_data`,
 so a bad path or value is the same one-line error a bad YAML field gives, naming the field and
@@ -19,11 +19,12 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 
 from graspctl.config import from_data
+from graspctl.control.params import Approach
 from graspctl.errors import ProfileError
 from graspctl.profiles import RigProfile, profile_to_data
 
@@ -42,11 +43,19 @@ class TrialSpec:
     seed: int
     setting: Setting = ()
     max_duration_s: float | None = None
+    approach: Approach | Literal["auto"] = "auto"
+    """``--approach``: auto lets the rig pick by the object's size class (the result line's
+    ``approach`` is the one it ran with)."""
 
     def key(self) -> str:
         """Canonical identity, equal for equal trials across runs (what ``--resume`` matches)."""
         return trial_key(
-            self.rig_name, self.object_name, self.seed, dict(self.setting), self.max_duration_s
+            self.rig_name,
+            self.object_name,
+            self.seed,
+            dict(self.setting),
+            self.max_duration_s,
+            self.approach,
         )
 
     @property
@@ -56,17 +65,29 @@ class TrialSpec:
 
     def log_relpath(self) -> Path:
         """Where this trial's log goes inside the output folder."""
-        name = f"{self.object_label}_s{self.seed}.mcap"
+        forced = "" if self.approach == "auto" else f"_{self.approach}"
+        name = f"{self.object_label}_s{self.seed}{forced}.mcap"
         return Path(setting_slug(self.setting)) / name if self.setting else Path(name)
 
 
 def trial_key(
-    rig: str, obj: str, seed: int, setting: Mapping[str, Any], max_duration_s: float | None
+    rig: str,
+    obj: str,
+    seed: int,
+    setting: Mapping[str, Any],
+    max_duration_s: float | None,
+    approach: str = "auto",
 ) -> str:
-    return json.dumps(
-        {"rig": rig, "object": obj, "seed": seed, "set": dict(setting), "max_s": max_duration_s},
-        sort_keys=True,
-    )
+    key: dict[str, Any] = {
+        "rig": rig,
+        "object": obj,
+        "seed": seed,
+        "set": dict(setting),
+        "max_s": max_duration_s,
+    }
+    if approach != "auto":  # results files from before --approach keep their keys
+        key["approach"] = approach
+    return json.dumps(key, sort_keys=True)
 
 
 def row_key(row: Mapping[str, Any]) -> str | None:
@@ -78,6 +99,7 @@ def row_key(row: Mapping[str, Any]) -> str | None:
             int(row["seed"]),
             dict(row.get("set") or {}),
             row.get("max_duration_s"),
+            str(row.get("approach_option", "auto")),
         )
     except (KeyError, TypeError, ValueError):
         return None
@@ -214,10 +236,11 @@ def plan_trials(
     seeds: Sequence[int],
     settings: Sequence[Setting],
     max_duration_s: float | None = None,
+    approach: Approach | Literal["auto"] = "auto",
 ) -> list[TrialSpec]:
     """Every trial, setting-major then object then seed (the order tables are printed in)."""
     return [
-        TrialSpec(rig_name, obj, seed, setting, max_duration_s)
+        TrialSpec(rig_name, obj, seed, setting, max_duration_s, approach)
         for setting in settings
         for obj in objects
         for seed in seeds

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from graspctl.cli.common import guarded, stop_on_signals
+from graspctl.cli.grasp import ApproachChoice
 from graspctl.errors import ProfileError
 
 if TYPE_CHECKING:
@@ -138,6 +139,14 @@ def batch_cmd(
             help="Calibration folder; default: the rig's folder in the user data directory."
         ),
     ] = None,
+    approach: Annotated[
+        ApproachChoice,
+        typer.Option(
+            case_sensitive=False,
+            help="How the arm presents the hand in every trial: side, top, or auto (by each "
+            "object's size class, as `graspctl grasp` does); each result line says which ran.",
+        ),
+    ] = ApproachChoice.auto,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print per-trial results as JSON.")
     ] = False,
@@ -154,7 +163,12 @@ def batch_cmd(
     rig = _load_rig(rig_name)
     settings = sweep_settings(rig, sets or [])
     names = _objects(objects)
-    specs = plan_trials(rig_name, names, seed_list, settings, max_duration)
+    if approach is not ApproachChoice.auto:
+        try:  # a rig without this approach's pre-grasp: one line now, not an error per trial
+            rig.hand.for_approach("top" if approach is ApproachChoice.top else "side")
+        except ValueError as e:
+            raise ProfileError(rig_name, "hand.top_pregrasp_deg", str(e)) from None
+    specs = plan_trials(rig_name, names, seed_list, settings, max_duration, approach.value)
     options = BatchOptions(
         out_dir=out_dir,
         resume=resume,

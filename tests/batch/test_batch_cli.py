@@ -155,6 +155,22 @@ def test_set_sweep_runs_the_grid(tmp_path: Path) -> None:
     assert "--set: control.slip.threshold: -1" in r.output and "Traceback" not in r.output
 
 
+def test_approach_is_the_trials_and_part_of_what_resume_matches(tmp_path: Path) -> None:
+    out = tmp_path / "approach"
+    args = ["--objects", "tuna_can", "--seeds", "3", "--max-duration", "0.6", "--workers", "1",
+            "--out-dir", str(out)]  # fmt: skip
+    _batch(*args)
+    _batch(*args, "--approach", "side", "--resume")  # a new trial, not one already done
+    rows = _lines(out)
+    assert [(r["approach_option"], r["approach"]) for r in rows] == [("auto", "top"),
+                                                                     ("side", "side")]  # fmt: skip
+    assert len({r["log"] for r in rows}) == 2 and all((out / r["log"]).is_file() for r in rows)
+    r = _batch(*args, "--approach", "side", "--resume")
+    assert "1 of 1 trials already done" in r.output
+    r = runner.invoke(app, ["batch", "--objects", "tuna_can", "--approach", "diagonal"])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+
+
 def test_ctrl_c_stops_all_workers_and_keeps_what_finished(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     cmd = [sys.executable, "-m", "graspctl", "batch", "--objects", "bottle,apple",

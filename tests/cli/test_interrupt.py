@@ -17,6 +17,10 @@ from pathlib import Path
 import pytest
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize(("sig", "delay_s"), [(signal.SIGINT, 2.0), (signal.SIGTERM, 3.0)])
 def test_a_signal_during_start_up_is_one_line_and_exit_130(
     tmp_path: Path, sig: signal.Signals, delay_s: float
@@ -29,6 +33,10 @@ def test_a_signal_during_start_up_is_one_line_and_exit_130(
         text=True,
         env=env,
         cwd=tmp_path,
+        # A test run started in the background (`cmd &` without job control) inherits SIGINT
+        # ignored, and Python then never turns it into KeyboardInterrupt: give the command
+        # the disposition a terminal gives it, which is what this test is about.
+        preexec_fn=_default_sigint,
     )
     time.sleep(delay_s)
     p.send_signal(sig)
