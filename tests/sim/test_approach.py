@@ -58,6 +58,15 @@ def test_a_lying_object_too_thick_to_reach_round_comes_from_the_side() -> None:
     assert ap.default_approach(dataclasses.replace(tin, shape=fat)) == "side"
 
 
+def test_an_egg_lies_only_when_clearly_longer_than_high() -> None:
+    foot = load_object("football")  # 170 x 100 x 100 mm
+    assert ap.lies(foot)
+    squat = dataclasses.replace(foot.shape, size_m=(0.10, 0.10, 0.09))  # a near-ball
+    assert not ap.lies(dataclasses.replace(foot, shape=squat))
+    standing = dataclasses.replace(foot.shape, size_m=(0.10, 0.10, 0.17))
+    assert not ap.lies(dataclasses.replace(foot, shape=standing))
+
+
 def test_over_a_lying_object_the_palm_face_sits_at_the_wrapping_height() -> None:
     for name in ("dev_tin_lying", "dev_tube_lying"):
         obj = load_object(str(DEV / f"{name}.yaml"))

@@ -57,6 +57,9 @@ FLAT_TOP_KINDS = ("box", "rounded_box", "cylinder", "mug")
 LYING_MAX_HEIGHT_M = 0.10
 """Lying objects up to this thick are grasped from the top (tried up to the football's 100 mm;
 lying cylinders up to 74 mm)."""
+LYING_ELONGATION = 1.25
+"""An egg-shaped object lies when its longest horizontal axis is at least this many times its
+height (the football: 1.7); a near-round one is a ball, which palm down rolls away."""
 TOP_TILT_DEG = (-90.0, 0.0)
 """Wrist roll -90 deg from the upright side-on pose: the palm faces the table."""
 TOP_GRASP_X_PALM_M = 0.045
@@ -95,7 +98,7 @@ def lies(obj: ObjectProfile) -> bool:
         return True
     if shape.kind == "ellipsoid":
         assert shape.size_m is not None
-        return shape.size_m[2] < max(shape.size_m[0], shape.size_m[1])
+        return max(shape.size_m[0], shape.size_m[1]) >= LYING_ELONGATION * shape.size_m[2]
     return False
 
 
