@@ -41,6 +41,7 @@ DEV = Path(__file__).resolve().parents[2] / "profiles" / "dev"
     [
         ("dev_cube55", "top"),  # small, flat top
         ("dev_small_cyl", "top"),
+        ("dev_small_cup", "top"),  # a handle does not change the class
         ("dev_small_ball", "side"),  # small but round: it rolls from under the palm
         ("dev_box70", "side"),  # above the small class
         ("dev_cyl68", "side"),
