@@ -16,6 +16,7 @@ Angles in profiles are degrees (``*_deg``); the control core converts to radians
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Sequence
@@ -36,6 +37,7 @@ from graspctl.config import (
 )
 from graspctl.control.params import (
     SHADOW_JOINTS,
+    Approach,
     ContactParams,
     ControlParams,
     FingerJoints,
@@ -144,6 +146,15 @@ class RigProfile:
     serial: SerialParams = field(default_factory=SerialParams)
     ros: RosParams = field(default_factory=RosParams)
     ur: UrParams = field(default_factory=UrParams)
+
+    def for_approach(self, approach: Approach) -> RigProfile:
+        """This profile with the approach's pre-grasp pose (:meth:`HandParams.for_approach`);
+        a hand without a top approach is a ProfileError naming ``hand.top_pregrasp_deg``."""
+        try:
+            hand = self.hand.for_approach(approach)
+        except ValueError as e:
+            raise ProfileError(self.name, "hand.top_pregrasp_deg", str(e)) from None
+        return self if hand is self.hand else dataclasses.replace(self, hand=hand)
 
     def validate(self) -> Problems:
         problems: list[tuple[str, str]] = []

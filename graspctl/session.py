@@ -9,7 +9,6 @@ passes its dashboard to :meth:`OpenTrial.run`).
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
@@ -22,7 +21,7 @@ from graspctl.calibration.procedure import PadProgress
 from graspctl.calibration.store import FsrCalibration, load_fsr_calibration
 from graspctl.control.grasp import GraspController
 from graspctl.control.params import Approach
-from graspctl.errors import ProfileError, RecordingError
+from graspctl.errors import RecordingError
 from graspctl.paths import calibration_dir
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
 from graspctl.recording.api import NullRecorder, Recorder
@@ -57,7 +56,7 @@ class TrialSetup:
     rig_profile: RigProfile | None = None
     """A rig profile built in code (e.g. a parameter sweep's); replaces loading ``rig_name``."""
     approach: Approach | Literal["auto"] = "auto"
-    """``side`` or ``top`` (palm down over a low object); ``auto``: the backend's choice by the
+    """``side`` or ``top`` (palm down over the object); ``auto``: the backend's choice by the
     object's size class (the simulator's; a real rig: side)."""
 
     def rig_options(self, approach: Approach = "side") -> RigOptions:
@@ -155,10 +154,8 @@ def open_trial(
     rig_profile = setup.rig_profile or load_rig(setup.rig_name)
     obj = load_object(setup.object_name)
     approach = resolve_approach(rig_profile, obj, setup.approach)
-    try:  # the approach's pre-grasp pose is the one the controller commands and the log keeps
-        rig_profile = dataclasses.replace(rig_profile, hand=rig_profile.hand.for_approach(approach))
-    except ValueError as e:
-        raise ProfileError(rig_profile.name, "hand.top_pregrasp_deg", str(e)) from None
+    # the approach's pre-grasp pose is the one the controller commands and the log keeps
+    rig_profile = rig_profile.for_approach(approach)
     rig = rig_factory(rig_profile, obj, setup.rig_options(approach))  # no I/O yet
     calib_dir = calibration_dir(rig_profile.name, setup.calibration_dir)
     calib_path = fsr_calibration_path(rig_profile, calib_dir, on_calibration_progress)

@@ -14,8 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from graspctl.cli.common import guarded, stop_on_signals
-from graspctl.cli.grasp import ApproachChoice
+from graspctl.cli.common import ApproachChoice, guarded, stop_on_signals
 from graspctl.errors import ProfileError
 
 if TYPE_CHECKING:
@@ -163,11 +162,8 @@ def batch_cmd(
     rig = _load_rig(rig_name)
     settings = sweep_settings(rig, sets or [])
     names = _objects(objects)
-    if approach is not ApproachChoice.auto:
-        try:  # a rig without this approach's pre-grasp: one line now, not an error per trial
-            rig.hand.for_approach("top" if approach is ApproachChoice.top else "side")
-        except ValueError as e:
-            raise ProfileError(rig_name, "hand.top_pregrasp_deg", str(e)) from None
+    if approach is ApproachChoice.top:
+        rig.for_approach("top")  # a rig without a top pre-grasp: one line now, not one a trial
     specs = plan_trials(rig_name, names, seed_list, settings, max_duration, approach.value)
     options = BatchOptions(
         out_dir=out_dir,

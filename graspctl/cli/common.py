@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import functools
 import signal
 import threading
@@ -14,6 +15,14 @@ import typer
 from graspctl.errors import GraspctlError
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+class ApproachChoice(enum.StrEnum):
+    """``--approach`` of grasp and batch (graspctl.control.params.Approach, plus auto)."""
+
+    auto = "auto"
+    side = "side"
+    top = "top"
 
 
 def fail(err: GraspctlError) -> typer.Exit:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import enum
 import json
 from contextlib import nullcontext
 from datetime import datetime
@@ -14,18 +13,10 @@ import typer
 if TYPE_CHECKING:
     from graspctl.trial import Display
 
-from graspctl.cli.common import CalibrationProgress, guarded, stop_on_signals
+from graspctl.cli.common import ApproachChoice, CalibrationProgress, guarded, stop_on_signals
 
 # Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
 _EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
-
-
-class ApproachChoice(enum.StrEnum):
-    """``--approach`` (graspctl.control.params.Approach, plus auto)."""
-
-    auto = "auto"
-    side = "side"
-    top = "top"
 
 
 def register(app: typer.Typer) -> None:

@@ -253,7 +253,7 @@ class JointLimitDeg:
 
 Approach = Literal["side", "top"]
 """How the arm presents the hand (docs/method.md, "Approach"): ``side`` with the palm upright
-beside the object (the paper's), ``top`` palm down over a low object."""
+beside the object (the paper's), ``top`` palm down over the object."""
 
 
 @dataclass(frozen=True)
@@ -262,7 +262,7 @@ class HandParams:
     joint_limits: dict[str, JointLimitDeg]
     top_pregrasp_deg: dict[str, float] = field(default_factory=dict, metadata=rng(-180, 180))
     """The pre-grasp angles that replace the digits' own ``pregrasp_deg`` when the hand comes
-    down palm first over a low object (approach ``top``); empty: this hand has no top approach.
+    down palm first over the object (approach ``top``); empty: this hand has no top approach.
     A joint given here must belong to a digit in ``fingers``."""
 
     def for_approach(self, approach: Approach) -> HandParams:

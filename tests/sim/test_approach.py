@@ -146,3 +146,26 @@ def test_profile_errors_survive_a_trip_to_a_worker_process() -> None:
     e = ProfileError("sim", "hand.top_pregrasp_deg", "no top approach")
     back = pickle.loads(pickle.dumps(e))
     assert isinstance(back, ProfileError) and str(back) == str(e) and back.field == e.field
+
+
+def test_a_rig_without_a_top_approach_is_one_line_from_grasp_and_batch(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from graspctl.cli import app
+
+    with pytest.raises(ProfileError, match=r"shadow: hand\.top_pregrasp_deg: not set"):
+        load_rig("shadow").for_approach("top")
+    assert load_rig("shadow").for_approach("side") == load_rig("shadow")
+    sim = (Path(__file__).resolve().parents[2] / "profiles" / "rigs" / "sim.yaml").read_text()
+    kept = [x for x in sim.splitlines() if not x.lstrip().startswith("top_pregrasp_deg:")]
+    assert len(kept) == len(sim.splitlines()) - 1
+    (tmp_path / "sim_side_only.yaml").write_text("\n".join(kept) + "\n")
+    runner = CliRunner()
+    for args in (
+        ["grasp", "--rig", "shadow", "--object", "bottle", "--approach", "top"],
+        ["batch", "--rig", str(tmp_path / "sim_side_only.yaml"), "--objects", "bottle",
+         "--seeds", "0", "--approach", "top", "--workers", "1"],
+    ):  # fmt: skip
+        r = runner.invoke(app, args)
+        assert r.exit_code == 2, r.output
+        assert "hand.top_pregrasp_deg: not set" in r.output and "Traceback" not in r.output

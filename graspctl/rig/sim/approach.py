@@ -1,4 +1,4 @@
-"""How the simulated arm presents the hand: side-on (the paper's) or palm down over a low object.
+"""How the simulated arm presents the hand: side-on (the paper's) or palm down over the object.
 
 Side-on, the four knuckles stand 20-80 mm above the table, so on an object under about 45 mm
 (the tuna can, a soap bar, a sponge, a torch lying down) only the little and ring fingers reach
@@ -22,15 +22,16 @@ object's near side, pushing towards the first finger. The placement error drawn 
 moves the object within the palm plane (both axes), as an operator's would.
 
 A lying object above the low class is wrapped, not pinched: its far side has to come under
-the fingers' sweep, so the palm face goes ``TOP_LYING_PALM_HEIGHT_M`` above the table (the height the tuna can's
-60 mm clearance gives), at least ``TOP_MIN_CLEARANCE_M`` over its top.
+the fingers' sweep, so the palm face goes ``TOP_LYING_PALM_HEIGHT_M`` above the table (the
+height the tuna can's 60 mm clearance gives), at least ``TOP_MIN_CLEARANCE_M`` over its top.
 
 The constants were swept on the tuna can only (the paper's low object; random seeds, 6-12 per
 setting): x 35-60 mm, z 60-92 mm, clearance 50-70 mm; z 80 held 21 of 30 against 14 of 30 at
 74 on the same seeds. The small and lying classes were set on tuning objects of their own
-(``profiles/dev``: three lying cylinders, five small standing shapes; random seeds; the
+(``profiles/dev``: three lying cylinders, seven small standing shapes; random seeds; the
 unseen set was never part of it): side-on against top for each, then the lying palm height
-(85-105 mm) and z (55-80 mm). docs/sensors.md, "Low objects", has the figures.
+(85-105 mm) and z (55-80 mm). The football (the paper's, lying) was swept on clearance only.
+docs/sensors.md, "Small flat-topped and lying objects", has the figures.
 """
 
 from __future__ import annotations
@@ -80,14 +81,18 @@ def default_approach(obj: ObjectProfile) -> Approach:
     """The approach an operator picks by eye: ``top`` for a low object, a small flat-topped
     one, or one lying on its side no thicker than the hand can reach round; else ``side``."""
     shape = obj.shape
-    h = shape.height_extent_m() - 1e-9
-    if h <= LOW_OBJECT_HEIGHT_M:
+    if _no_taller(obj, LOW_OBJECT_HEIGHT_M):
         return "top"
     if lies(obj):
-        return "top" if h <= LYING_MAX_HEIGHT_M else "side"
-    if shape.kind in FLAT_TOP_KINDS and h <= SMALL_OBJECT_HEIGHT_M:
+        return "top" if _no_taller(obj, LYING_MAX_HEIGHT_M) else "side"
+    if shape.kind in FLAT_TOP_KINDS and _no_taller(obj, SMALL_OBJECT_HEIGHT_M):
         return "top"
     return "side"
+
+
+def _no_taller(obj: ObjectProfile, limit_m: float) -> bool:
+    """The object's height on the table is within ``limit_m`` (a profile's 45 mm is 45 mm)."""
+    return obj.shape.height_extent_m() <= limit_m + 1e-9
 
 
 def lies(obj: ObjectProfile) -> bool:
@@ -105,8 +110,8 @@ def lies(obj: ObjectProfile) -> bool:
 def top_clearance_m(obj: ObjectProfile) -> float:
     """Palm face above the object's top, palm down. A low object keeps the tuna can's
     clearance whether it stands or lies (a torch): the lying rule was set on thicker ones."""
-    h = obj.shape.height_extent_m()
-    if lies(obj) and h > LOW_OBJECT_HEIGHT_M + 1e-9:
+    if lies(obj) and not _no_taller(obj, LOW_OBJECT_HEIGHT_M):
+        h = obj.shape.height_extent_m()
         return max(TOP_LYING_PALM_HEIGHT_M - h, TOP_MIN_CLEARANCE_M)
     return TOP_PALM_CLEARANCE_M
 

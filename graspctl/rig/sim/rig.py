@@ -32,7 +32,6 @@ parts (clock, hand, arm, sensors) that read them; splitting it would pass those 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import operator
 from collections.abc import Iterable, Mapping, Sequence
@@ -125,7 +124,7 @@ class _Engine:
             placement = top_placement(obj, placement)
             # The scene's start pose is the approach's pre-grasp (the session hands the
             # controller the same profile; applying it twice changes nothing).
-            rig = dataclasses.replace(rig, hand=rig.hand.for_approach(approach))
+            rig = rig.for_approach(approach)
         self.rig = rig
         self.obj = obj
         self.seed = seed

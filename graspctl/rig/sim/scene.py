@@ -180,7 +180,7 @@ class Placement:
     """Pre-grasp wrist tilt (roll about the fingers' axis, pitch about the palm normal) from the
     upright side-on pose (:func:`palm_tilt_deg`)."""
     approach: Approach = "side"
-    """``side`` (the paper's) or ``top`` (palm down over a low object: graspctl.rig.sim.approach)."""
+    """``side`` (the paper's) or ``top`` (palm down over the object: graspctl.rig.sim.approach)."""
 
 
 def _near_half_width(obj: ObjectProfile, yaw_rad: float = 0.0) -> float:
