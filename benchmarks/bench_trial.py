@@ -17,6 +17,7 @@
    (target p99 <= 1 ms).
 
 Run: .venv/bin/python benchmarks/bench_trial.py [--repeats 3] [--realtime-s 5]
+     [--only-physics: part 0 | --only-recorder: part 1]
 """
 
 from __future__ import annotations
@@ -234,14 +235,16 @@ def main() -> None:
     ap.add_argument("--realtime-s", type=float, default=5.0)
     ap.add_argument("--object", default="bottle")
     ap.add_argument("--only-physics", action="store_true", help="part 0 only")
+    ap.add_argument("--only-recorder", action="store_true", help="part 1 only")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         cal = d / "calibration"
         base = TrialSetup(object_name=args.object, seed=0, calibration_dir=cal)
         one(base)  # warm-up: imports, calibration cache, model compile
-        bare_physics(base, args.repeats)
-        step_times(base)
+        if not args.only_recorder:
+            bare_physics(base, args.repeats)
+            step_times(base)
         if args.only_physics:
             return
         off: list[float] = []
@@ -269,6 +272,8 @@ def main() -> None:
             f"(target <= 1.05x); log {size / 1e6:.2f} MB"
         )
         print(f"process CPU time on/off (trial incl. setup): {cpu:.3f}x")
+        if args.only_recorder:
+            return
 
         rt = TrialSetup(object_name=args.object, seed=0, calibration_dir=cal, realtime=True,
                         log_path=d / "rt.mcap", max_duration_s=args.realtime_s)  # fmt: skip
