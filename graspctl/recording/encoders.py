@@ -25,11 +25,11 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field, is_dataclass
 from enum import Enum
 from itertools import chain
-from operator import attrgetter, itemgetter
+from operator import attrgetter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -47,6 +47,7 @@ from graspctl.frames import (
     SimTruth,
 )
 from graspctl.recording import schemas as S
+from graspctl.recording import tactile
 from graspctl.recording.cdr import (
     MESSAGE_OPCODE,
     RECORD_HEADER,
@@ -56,12 +57,12 @@ from graspctl.recording.cdr import (
     record_dtype,
 )
 from graspctl.recording.container import MESSAGE_HEADER, ChannelRecords
+from graspctl.recording.tactile import table
 
 if TYPE_CHECKING:
     from graspctl.recording.tf import TfTrack
 
 _NS = 1_000_000_000
-_I16 = (-32768, 32767)
 _Encoded = ChannelRecords
 
 
@@ -166,14 +167,17 @@ class BatchEncoder:
         self._last_baseline: Any = None  # last baseline dict written (JSON states)
         self._last_baseline_obj: Any = None  # last HandBaseline written (CDR states)
         self.tf: TfTrack | None = None  # /robot_description and /tf (simulated trials)
+        # the forces of FSR frames given without them (TrialRecorder.defer_fsr_forces)
+        self.fsr_converter: Callable[[FsrFrame], FsrForces] | None = None
+        self.fsr_memo: dict[tuple[tuple[str, ...], bytes], tuple[float, ...]] = {}
 
     def encode(self, p: Pending) -> tuple[list[NewSchema | NewChannel], dict[int, ChannelRecords]]:
         """One chunk's worth: the definitions first seen in it, and the records per channel."""
         out: dict[int, _Encoded] = {}
         if p.biotac:
-            self._encode_biotac(out, p.biotac, p.biotac_ticks)
+            tactile.encode_biotac(self, out, p.biotac, p.biotac_ticks)
         if p.fsr:
-            self._encode_fsr(out, p.fsr)
+            tactile.encode_fsr(self, out, p.fsr, self.fsr_converter)
         if p.joints:
             self._encode_joint_like(
                 out, S.TOPIC_JOINTS, ((j.stamp_ns, j.position_rad, j.effort_nm) for j in p.joints)
@@ -200,16 +204,16 @@ class BatchEncoder:
         return new, out
 
     def _encode_bulk(self, out: dict[int, _Encoded], bulk: list[tuple[str, Any, Any]]) -> None:
-        tactile: list[tuple[int, np.ndarray, dict[str, np.ndarray]]] = []
+        fingers: list[tuple[int, np.ndarray, dict[str, np.ndarray]]] = []
         for kind, key, data in bulk:
             if kind == "biotac":
-                self._biotac_batch(out, str(key), data)
+                tactile.biotac_batch(self, out, str(key), data)
                 if key in S.TACTILE_FINGERS:  # /rh/tactile: the fingers' frames of one stamp
-                    tactile.append((S.TACTILE_FINGERS.index(key), data["stamp"], data))
+                    fingers.append((S.TACTILE_FINGERS.index(key), data["stamp"], data))
             elif kind == "fsr":
                 st, counts, force = data
                 names = tuple(key)
-                self._fsr_batch_arrays(out, names, st, counts, force)
+                tactile.fsr_batch_arrays(self, out, names, st, counts, force)
             else:
                 st, h, v = data
 
@@ -218,8 +222,8 @@ class BatchEncoder:
                     a["velocity_mps"] = v
 
                 self._batch(out, S.TOPIC_ARM_STATE, S.ARM_STATE, (0, 0, 0, 0, 0), st, fill)
-        if tactile:
-            self._tactile_all(out, tactile)
+        if fingers:
+            tactile.tactile_all(self, out, fingers)
 
     def _channel(
         self, topic: str, schema: str, schema_enc: str, schema_data: bytes, msg_enc: str
@@ -313,195 +317,6 @@ class BatchEncoder:
         if self._yield_between:
             _yield()
 
-    @staticmethod
-    def _i16(name: str, a: np.ndarray) -> np.ndarray:
-        if a.size and (a.min() < _I16[0] or a.max() > _I16[1]):
-            raise RecordingError(f"BioTac {name} value outside the int16 range of the log format")
-        return a
-
-    def _encode_biotac(
-        self, out: dict[int, _Encoded], frames: list[BioTacFrame], ticks: Sequence[int] = ()
-    ) -> None:
-        """Per-finger topics, then /rh/tactile: one BiotacAll per biotac() call (``ticks``:
-        frames per call), a finger seen twice in one call going to a second message; by
-        equal stamps when the calls are not known."""
-        keys = _tick_keys(frames, ticks)
-        groups: dict[tuple[str, int, int], list[int]] = {}
-        for i, f in enumerate(frames):
-            groups.setdefault((f.finger, f.electrodes.shape[0], f.pac.shape[0]), []).append(i)
-        get = attrgetter("stamp_ns", "pdc", "tdc", "tac", "pac_start_ns")
-        tactile: list[tuple[int, np.ndarray, dict[str, np.ndarray]]] = []
-        for (finger, n_el, n_pac), idx in groups.items():
-            fs = [frames[i] for i in idx]
-            n = len(fs)
-            ints = np.fromiter(chain.from_iterable(map(get, fs)), np.int64, 5 * n).reshape(n, 5)
-            cols = {
-                "stamp": ints[:, 0],
-                "pdc": ints[:, 1],
-                "tdc": ints[:, 2],
-                "tac": ints[:, 3],
-                "pac_start": ints[:, 4],
-                "rate": np.fromiter((f.pac_rate_hz for f in fs), np.float64, n),
-                "electrodes": np.concatenate([f.electrodes for f in fs]).reshape(n, n_el)
-                if n_el
-                else np.zeros((n, 0), np.int64),
-                "pac": np.concatenate([f.pac for f in fs]).reshape(n, n_pac)
-                if n_pac
-                else np.zeros((n, 0), np.int64),
-            }
-            self._i16("pdc/tdc/tac", ints[:, 1:4])
-            self._biotac_batch(out, finger, cols, checked=True)
-            if finger in S.TACTILE_FINGERS:
-                k = cols["stamp"] if keys is None else keys[idx]
-                tactile.append((S.TACTILE_FINGERS.index(finger), k, cols))
-        if tactile:
-            self._tactile_all(out, tactile)
-
-    def _tactile_all(
-        self, out: dict[int, _Encoded], parts: list[tuple[int, np.ndarray, dict[str, np.ndarray]]]
-    ) -> None:
-        """sr_robot_msgs/BiotacAll on /rh/tactile from per-finger columns: ``parts`` are
-        (slot in tactiles[5], message key per frame, that finger's columns); frames with one
-        key form one message, stamped with the latest of them. Slots without a frame stay
-        zero with empty pac and electrodes (never an invented reading)."""
-        uniq, inv = np.unique(np.concatenate([k for _s, k, _c in parts]), return_inverse=True)
-        m = uniq.shape[0]
-        n_pac = np.zeros((m, 5), np.int64)
-        n_el = np.zeros((m, 5), np.int64)
-        stamp = np.full(m, -1, np.int64)
-        where = []
-        pos = 0
-        for s, k, c in parts:
-            idx = inv[pos : pos + k.shape[0]]
-            pos += k.shape[0]
-            n_pac[idx, s] = c["pac"].shape[1]
-            n_el[idx, s] = c["electrodes"].shape[1]
-            np.maximum.at(stamp, idx, c["stamp"])
-            where.append(idx)
-        shapes, ginv = np.unique(np.concatenate([n_pac, n_el], axis=1), axis=0, return_inverse=True)
-        ginv = ginv.reshape(-1)
-        for g, row in enumerate(shapes.tolist()):
-            msgs = np.flatnonzero(ginv == g)
-            rank = np.full(m, -1, np.int64)
-            rank[msgs] = np.arange(msgs.shape[0])
-
-            def fill(a: np.ndarray, rank: np.ndarray = rank) -> None:
-                for (s, _k, c), idx in zip(parts, where, strict=True):
-                    r = rank[idx]
-                    sel = r >= 0
-                    if not sel.any():
-                        continue
-                    r = r[sel]
-                    p = f"tactiles[{s}]."
-                    for name in ("pdc", "tac", "tdc"):
-                        a[p + name][r] = c[name][sel]
-                    pac = c["pac"][sel]
-                    if pac.shape[1]:
-                        a[p + "pac"][r] = pac
-                        a[p + "pac0"][r] = pac[:, 0]
-                        if pac.shape[1] > 1:
-                            a[p + "pac1"][r] = pac[:, 1]
-                    if c["electrodes"].shape[1]:
-                        a[p + "electrodes"][r] = c["electrodes"][sel]
-
-            shape = (0, 0, 0, *chain.from_iterable(
-                (0, 0, row[k], 0, 0, 0, row[5 + k]) for k in range(5)))  # fmt: skip
-            self._batch(out, S.TOPIC_TACTILE, S.BIOTAC_ALL, shape, stamp[msgs], fill)
-
-    def _biotac_batch(
-        self, out: dict[int, _Encoded], finger: str, c: dict[str, np.ndarray],
-        checked: bool = False,
-    ) -> None:  # fmt: skip
-        n_el = c["electrodes"].shape[1]
-        n_pac = c["pac"].shape[1]
-        fid = S.finger_frame(finger).encode()
-
-        def fill(a: np.ndarray) -> None:
-            a["pdc"] = c["pdc"] if checked else self._i16("pdc", c["pdc"])
-            a["tac"] = c["tac"] if checked else self._i16("tac", c["tac"])
-            a["tdc"] = c["tdc"] if checked else self._i16("tdc", c["tdc"])
-            if n_el:
-                a["electrodes"] = self._i16("electrodes", c["electrodes"])
-            ps = c["pac_start"]
-            a["pac_start.sec"] = ps // _NS
-            a["pac_start.nanosec"] = ps % _NS
-            a["pac_rate_hz"] = c["rate"]
-            if n_pac:
-                pac = self._i16("pac", c["pac"])
-                a["pac"] = pac
-                a["pac0"] = pac[:, 0]
-                if n_pac > 1:
-                    a["pac1"] = pac[:, 1]
-
-        shape = (0, 0, len(fid), 0, 0, 0, 0, 0, n_el, 0, 0, 0, n_pac)
-        self._batch(out, S.biotac_topic(finger), S.BIOTAC, shape, c["stamp"], fill,
-                    (("header.frame_id", fid),))  # fmt: skip
-
-    def _encode_fsr(
-        self, out: dict[int, _Encoded], items: list[tuple[FsrFrame, FsrForces | None]]
-    ) -> None:
-        # Fast path: every frame has the first frame's pads (in any order) and forces for all
-        # of them or none; itemgetter pulls the values in C. Otherwise group by pad set.
-        names = tuple(items[0][0].counts)
-        n, m = len(names), len(items)
-        n_f = sum(1 for _, fo in items if fo is not None)
-        try:
-            if not n or n_f not in (0, m) or any(len(fr.counts) != n for fr, _ in items):
-                raise KeyError
-            counts = _table([fr.counts for fr, _ in items], names, np.int64)
-            forces = _table([fo.force_n for _, fo in items], names, np.float64) if n_f else None  # type: ignore[union-attr]
-        except KeyError:
-            groups: dict[tuple[Any, ...], list[tuple[FsrFrame, FsrForces | None]]] = {}
-            for fr, fo in items:
-                key = (tuple(fr.counts), None if fo is None else tuple(sorted(fo.force_n)))
-                groups.setdefault(key, []).append((fr, fo))
-            if len(groups) > 1 or len(items) == 1:
-                for its in groups.values():
-                    self._encode_fsr_group(out, its)
-                return
-            self._encode_fsr_group(out, items)
-            return
-        stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, m)
-        self._fsr_batch_arrays(out, names, stamps, counts, forces)
-
-    def _encode_fsr_group(
-        self, out: dict[int, _Encoded], items: list[tuple[FsrFrame, FsrForces | None]]
-    ) -> None:
-        names = tuple(items[0][0].counts)
-        m = len(items)
-        counts = np.array(
-            [tuple(fr.counts[k] for k in names) for fr, _ in items], dtype=np.int64
-        ).reshape(m, len(names))
-        forces = None
-        if items[0][1] is not None:
-            forces = np.array(
-                [tuple(fo.force_n.get(k, math.nan) for k in names) for _, fo in items],  # type: ignore[union-attr]
-                dtype=np.float64,
-            ).reshape(m, len(names))
-        stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, m)
-        self._fsr_batch_arrays(out, names, stamps, counts, forces)
-
-    def _fsr_batch_arrays(
-        self,
-        out: dict[int, _Encoded],
-        names: tuple[str, ...],
-        stamps: np.ndarray,
-        counts: np.ndarray,
-        force: np.ndarray | None,
-    ) -> None:
-        enc = [k.encode() for k in names]
-        nf = len(names) if force is not None else 0
-
-        def fill(a: np.ndarray) -> None:
-            if names:
-                a["counts"] = counts
-            if nf:
-                a["force_n"] = force
-
-        shape = (0, 0, 0, tuple(len(e) for e in enc), len(names), nf)
-        consts = tuple((f"finger#{k}", e) for k, e in enumerate(enc))
-        self._batch(out, S.TOPIC_FSR, S.FSR, shape, stamps, fill, consts)
-
     def _encode_joint_like(
         self,
         out: dict[int, _Encoded],
@@ -524,7 +339,7 @@ class BatchEncoder:
                     ).reshape(m, nn)
                 if ne:
                     try:
-                        eff = _table([e for _, _, e in its], names, np.float64)
+                        eff = table([e for _, _, e in its], names, np.float64)
                     except KeyError:  # an effort missing for some joint: NaN there
                         eff = np.array([[e.get(n, np.nan) for n in names] for _, _, e in its])
                     a["effort"] = eff
@@ -599,7 +414,7 @@ class BatchEncoder:
                                        ("slip_speed_mps", "slip_speed_mps")):  # fmt: skip
                         rows = [getattr(t, attr) for t in ts]
                         try:
-                            a[name] = _table(rows, fingers, np.float64)
+                            a[name] = table(rows, fingers, np.float64)
                         except KeyError:  # missing for some finger: NaN there
                             a[name] = [[r.get(f, np.nan) for f in fingers] for r in rows]
                 if pads:
@@ -770,40 +585,8 @@ def _frame_slot(msg: str) -> int:
 _FRAME_SLOT: dict[str, int] = {}
 
 
-def _tick_keys(frames: Sequence[BioTacFrame], ticks: Sequence[int]) -> np.ndarray | None:
-    """Message key per frame for /rh/tactile: the biotac() call it came in (times 64, plus
-    how often its finger was already seen in that call); None when ``ticks`` does not
-    account for the frames (callers then key by stamp)."""
-    if sum(ticks) != len(frames) or not ticks:
-        return None
-    keys: list[int] = []
-    i = 0
-    for t, n in enumerate(ticks):
-        base = t * 64
-        if n <= 5 and len({f.finger for f in frames[i : i + n]}) == n:
-            keys.extend([base] * n)
-        else:
-            seen: dict[str, int] = {}
-            for f in frames[i : i + n]:
-                d = seen.get(f.finger, 0)
-                seen[f.finger] = d + 1
-                keys.append(base + min(d, 63))
-        i += n
-    return np.array(keys, dtype=np.int64)
-
-
 def _mode_str(mode: Any) -> str:
     return str(mode.value if isinstance(mode, Enum) else mode)
-
-
-def _table(rows: Sequence[Mapping[str, Any]], names: tuple[str, ...], dtype: Any) -> np.ndarray:
-    """(len(rows), len(names)) array of ``row[name]``; KeyError if a row lacks a name."""
-    m, n = len(rows), len(names)
-    if n == 1:
-        k = names[0]
-        return np.fromiter((r[k] for r in rows), dtype, m).reshape(m, 1)
-    get = itemgetter(*names)
-    return np.fromiter(chain.from_iterable(map(get, rows)), dtype, m * n).reshape(m, n)
 
 
 def _enum_str(v: Any) -> str:

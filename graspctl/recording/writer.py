@@ -147,7 +147,6 @@ class TrialRecorder:
         self._pending = 0
         self._chunk_t0: int | None = None
         self._enc = BatchEncoder(self.path, yield_between=threaded)
-        self._fsr_converter: Callable[[FsrFrame], FsrForces] | None = None
         if hand_model is not None:
             from graspctl.recording.tf import TfTrack
 
@@ -318,8 +317,9 @@ class TrialRecorder:
         when its chunk is encoded (on the worker) rather than on the control loop: the trial
         loop converts only the frame the controller reads (5 frames a tick at 500 Hz, ~50 us
         each on the loop, where the caches are cold after the physics). ``convert`` must be a
-        pure function of the frame (a calibration's). Returns True (the trial loop asks)."""
-        self._fsr_converter = convert
+        pure function of the frame's counts (a calibration's): it is called once per distinct
+        reading of a chunk. Returns True (the trial loop asks)."""
+        self._enc.fsr_converter = convert
         return True
 
     def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
@@ -485,14 +485,7 @@ class TrialRecorder:
         if self._thread is not None:
             self._queue.put(job)
         else:
-            self._write_job(self._enc.encode(self._converted(job)))
-
-    def _converted(self, job: Pending) -> Pending:
-        """``job`` with the forces of its FSR frames given without them (defer_fsr_forces)."""
-        conv = self._fsr_converter
-        if conv is not None and job.fsr:
-            job.fsr = [(fr, conv(fr) if fo is None else fo) for fr, fo in job.fsr]
-        return job
+            self._write_job(self._enc.encode(job))
 
     def _raise_worker_error(self) -> None:
         if self._error is not None:
@@ -509,7 +502,7 @@ class TrialRecorder:
             if self._error is not None:
                 continue  # drain: the main thread reports the first error
             try:
-                self._write_job(self._enc.encode(self._converted(job)))
+                self._write_job(self._enc.encode(job))
             except BaseException as e:  # noqa: BLE001 - reported to the main thread
                 self._error = e
 

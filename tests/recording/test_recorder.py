@@ -463,10 +463,8 @@ def test_deferred_fsr_forces_are_the_converters_as_if_given(tmp_path: Path, thre
         for i in range(1500)  # 3 s: several chunks
     ]
 
-    def convert(fr: FsrFrame) -> FsrForces:
-        return FsrForces(
-            fr.stamp_ns, {p: 0.01 * c + 1e-3 * fr.stamp_ns / NS for p, c in fr.counts.items()}
-        )
+    def convert(fr: FsrFrame) -> FsrForces:  # a pure function of the counts, as a calibration
+        return FsrForces(fr.stamp_ns, {p: 0.01 * c + 1e-3 for p, c in fr.counts.items()})
 
     logs = []
     for deferred in (False, True):

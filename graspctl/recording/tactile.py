@@ -1,0 +1,384 @@
+"""The tactile channels' batch encoders: BioTac per finger, /rh/tactile (BiotacAll) and FSR.
+
+Split out of :mod:`graspctl.recording.encoders` (its channel table and ``_batch`` do the
+records); the functions take the chunk's :class:`~graspctl.recording.encoders.BatchEncoder`.
+
+Why a regular-tick path: the simulated rig (and the Shadow driver) gives every finger once per
+tick in the same order with the same PAC length, ~80 % of a trial's messages. Then the frames
+of finger k are ``frames[k::5]`` and /rh/tactile's message i is tick i, so the general path's
+per-frame grouping, its message keys and its ``np.unique`` / ``np.maximum.at`` are not needed;
+the bytes are the general path's (tests/recording/test_recorder.py checks both).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from itertools import chain, repeat
+from operator import attrgetter, is_not, itemgetter
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from graspctl.errors import RecordingError
+from graspctl.frames import BioTacFrame, FsrForces, FsrFrame
+from graspctl.recording import schemas as S
+from graspctl.recording.container import ChannelRecords
+
+if TYPE_CHECKING:
+    from graspctl.recording.encoders import BatchEncoder
+
+_NS = 1_000_000_000
+_I16 = (-32768, 32767)
+_Out = dict[int, ChannelRecords]
+_Cols = dict[str, np.ndarray]
+_INTS = attrgetter("stamp_ns", "pdc", "tdc", "tac", "pac_start_ns")
+_FINGER = attrgetter("finger")
+_RATE = attrgetter("pac_rate_hz")
+_ELECTRODES = attrgetter("electrodes")
+_PAC = attrgetter("pac")
+_COUNTS = attrgetter("counts")
+_STAMP = attrgetter("stamp_ns")
+
+
+def i16(name: str, a: np.ndarray) -> np.ndarray:
+    if a.size and (a.min() < _I16[0] or a.max() > _I16[1]):
+        raise RecordingError(f"BioTac {name} value outside the int16 range of the log format")
+    return a
+
+
+def table(rows: Sequence[Mapping[str, Any]], names: tuple[str, ...], dtype: Any) -> np.ndarray:
+    """(len(rows), len(names)) array of ``row[name]``; KeyError if a row lacks a name."""
+    m, n = len(rows), len(names)
+    if n == 1:
+        k = names[0]
+        return np.fromiter((r[k] for r in rows), dtype, m).reshape(m, 1)
+    get = itemgetter(*names)
+    return np.fromiter(chain.from_iterable(map(get, rows)), dtype, m * n).reshape(m, n)
+
+
+# ------------------------------------------------------------------------------ BioTac ---
+
+
+def _columns(fs: Sequence[BioTacFrame], n_el: int, n_pac: int) -> _Cols:
+    """One finger's frames as columns (the values checked against int16)."""
+    n = len(fs)
+    ints = np.fromiter(chain.from_iterable(map(_INTS, fs)), np.int64, 5 * n).reshape(n, 5)
+    cols = {
+        "stamp": ints[:, 0],
+        "pdc": ints[:, 1],
+        "tdc": ints[:, 2],
+        "tac": ints[:, 3],
+        "pac_start": ints[:, 4],
+        "rate": np.fromiter(map(_RATE, fs), np.float64, n),
+        "electrodes": np.concatenate(list(map(_ELECTRODES, fs))).reshape(n, n_el)
+        if n_el
+        else np.zeros((n, 0), np.int64),
+        "pac": np.concatenate(list(map(_PAC, fs))).reshape(n, n_pac)
+        if n_pac
+        else np.zeros((n, 0), np.int64),
+    }
+    i16("pdc/tdc/tac", ints[:, 1:4])
+    return cols
+
+
+def _regular(frames: Sequence[BioTacFrame], ticks: Sequence[int]) -> list[tuple[str, int, int]]:
+    """(finger, electrodes, PAC samples) of slots 0..4 when every biotac() call gave the five
+    /rh/tactile fingers in one order with one shape each; else []."""
+    k = len(ticks)
+    if not k or len(frames) != 5 * k or ticks.count(5) != k:
+        return []
+    first = frames[:5]
+    fingers = [f.finger for f in first]
+    if len(set(fingers)) != 5 or not set(fingers) <= set(S.TACTILE_FINGERS):
+        return []
+    out = []
+    for j, f in enumerate(first):
+        col = frames[j::5]
+        n_el, n_pac = f.electrodes.shape[0], f.pac.shape[0]
+        if (
+            set(map(_FINGER, col)) != {f.finger}
+            or set(map(len, map(_ELECTRODES, col))) != {n_el}
+            or set(map(len, map(_PAC, col))) != {n_pac}
+            or f.electrodes.ndim != 1
+            or f.pac.ndim != 1
+        ):
+            return []
+        out.append((f.finger, n_el, n_pac))
+    return out
+
+
+def encode_biotac(
+    enc: BatchEncoder, out: _Out, frames: list[BioTacFrame], ticks: Sequence[int] = ()
+) -> None:
+    """Per-finger topics, then /rh/tactile: one BiotacAll per biotac() call (``ticks``:
+    frames per call), a finger seen twice in one call going to a second message; by
+    equal stamps when the calls are not known."""
+    slots = _regular(frames, ticks)
+    if slots:
+        parts = []
+        for j, (finger, n_el, n_pac) in enumerate(slots):
+            cols = _columns(frames[j::5], n_el, n_pac)
+            biotac_batch(enc, out, finger, cols, checked=True)
+            parts.append((S.TACTILE_FINGERS.index(finger), cols))
+        _tactile_ticks(enc, out, parts)
+        return
+    keys = _tick_keys(frames, ticks)
+    groups: dict[tuple[str, int, int], list[int]] = {}
+    for i, f in enumerate(frames):
+        groups.setdefault((f.finger, f.electrodes.shape[0], f.pac.shape[0]), []).append(i)
+    tactile: list[tuple[int, np.ndarray, _Cols]] = []
+    for (finger, n_el, n_pac), idx in groups.items():
+        cols = _columns([frames[i] for i in idx], n_el, n_pac)
+        biotac_batch(enc, out, finger, cols, checked=True)
+        if finger in S.TACTILE_FINGERS:
+            k = cols["stamp"] if keys is None else keys[idx]
+            tactile.append((S.TACTILE_FINGERS.index(finger), k, cols))
+    if tactile:
+        tactile_all(enc, out, tactile)
+
+
+def _tactile_shape(n_pac: Sequence[int], n_el: Sequence[int]) -> tuple[int, ...]:
+    return (0, 0, 0, *chain.from_iterable(
+        (0, 0, n_pac[k], 0, 0, 0, n_el[k]) for k in range(5)))  # fmt: skip
+
+
+def _fill_slot(a: np.ndarray, s: int, c: _Cols, r: Any = slice(None), sel: Any = None) -> None:
+    """Slot ``s`` of BiotacAll rows ``r`` from finger columns ``c`` (rows ``sel`` of them)."""
+    p = f"tactiles[{s}]."
+    for name in ("pdc", "tac", "tdc"):
+        a[p + name][r] = c[name] if sel is None else c[name][sel]
+    pac = c["pac"] if sel is None else c["pac"][sel]
+    if pac.shape[1]:
+        a[p + "pac"][r] = pac
+        a[p + "pac0"][r] = pac[:, 0]
+        if pac.shape[1] > 1:
+            a[p + "pac1"][r] = pac[:, 1]
+    if c["electrodes"].shape[1]:
+        a[p + "electrodes"][r] = c["electrodes"] if sel is None else c["electrodes"][sel]
+
+
+def _tactile_ticks(enc: BatchEncoder, out: _Out, parts: list[tuple[int, _Cols]]) -> None:
+    """/rh/tactile when every tick has all five fingers (:func:`_regular`): message i is tick
+    i, stamped with the latest of its frames."""
+    n_pac, n_el = [0] * 5, [0] * 5
+    for s, c in parts:
+        n_pac[s], n_el[s] = c["pac"].shape[1], c["electrodes"].shape[1]
+    stamp = np.max(np.stack([c["stamp"] for _s, c in parts]), axis=0)
+
+    def fill(a: np.ndarray) -> None:
+        for s, c in parts:
+            _fill_slot(a, s, c)
+
+    enc._batch(out, S.TOPIC_TACTILE, S.BIOTAC_ALL, _tactile_shape(n_pac, n_el), stamp, fill)
+
+
+def tactile_all(enc: BatchEncoder, out: _Out, parts: list[tuple[int, np.ndarray, _Cols]]) -> None:
+    """sr_robot_msgs/BiotacAll on /rh/tactile from per-finger columns: ``parts`` are
+    (slot in tactiles[5], message key per frame, that finger's columns); frames with one
+    key form one message, stamped with the latest of them. Slots without a frame stay
+    zero with empty pac and electrodes (never an invented reading)."""
+    uniq, inv = np.unique(np.concatenate([k for _s, k, _c in parts]), return_inverse=True)
+    m = uniq.shape[0]
+    n_pac = np.zeros((m, 5), np.int64)
+    n_el = np.zeros((m, 5), np.int64)
+    stamp = np.full(m, -1, np.int64)
+    where = []
+    pos = 0
+    for s, k, c in parts:
+        idx = inv[pos : pos + k.shape[0]]
+        pos += k.shape[0]
+        n_pac[idx, s] = c["pac"].shape[1]
+        n_el[idx, s] = c["electrodes"].shape[1]
+        np.maximum.at(stamp, idx, c["stamp"])
+        where.append(idx)
+    shapes, ginv = np.unique(np.concatenate([n_pac, n_el], axis=1), axis=0, return_inverse=True)
+    ginv = ginv.reshape(-1)
+    for g, row in enumerate(shapes.tolist()):
+        msgs = np.flatnonzero(ginv == g)
+        rank = np.full(m, -1, np.int64)
+        rank[msgs] = np.arange(msgs.shape[0])
+
+        def fill(a: np.ndarray, rank: np.ndarray = rank) -> None:
+            for (s, _k, c), idx in zip(parts, where, strict=True):
+                r = rank[idx]
+                sel = r >= 0
+                if sel.any():
+                    _fill_slot(a, s, c, r[sel], sel)
+
+        shape = _tactile_shape(row[:5], row[5:])
+        enc._batch(out, S.TOPIC_TACTILE, S.BIOTAC_ALL, shape, stamp[msgs], fill)
+
+
+def biotac_batch(
+    enc: BatchEncoder, out: _Out, finger: str, c: _Cols, checked: bool = False
+) -> None:
+    n_el = c["electrodes"].shape[1]
+    n_pac = c["pac"].shape[1]
+    fid = S.finger_frame(finger).encode()
+
+    def fill(a: np.ndarray) -> None:
+        a["pdc"] = c["pdc"] if checked else i16("pdc", c["pdc"])
+        a["tac"] = c["tac"] if checked else i16("tac", c["tac"])
+        a["tdc"] = c["tdc"] if checked else i16("tdc", c["tdc"])
+        if n_el:
+            a["electrodes"] = i16("electrodes", c["electrodes"])
+        ps = c["pac_start"]
+        a["pac_start.sec"] = ps // _NS
+        a["pac_start.nanosec"] = ps % _NS
+        a["pac_rate_hz"] = c["rate"]
+        if n_pac:
+            pac = i16("pac", c["pac"])
+            a["pac"] = pac
+            a["pac0"] = pac[:, 0]
+            if n_pac > 1:
+                a["pac1"] = pac[:, 1]
+
+    shape = (0, 0, len(fid), 0, 0, 0, 0, 0, n_el, 0, 0, 0, n_pac)
+    enc._batch(out, S.biotac_topic(finger), S.BIOTAC, shape, c["stamp"], fill,
+               (("header.frame_id", fid),))  # fmt: skip
+
+
+def _tick_keys(frames: Sequence[BioTacFrame], ticks: Sequence[int]) -> np.ndarray | None:
+    """Message key per frame for /rh/tactile: the biotac() call it came in (times 64, plus
+    how often its finger was already seen in that call); None when ``ticks`` does not
+    account for the frames (callers then key by stamp)."""
+    if sum(ticks) != len(frames) or not ticks:
+        return None
+    keys: list[int] = []
+    i = 0
+    for t, n in enumerate(ticks):
+        base = t * 64
+        if n <= 5 and len({f.finger for f in frames[i : i + n]}) == n:
+            keys.extend([base] * n)
+        else:
+            seen: dict[str, int] = {}
+            for f in frames[i : i + n]:
+                d = seen.get(f.finger, 0)
+                seen[f.finger] = d + 1
+                keys.append(base + min(d, 63))
+        i += n
+    return np.array(keys, dtype=np.int64)
+
+
+# --------------------------------------------------------------------------------- FSR ---
+
+
+def encode_fsr(
+    enc: BatchEncoder,
+    out: _Out,
+    items: list[tuple[FsrFrame, FsrForces | None]],
+    convert: Callable[[FsrFrame], FsrForces] | None = None,
+) -> None:
+    """/fsr from (frame, forces) pairs; ``convert`` (the recorder's deferred converter) gives
+    the forces of the frames that came without them."""
+    # Fast path: every frame has the first frame's pads (in any order) and forces for all
+    # of them or none (or a converter for the rest); itemgetter pulls the values in C.
+    # Otherwise group by pad set.
+    names = tuple(items[0][0].counts)
+    n, m = len(names), len(items)
+    frs, fos = zip(*items, strict=True)
+    n_f = m - fos.count(None)
+    try:
+        rows = list(map(_COUNTS, frs))
+        if not n or set(map(len, rows)) != {n}:
+            raise KeyError
+        if convert is not None and n_f < m:
+            f64 = table(rows, names, np.float64)
+            # the log's int64 counts from the floats when exact (fromiter truncates alike)
+            ok = bool(np.isfinite(f64).all() and (np.abs(f64) < 2.0**53).all())
+            counts = f64.astype(np.int64) if ok else table(rows, names, np.int64)
+            forces: np.ndarray | None = _deferred(convert, frs, fos, names, f64, enc.fsr_memo)
+        else:
+            counts = table(rows, names, np.int64)
+            if n_f not in (0, m):
+                raise KeyError
+            forces = table([fo.force_n for fo in fos], names, np.float64) if n_f else None
+    except KeyError:
+        if convert is not None:
+            items = [(fr, convert(fr) if fo is None else fo) for fr, fo in items]
+        groups: dict[tuple[Any, ...], list[tuple[FsrFrame, FsrForces | None]]] = {}
+        for fr, fo in items:
+            key = (tuple(fr.counts), None if fo is None else tuple(sorted(fo.force_n)))
+            groups.setdefault(key, []).append((fr, fo))
+        if len(groups) > 1 or len(items) == 1:
+            for its in groups.values():
+                _fsr_group(enc, out, its)
+            return
+        _fsr_group(enc, out, items)
+        return
+    stamps = np.fromiter(map(_STAMP, frs), np.int64, m)
+    fsr_batch_arrays(enc, out, names, stamps, counts, forces)
+
+
+def _deferred(
+    convert: Callable[[FsrFrame], FsrForces],
+    frames: Sequence[FsrFrame],
+    given: Sequence[FsrForces | None],
+    names: tuple[str, ...],
+    counts: np.ndarray,
+    memo: dict[tuple[tuple[str, ...], bytes], tuple[float, ...]],
+) -> np.ndarray:
+    """(m, pads) newtons: the given forces where given, else ``convert``'s, called once per
+    distinct reading of the log (``counts`` as floats, compared by their bytes: exact for any
+    count; ``memo`` keeps the log's conversions). A trial repeats its readings (a bottle
+    trial: 624 distinct in 8115 frames) and a calibration is a pure function of the counts
+    (defer_fsr_forces' contract): ~4 us a frame saved. KeyError (the general path) if a
+    conversion lacks a pad."""
+    keys = np.ascontiguousarray(counts).view(np.dtype((np.void, 8 * len(names)))).reshape(-1)
+    uniq, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+    if len(memo) > 100_000:  # bounded: a noisy real rig seldom repeats a reading
+        memo.clear()
+    done = []
+    for key, i in zip(uniq.tolist(), first.tolist(), strict=True):
+        row = memo.get((names, key))
+        if row is None:
+            force = convert(frames[i]).force_n
+            row = memo[(names, key)] = tuple(force[k] for k in names)
+        done.append(row)
+    forces: np.ndarray = np.array(done, np.float64).reshape(-1, len(names))[inv.reshape(-1)]
+    have = np.flatnonzero(np.fromiter(map(is_not, given, repeat(None)), bool, len(given)))
+    if have.shape[0]:
+        kept = [given[i].force_n for i in have.tolist()]  # type: ignore[union-attr]
+        forces[have] = table(kept, names, np.float64)
+    return forces
+
+
+def _fsr_group(
+    enc: BatchEncoder, out: _Out, items: list[tuple[FsrFrame, FsrForces | None]]
+) -> None:
+    names = tuple(items[0][0].counts)
+    m = len(items)
+    counts = np.array(
+        [tuple(fr.counts[k] for k in names) for fr, _ in items], dtype=np.int64
+    ).reshape(m, len(names))
+    forces = None
+    if items[0][1] is not None:
+        forces = np.array(
+            [tuple(fo.force_n.get(k, math.nan) for k in names) for _, fo in items],  # type: ignore[union-attr]
+            dtype=np.float64,
+        ).reshape(m, len(names))
+    stamps = np.fromiter((fr.stamp_ns for fr, _ in items), np.int64, m)
+    fsr_batch_arrays(enc, out, names, stamps, counts, forces)
+
+
+def fsr_batch_arrays(
+    enc: BatchEncoder,
+    out: _Out,
+    names: tuple[str, ...],
+    stamps: np.ndarray,
+    counts: np.ndarray,
+    force: np.ndarray | None,
+) -> None:
+    e_names = [k.encode() for k in names]
+    nf = len(names) if force is not None else 0
+
+    def fill(a: np.ndarray) -> None:
+        if names:
+            a["counts"] = counts
+        if nf:
+            a["force_n"] = force
+
+    shape = (0, 0, 0, tuple(len(e) for e in e_names), len(names), nf)
+    consts = tuple((f"finger#{k}", e) for k, e in enumerate(e_names))
+    enc._batch(out, S.TOPIC_FSR, S.FSR, shape, stamps, fill, consts)
