@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from graspctl.frames import FINGERS, N_ELECTRODES
-from graspctl.rig.sim import kernels
+from graspctl.rig.sim import emit, kernels
 from graspctl.rig.sim.biotac import PDC_F0_N, SKIN_TAU_S
 from graspctl.rig.sim.kernels import F64, HP_BLOCK, I64, MAX_K
 
@@ -60,7 +60,7 @@ class _Plan:
         "npac", "nbt", "nfsr", "rel_b", "sel", "rel_f", "fsel", "w", "npac_c", "h_full",
         "h_last", "pdc_off", "nel", "nslow", "ebuf", "lg", "aug_log", "g", "q", "fcounts",
         "truth", "felt_last", "walk_scale", "a_cool", "carry_to", "carry_from", "interp_f",
-        "interp_s", "felt_w", "slip_w", "pdc_in",
+        "interp_s", "felt_w", "slip_w", "pdc_in", "carry_in_a", "fsr_rows",
     )  # fmt: skip
 
     def __init__(self, fp: FastPipeline, k: int, npac: int, nbt: int, nfsr: int) -> None:
@@ -96,6 +96,8 @@ class _Plan:
         self.felt_w = nsf[2, : k + 1]
         self.slip_w = nsf[1, : k + 1]
         self.pdc_in = fp.ebuf[: self.pdc_off].reshape(-1, 5)
+        self.carry_in_a = True
+        self.fsr_rows: F64 | None = None  # fp.fsr_f's rows of the FSR samples, a slice of them
 
 
 class FastPipeline:
@@ -108,9 +110,11 @@ class FastPipeline:
         )
         self._checked: dict[tuple[int, int], bool] = {}
         self._plans: dict[tuple[int, int, int, int], _Plan] = {}
-        self._int_periods = all(
-            float(p).is_integer() for p in (eng.pac_period, eng.bt_period, eng.fsr_period)
-        )
+        periods = (eng.pac_period, eng.bt_period, eng.fsr_period)
+        self._int_periods = all(float(p).is_integer() for p in periods)
+        # With integer-ns periods round(j * period) is j * int(period) (exact below 2**53 ns):
+        # the plan's key in integer arithmetic.
+        self._pac_ns, self._bt_ns, self._fsr_ns = (int(p) for p in periods)
         m = eng.m
         bt = eng.bt
 
@@ -181,9 +185,9 @@ class FastPipeline:
         if self._int_periods:
             key = (
                 k,
-                round(e.next_pac * e.pac_period) - base,
-                round(e.next_bt * e.bt_period) - base,
-                round(e.next_fsr * e.fsr_period) - base,
+                e.next_pac * self._pac_ns - base,
+                e.next_bt * self._bt_ns - base,
+                e.next_fsr * self._fsr_ns - base,
             )
             got = self._plans.get(key)
             if got is not None:
@@ -201,11 +205,16 @@ class FastPipeline:
         if plan.nfsr:
             stamps = e._stamps(f0, f1, e.fsr_period)
             plan.fsel = e._rows(stamps, step0, k)
+            if isinstance(plan.fsel, slice):
+                plan.fsr_rows = self.fsr_f[plan.fsel]
             plan.rel_f = [t - base for t in stamps]
         if npac:
             plan.w = e._pac_weights(p0, npac, step0, k)
             if npac >= 2 and k + 1 <= MAX_K and self._interp_checked(npac, k + 1):
                 plan.npac_c = npac
+        # Row k to row 0 (the next batch's interpolation starts there) in the first loop, unless
+        # numpy's product still reads the rows after it.
+        plan.carry_in_a = not (npac and not plan.npac_c)
         last = npac - (npac - 1) // HP_BLOCK * HP_BLOCK if npac else 1
         plan.h_full = e.bt._hp_matrix(HP_BLOCK)
         plan.h_last = e.bt._hp_matrix(last)
@@ -233,7 +242,7 @@ class FastPipeline:
             e.buf, k, self.tip_c, self.net_c, self.fsr_c, self.obj_c, nsf, self.skin_z,
             self.skin_a, self.skin_r, pl.sel, e.xmat, e.xpos, self.distal, self.aug,
             self.lg, self.tl, self.ebuf, pdc_off, self.truth, self.fsr_f, pl.w, pl.npac_c,
-            self.interp,
+            self.interp, pl.carry_in_a,
         )  # fmt: skip
         if npac and not pl.npac_c:  # numpy's product where the loop's is not checked (gemv, long)
             pl.interp_f[...] = pl.w @ pl.felt_w  # into a strided view: @, then a copy
@@ -247,9 +256,12 @@ class FastPipeline:
         fvals = fnoise = self.no_fsr_noise
         if nfsr:
             e.next_fsr += nfsr
-            fvals = self.fsr_f[pl.fsel]
-            if fvals.base is not None:  # a copy: the hysteresis keeps it
-                fvals = fvals.copy()
+            if pl.fsr_rows is not None:  # a copy: the hysteresis keeps it
+                fvals = pl.fsr_rows.copy()
+            else:
+                fvals = self.fsr_f[pl.fsel]
+                if fvals.base is not None:
+                    fvals = fvals.copy()
             e._fsr_hysteresis(fvals, t_end)
             if e._fsr_noise is not None:
                 fnoise = e._fsr_noise.take(nfsr)
@@ -287,19 +299,21 @@ class FastPipeline:
             e._fsr_noise is not None, fcounts,
         )  # fmt: skip
         if nfsr:
-            e._emit_fsr_rows([base + t for t in pl.rel_f], fcounts.tolist())
+            emit.fsr_frames(e.out_fsr, [base + t for t in pl.rel_f], fcounts.tolist())
         if npac:
-            e._queue_pac(counts[pl.nslow :].reshape(_NF, npac), p0)
+            emit.queue_pac(e, counts[pl.nslow :].reshape(_NF, npac), p0)
         if nbt:
             bstamps = [base + t for t in pl.rel_b]
             nel = pl.nel
-            e._emit_bt(
+            emit.biotac_frames(
+                e,
                 bstamps,
                 counts[nel : pl.nslow].reshape(nbt, _NF, 3).tolist(),
                 counts[:nel].reshape(nbt, _NF, _NE),
             )
-            e._emit_truth_rows(bstamps, pl.truth.tolist())
-        pl.carry_to[...] = pl.carry_from
+            emit.truth_frames(e.out_truth, e.z_rest, bstamps, pl.truth.tolist())
+        if not pl.carry_in_a:
+            pl.carry_to[...] = pl.carry_from
 
 
 def _as_idx(sel: slice | list[int]) -> I64:

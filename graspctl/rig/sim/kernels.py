@@ -85,10 +85,12 @@ def _stage_a(
     w: F64,
     npac: int,
     interp: F64,
+    carry: bool,
 ) -> None:
     """Per-step normal force, slip, skin lag, FSR force (``process``), the BioTac rows' contact
-    geometry up to the log and exp inputs (``_slow``), and the PAC interpolation ``w @ felt``,
-    ``w @ slip`` when ``npac > 0``."""
+    geometry up to the log and exp inputs (``_slow``), the PAC interpolation ``w @ felt``,
+    ``w @ slip`` when ``npac > 0``, and with ``carry`` the last step's row to row 0 (the end of
+    ``process``)."""
     for i in range(k):
         for f in range(5):
             b0 = (f * 2) * 16
@@ -167,6 +169,10 @@ def _stage_a(
             interp[m, f] = af
             interp[m, 5 + f] = asl
             ebuf[m * 5 + f] = af * (-1.0 / PDC_F0_N)
+    if carry:
+        for c in range(3):
+            for f in range(5):
+                nsf[c, 0, f] = nsf[c, k, f]
 
 
 def _stage_b(

@@ -47,7 +47,6 @@ from graspctl.errors import RigError, SafetyError, SensorAbsentError
 from graspctl.frames import (
     FINGERS,
     N_ELECTRODES,
-    SHADOW_ABSENT_PDC,
     ArmCommand,
     ArmMode,
     ArmState,
@@ -61,7 +60,7 @@ from graspctl.frames import (
 )
 from graspctl.profiles import ObjectProfile, RigProfile
 from graspctl.rig.base import Connection, JointLimit, check_hand_command
-from graspctl.rig.sim import fast_pipeline
+from graspctl.rig.sim import emit, fast_pipeline
 from graspctl.rig.sim.approach import top_placement
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
@@ -395,9 +394,10 @@ class _Engine:
             )
         counts = quantise(q)
         if npac:
-            self._queue_pac(counts[nslow:].reshape(_NF, npac), p0)
+            emit.queue_pac(self, counts[nslow:].reshape(_NF, npac), p0)
         if nbt:
-            self._emit_bt(
+            emit.biotac_frames(
+                self,
                 stamps,
                 counts[nel:nslow].reshape(nbt, _NF, 3).tolist(),
                 counts[:nel].reshape(nbt, _NF, N_ELECTRODES),
@@ -405,15 +405,6 @@ class _Engine:
             self._emit_truth(stamps, rows, sel, normal, tangential, slip, fsr_f)
         nsf = self._nsf
         nsf[:, 0] = nsf[:, k]
-
-    def _queue_pac(self, pac: npt.NDArray[np.int32], p0: int) -> None:
-        """Append this batch's PAC counts (fingers x samples, the first sample's index ``p0``)
-        to those not yet in a BioTac frame."""
-        if self.pac_pending is not None and self.pac_pending.shape[1]:
-            pac = np.concatenate((self.pac_pending, pac), axis=1)
-        else:
-            self.pac_pending_j = p0
-        self.pac_pending = pac
 
     def _pac_weights(self, j0: int, m: int, step0: int, k: int) -> npt.NDArray[np.float64]:
         """(m, k+1) linear interpolation of the per-step rows (row 0: the previous batch's last)
@@ -449,18 +440,7 @@ class _Engine:
         ideal = self.fsr_table.ideal_counts(f, self._fsr_u)
         if self._fsr_noise is not None:
             ideal += self._fsr_noise.take(ideal.shape[0])
-        self._emit_fsr_rows(stamps, quantise_counts(ideal).tolist())
-
-    def _emit_fsr_rows(self, stamps: list[int], counts: list[list[int]]) -> None:
-        add = self.out_fsr.append
-        f0, f1, f2, f3, f4 = FINGERS
-        for stamp, (c0, c1, c2, c3, c4) in zip(stamps, counts, strict=True):
-            add(
-                frozen_new(
-                    FsrFrame,
-                    {"stamp_ns": stamp, "counts": {f0: c0, f1: c1, f2: c2, f3: c3, f4: c4}},
-                )
-            )
+        emit.fsr_frames(self.out_fsr, stamps, quantise_counts(ideal).tolist())
 
     def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
@@ -517,68 +497,6 @@ class _Engine:
         self.bt.slow_into(fl, loc[:, :, 1, :2], aug, self.bt_period / 1e9, out_scalar, out_elec)
         return tangential
 
-    def _emit_bt(
-        self, stamps: list[int], scal: list[list[list[int]]], elec: npt.NDArray[np.int32]
-    ) -> None:
-        """BioTac frames; each takes the PAC samples taken up to its stamp."""
-        pac = self.pac_pending
-        if pac is None:
-            pac = np.zeros((_NF, 0), dtype=np.int32)
-        npend = pac.shape[1]
-        pj = self.pac_pending_j
-        period = self.pac_period
-        p_int = int(period) if self._pac_int else 0
-        rate = self.pac_rate_hz
-        absent = self._absent_idx
-        out = self.out_bt
-        add = out.append
-        start = 0
-        for i, stamp in enumerate(stamps):
-            # last PAC sample with round(j * period) <= stamp
-            if p_int:
-                j = stamp // p_int
-            else:
-                j = int(stamp // period)
-                while round((j + 1) * period) <= stamp:
-                    j += 1
-                while j >= 0 and round(j * period) > stamp:
-                    j -= 1
-            e = min(max(j - pj + 1, start), npend)
-            j0 = pj + start
-            p0 = (j0 * p_int if p_int else round(j0 * period)) if e > start else stamp
-            seg = pac if start == 0 and e == npend else pac[:, start:e]
-            for finger, (pdc, tdc, tac), el, sg in zip(FINGERS, scal[i], elec[i], seg, strict=True):
-                fr = frozen_new(
-                    BioTacFrame,
-                    {
-                        "finger": finger,
-                        "stamp_ns": stamp,
-                        "pdc": pdc,
-                        "tdc": tdc,
-                        "tac": tac,
-                        "electrodes": el,
-                        "pac": sg,
-                        "pac_start_ns": p0,
-                        "pac_rate_hz": rate,
-                    },
-                )
-                add(fr)
-            for fi in absent:  # what a Shadow hand publishes for a disconnected BioTac
-                out[-_NF + fi] = BioTacFrame(
-                    FINGERS[fi],
-                    stamp,
-                    SHADOW_ABSENT_PDC,
-                    0,
-                    0,
-                    self._zero_e,
-                    np.zeros(e - start, dtype=np.int32),
-                    p0,
-                    rate,
-                )
-            start = e
-        self.pac_pending = pac[:, start:]
-        self.pac_pending_j = pj + start
-
     def _emit_truth(
         self,
         stamps: list[int],
@@ -593,33 +511,7 @@ class _Engine:
         per = np.concatenate(
             (normal[sel], tangential, slip[sel], fsr_f[sel], rows[sel][:, self.obj_cols]), 1
         )
-        self._emit_truth_rows(stamps, per.tolist())
-
-    def _emit_truth_rows(self, stamps: list[int], rows: list[list[float]]) -> None:
-        """Truth frames from rows [normal x5, tangential x5, slip x5, FSR force x5, object
-        position x3, quaternion x4, touched by the hand, touching the table]."""
-        z_rest = self.z_rest
-        out = self.out_truth
-        f0, f1, f2, f3, f4 = FINGERS
-        for stamp, r in zip(stamps, rows, strict=True):
-            touching = r[27] > 0
-            out.append(
-                frozen_new(
-                    SimTruth,
-                    {
-                        "stamp_ns": stamp,
-                        "normal_force_n": {f0: r[0], f1: r[1], f2: r[2], f3: r[3], f4: r[4]},
-                        "tangential_force_n": {f0: r[5], f1: r[6], f2: r[7], f3: r[8], f4: r[9]},
-                        "slip_speed_mps": {f0: r[10], f1: r[11], f2: r[12], f3: r[13], f4: r[14]},
-                        "fsr_force_n": {f0: r[15], f1: r[16], f2: r[17], f3: r[18], f4: r[19]},
-                        "object_pos_m": (r[20], r[21], r[22]),
-                        "object_quat": (r[23], r[24], r[25], r[26]),
-                        "object_height_m": r[22] - z_rest,
-                        "object_in_contact": touching,
-                        "object_held": touching and not r[28] > 0,
-                    },
-                )
-            )
+        emit.truth_frames(self.out_truth, self.z_rest, stamps, per.tolist())
 
 
 class _BlockNormal:
