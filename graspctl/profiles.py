@@ -79,6 +79,12 @@ PROFILES_DIR = _shipped_dir()
 class SimParams:
     timestep_s: float = field(default=0.002, metadata=rng(0.0001, 0.01))
     impratio: float = field(default=100.0, metadata=rng(1, 1000))
+    noslip_iterations: int = field(default=0, metadata=rng(0, 100))
+    """MuJoCo's noslip post-pass over the friction forces. MuJoCo's contacts are soft: under a
+    steady tangential load a held object drifts at a speed set by the friction's impedance
+    (0.15-1.5 mm/s in held grasps here, at ``impratio`` 100), so a two-finger pinch at its load
+    crept out of the hand in the hold; static friction does not do that. 0 (the default for a
+    rig file without it) is the physics older logs were made with."""
     biotac_rate_hz: float = field(default=100.0, metadata=rng(1, 1000))
     pac_rate_hz: float = field(default=2000.0, metadata=rng(100, 20000))
     fsr_rate_hz: float = field(default=500.0, metadata=rng(1, 5000))

@@ -207,3 +207,21 @@ def test_which_end_of_an_off_centre_object_faces_the_palm_is_drawn() -> None:
         assert math.cos(b - drawn) >= -1e-9  # the end nearer the drawn yaw's
         ends.add(math.cos(b) > 0)
     assert ends == {True, False}
+
+
+def test_the_rig_profile_sets_mujocos_noslip_pass(rig_profile) -> None:  # type: ignore[no-untyped-def]
+    """``sim.noslip_iterations`` reaches the compiled model; a rig file without it gets 0, the
+    physics of logs recorded before the field existed."""
+    import mujoco
+
+    obj = load_object("tuna_can")
+    placement = scene.sample_placement(obj, 1)
+    data = dict(rig_profile.sim.__dict__)
+    data.pop("noslip_iterations")
+    assert from_data(type(rig_profile.sim), data, "sim").noslip_iterations == 0
+    for n in (0, 4):
+        rig = dataclasses.replace(
+            rig_profile, sim=dataclasses.replace(rig_profile.sim, noslip_iterations=n)
+        )
+        m = mujoco.MjModel.from_xml_string(scene.build_mjcf(rig, obj, placement))
+        assert m.opt.noslip_iterations == n
