@@ -25,11 +25,11 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, is_dataclass
 from enum import Enum
 from itertools import chain
-from operator import attrgetter
+from operator import attrgetter, methodcaller
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -179,13 +179,9 @@ class BatchEncoder:
         if p.fsr:
             tactile.encode_fsr(self, out, p.fsr, self.fsr_converter)
         if p.joints:
-            self._encode_joint_like(
-                out, S.TOPIC_JOINTS, ((j.stamp_ns, j.position_rad, j.effort_nm) for j in p.joints)
-            )
+            self._encode_joint_like(out, S.TOPIC_JOINTS, p.joints, "position_rad", "effort_nm")
         if p.hand_cmd:
-            self._encode_joint_like(
-                out, S.TOPIC_HAND_COMMAND, ((c.stamp_ns, c.targets_rad, {}) for c in p.hand_cmd)
-            )
+            self._encode_joint_like(out, S.TOPIC_HAND_COMMAND, p.hand_cmd, "targets_rad", None)
         if p.arm_cmd:
             self._encode_arm_cmd(out, p.arm_cmd)
         if p.arm:
@@ -299,7 +295,10 @@ class BatchEncoder:
         if lo < 0:
             raise RecordingError(f"{self.path}: {topic}: negative timestamp {lo} ns")
         self.last_ns = max(self.last_ns, hi)
-        arr = np.repeat(tmpl, n)
+        # n copies of the template record, byte for byte: np.repeat copies a structured
+        # dtype field by field (0.7 ms for 29 /tf records of 24 links; a broadcast is a memcpy)
+        arr = np.empty(n, dtype=dt)
+        arr.view(np.uint8).reshape(n, dt.itemsize)[:] = tmpl.view(np.uint8)
         seq0 = self._seq[ch]
         arr["_seq"] = np.arange(seq0, seq0 + n, dtype=np.uint32)
         self._seq[ch] = seq0 + n
@@ -321,27 +320,44 @@ class BatchEncoder:
         self,
         out: dict[int, _Encoded],
         topic: str,
-        items: Iterable[tuple[int, Mapping[str, float], Mapping[str, float]]],
+        items: Sequence[Any],
+        pos_attr: str,
+        eff_attr: str | None,
     ) -> None:
-        groups: dict[tuple[tuple[str, ...], bool], list[Any]] = {}
-        for stamp, pos, eff in items:
-            groups.setdefault((tuple(pos), bool(eff)), []).append((stamp, pos, eff))
-        for (names, has_e), its in groups.items():
-            stamps = np.fromiter((s for s, _, _ in its), np.int64, len(its))
+        """JointState messages from ``items`` (JointState or HandCommand): names from the
+        ``pos_attr`` mapping, efforts from ``eff_attr``'s; one batch per name tuple and
+        whether efforts are given (one, on a trial: its keys pulled with map() in C)."""
+        stamps_all = list(map(_STAMP_NS, items))
+        poss = list(map(attrgetter(pos_attr), items))
+        effs = list(map(attrgetter(eff_attr), items)) if eff_attr else [{}] * len(items)
+        keys = list(zip(map(tuple, poss), map(bool, effs), strict=True))
+        groups: dict[tuple[tuple[str, ...], bool], list[int]] = {}
+        if len(dict.fromkeys(keys)) == 1:
+            groups[keys[0]] = list(range(len(keys)))
+        else:
+            for i, key in enumerate(keys):
+                groups.setdefault(key, []).append(i)
+        for (names, has_e), idx in groups.items():
+            whole = len(idx) == len(keys)
+            ps = poss if whole else [poss[i] for i in idx]
+            es = effs if whole else [effs[i] for i in idx]
+            st = stamps_all if whole else [stamps_all[i] for i in idx]
+            stamps = np.fromiter(st, np.int64, len(st))
             enc = [n.encode() for n in names]
             ne = len(names) if has_e else 0
 
-            def fill(a: np.ndarray, its: Any = its, names: Any = names, ne: int = ne) -> None:
-                m, nn = len(its), len(names)
+            def fill(a: np.ndarray, ps: Any = ps, es: Any = es, names: Any = names,
+                     ne: int = ne) -> None:  # fmt: skip
+                m, nn = len(ps), len(names)
                 if names:  # the group's key is tuple(position): values() are in name order
                     a["position"] = np.fromiter(
-                        chain.from_iterable(p.values() for _, p, _ in its), np.float64, m * nn
+                        chain.from_iterable(map(_VALUES, ps)), np.float64, m * nn
                     ).reshape(m, nn)
                 if ne:
                     try:
-                        eff = table([e for _, _, e in its], names, np.float64)
+                        eff = table(es, names, np.float64)
                     except KeyError:  # an effort missing for some joint: NaN there
-                        eff = np.array([[e.get(n, np.nan) for n in names] for _, _, e in its])
+                        eff = np.array([[e.get(n, np.nan) for n in names] for e in es])
                     a["effort"] = eff
 
             shape = (0, 0, 0, tuple(len(e) for e in enc), len(names), 0, ne)
@@ -597,3 +613,5 @@ _CTRL_NUM_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS[1:] if kind != "
 _CTRL_BOOL_F = frozenset(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "bool")
 _CTRL_STAMP_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "stamp")
 _CTRL_NUM = attrgetter(*_CTRL_NUM_F)
+_STAMP_NS = attrgetter("stamp_ns")
+_VALUES = methodcaller("values")

@@ -24,12 +24,56 @@ import numpy as np
 from graspctl.frames import ArmState, JointState, SimTruth
 from graspctl.recording import schemas as S
 from graspctl.recording.cdr import Slot, flatten
+from graspctl.recording.tactile import table
 
 if TYPE_CHECKING:
     from graspctl.recording.container import ChannelRecords
     from graspctl.recording.encoders import BatchEncoder, Pending
 
 _NS = 1_000_000_000
+_STAMP_FIELDS = ("header.stamp.sec", "header.stamp.nanosec")
+_POSE_FIELDS = tuple(f"transform.{p}.{c}" for p, cs in (("translation", "xyz"), ("rotation", "xyzw"))
+                     for c in cs)  # fmt: skip
+
+
+def _runs(dt: np.dtype[Any], nl: int) -> list[tuple[int, int]] | None:
+    """Per link, the byte offsets of its [sec, nanosec] and its 7 pose doubles in a /tf
+    record of dtype ``dt`` when each lies end to end (it does: CDR packs them so), else None.
+    Cached per dtype: ``dtype.fields`` builds a new mapping of ~300 fields at each access."""
+    if dt in _RUNS:
+        return _RUNS[dt]
+    by_name = dt.fields
+    assert by_name is not None
+    out: list[tuple[int, int]] | None = []
+    for k in range(nl):
+        pre = f"transforms[{k}]."
+        st = [by_name[pre + f][:2] for f in _STAMP_FIELDS]
+        po = [by_name[pre + f][:2] for f in _POSE_FIELDS]
+        s0, p0 = st[0][1], po[0][1]
+        if (
+            st[0][0] != np.dtype("<i4")
+            or st[1][0] != np.dtype("<u4")
+            or st[1][1] != s0 + 4
+            or any(ft != np.dtype("<f8") or off != p0 + 8 * i for i, (ft, off) in enumerate(po))
+        ):
+            out = None
+        if out is None:
+            break
+        out.append((s0, p0))
+    if len(_RUNS) > 64:
+        _RUNS.clear()
+    _RUNS[dt] = out
+    return out
+
+
+_RUNS: dict[np.dtype[Any], list[tuple[int, int]] | None] = {}
+
+
+def _view(a: np.ndarray, offset: int, cols: int, dtype: str) -> np.ndarray:
+    """(rows, cols) of ``dtype`` at ``offset`` in each record of ``a`` (writable, strided)."""
+    size = np.dtype(dtype).itemsize
+    return np.ndarray((a.shape[0], cols), dtype, buffer=a, offset=offset,
+                      strides=(a.dtype.itemsize, size))  # fmt: skip
 
 
 def tf_slots(n_transforms: int) -> tuple[Slot, ...]:
@@ -120,7 +164,10 @@ class TfTrack:
             self._names = list(rows[0].position_rad)
         names = self._names
         stamps = np.fromiter((j.stamp_ns for j in rows), np.int64, n)
-        pos = np.array([[j.position_rad.get(k, np.nan) for k in names] for j in rows], float)
+        try:  # every joint in every row (the simulator): pulled in C
+            pos = table([j.position_rad for j in rows], tuple(names), np.float64)
+        except KeyError:
+            pos = np.array([[j.position_rad.get(k, np.nan) for k in names] for j in rows], float)
         height = None
         if self._arm:
             a_st = np.fromiter((a.stamp_ns for a in self._arm), np.int64, len(self._arm))
@@ -135,23 +182,24 @@ class TfTrack:
             oquat = np.array([self._truth[i].object_quat for i in ti], float).reshape(n, 4)
             self._truth = self._truth[ti[-1] :]
         trans, rot = self.model.transforms_batch(names, pos, height, opos, oquat)
-        sec = stamps // _NS
-        nsec = stamps % _NS
+        # [sec, nanosec] as uint32: the int32 sec field gets the same low 32 bits
+        stamp2 = np.stack([stamps // _NS, stamps % _NS], axis=1).astype(np.uint32)
+        pose = np.concatenate([trans, rot], axis=2)  # (n, L, 7): x y z, then x y z w
         nl = len(self.frames)
 
         def fill(a: np.ndarray) -> None:
+            runs = _runs(a.dtype, nl)
+            if runs is not None:  # each link's two runs of fields, one strided copy each
+                for k, (st, po) in enumerate(runs):
+                    _view(a, st, 2, "<u4")[:] = stamp2
+                    _view(a, po, 7, "<f8")[:] = pose[:, k]
+                return
             for k in range(nl):
                 pre = f"transforms[{k}]."
-                a[pre + "header.stamp.sec"] = sec
-                a[pre + "header.stamp.nanosec"] = nsec
-                tr, ro = trans[:, k], rot[:, k]
-                a[pre + "transform.translation.x"] = tr[:, 0]
-                a[pre + "transform.translation.y"] = tr[:, 1]
-                a[pre + "transform.translation.z"] = tr[:, 2]
-                a[pre + "transform.rotation.x"] = ro[:, 0]
-                a[pre + "transform.rotation.y"] = ro[:, 1]
-                a[pre + "transform.rotation.z"] = ro[:, 2]
-                a[pre + "transform.rotation.w"] = ro[:, 3]
+                for j, f in enumerate(_STAMP_FIELDS):
+                    a[pre + f] = stamp2[:, j]
+                for j, f in enumerate(_POSE_FIELDS):
+                    a[pre + f] = pose[:, k, j]
 
         enc._batch(out, S.TOPIC_TF, S.TF_MESSAGE, self._shape, stamps, fill, self._consts,
                    slots=self._slots)  # fmt: skip
