@@ -163,8 +163,15 @@ class ChannelRecords:
 
 
 def chunk_record(start_ns: int, end_ns: int, raw: bytes, compression: str, data: bytes) -> bytes:
+    return chunk_head(start_ns, end_ns, raw, compression, len(data)) + data
+
+
+def chunk_head(start_ns: int, end_ns: int, raw: bytes, compression: str, n_data: int) -> bytes:
+    """A Chunk record up to its compressed data (which follows it): the writer writes the
+    two parts, not one more 2 MB copy of the data."""
     body = CHUNK_FIXED.pack(start_ns, end_ns, len(raw), zlib.crc32(raw)) + str_field(compression)
-    return record(Op.CHUNK, body + struct.pack("<Q", len(data)) + data)
+    body += struct.pack("<Q", n_data)
+    return PREFIX.pack(Op.CHUNK, len(body) + n_data) + body
 
 
 # ------------------------------------------------------------------------------- reading ---

@@ -21,7 +21,7 @@ from graspctl.recording.container.layout import (
     attachment_record,
     blob32,
     channel_record,
-    chunk_record,
+    chunk_head,
     header_record,
     message_index_record,
     metadata_record,
@@ -114,8 +114,11 @@ class ContainerWriter:
             if times.shape[0] == 0:
                 continue
             sizes = np.concatenate(enc.sizes)
-            offs = offset + np.concatenate(([0], np.cumsum(sizes)[:-1]))
-            offset += int(sizes.sum())
+            offs = np.empty_like(sizes)  # each record's start: offset + sizes before it
+            offs[0] = offset
+            np.cumsum(sizes[:-1], out=offs[1:])
+            offs[1:] += offset
+            offset = int(offs[-1] + sizes[-1])
             parts.extend(enc.parts)
             index[ch] = (times, offs)
             t_lo = int(times.min()) if t_lo is None else min(t_lo, int(times.min()))
@@ -132,17 +135,19 @@ class ContainerWriter:
 
             self._zstd = zstandard.ZstdCompressor(level=self._level)
         data = self._zstd.compress(raw)
-        chunk = chunk_record(t_lo, t_hi, raw, "zstd", data)
+        head = chunk_head(t_lo, t_hi, raw, "zstd", len(data))
+        chunk_len = len(head) + len(data)
         start = self._pos
         idx_parts: list[bytes] = []
         idx_offsets: dict[int, int] = {}
-        pos = start + len(chunk)
+        pos = start + chunk_len
         for ch, (times, offs) in index.items():
             rec = message_index_record(ch, times, offs)
             idx_offsets[ch] = pos
             idx_parts.append(rec)
             pos += len(rec)
-        self._write(chunk)
+        self._write(head)
+        self._write(data)
         self._write(b"".join(idx_parts))
         self._f.flush()  # to the OS: a crash of this process then loses only later chunks
         self.chunk_indexes.append(
@@ -150,9 +155,9 @@ class ContainerWriter:
                 t_lo,
                 t_hi,
                 start,
-                len(chunk),
+                chunk_len,
                 idx_offsets,
-                pos - start - len(chunk),
+                pos - start - chunk_len,
                 "zstd",
                 len(data),
                 len(raw),
