@@ -10,6 +10,11 @@
    loop, the rig's reads and commands). Then each ``mj_step`` timed alone in both, to show
    where the physics' extra time goes. The sensor pipeline is the compiled one where numba
    is installed (``GRASPCTL_SIM_KERNEL=numpy``: the numpy one; same numbers either way).
+   Measured on the 2-core shared dev VM (bottle, seed 0, 3 repeats a run, other simulations
+   running; medians of runs, the ratio swings +-0.2 between runs): at 9d0dc7a 1.64x (physics
+   1.15, sensors 0.25, controller 0.15, FSR 0.02, loop 0.08); side by side with the frame
+   building in rig/sim/emit.py and fewer calls a tick (8222810), runs of 1.79/1.99/1.83x before
+   (sensors 0.30/0.32/0.30) against 1.80/1.61/1.66x after (sensors 0.28/0.24/0.24).
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x).
