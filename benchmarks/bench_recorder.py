@@ -14,7 +14,14 @@ own ``mcap.writer.Writer`` (one ``add_message`` per record, ``flush()`` per chun
 have the same chunks); also the whole recorder, inline, with each. Ratios are against the
 hand-written writer measured in the same run; docs/log-format.md keeps the figures.
 
+Then (``--sim-trial OBJECT``, issue 14) a real simulated trial: its recorder calls captured once
+(seed 0), replayed into the inline recorder ``--repeat`` times; per stage (each encoder, the
+container, the whole feed and close), the main thread's CPU time (min and median of the
+repeats), and the log's sha256 with its start time pinned (equal across code versions when the
+bytes are).
+
     .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
+        [--sim-trial bottle] [--only-sim-trial]
 """
 
 from __future__ import annotations
@@ -188,6 +195,115 @@ def feed(ticks: list[synth.Tick], rec: object, physics_s: float = 0.0) -> None:
             r.truth(tk.truth)  # type: ignore[attr-defined]
 
 
+def sim_trial(obj: str, repeat: int, d: Path) -> None:
+    """A seeded simulated trial's recorder calls, replayed inline; thread CPU per stage."""
+    import hashlib
+    import statistics
+    from collections.abc import Callable
+
+    from graspctl import session
+    from graspctl.recording import encoders, tactile, tf, writer
+    from graspctl.session import TrialSetup, open_trial
+
+    calls: list[tuple[str, tuple[Any, ...]]] = []
+    kept: dict[str, Any] = {}
+    feeds = ("biotac", "fsr", "joints", "hand_command", "arm_command", "arm",
+             "controller_state", "event", "truth")  # fmt: skip
+
+    class Capture:  # the trial's recorder, every per-tick call noted on the way
+        def __init__(self, real: Any) -> None:
+            self.real = real
+
+        def __getattr__(self, name: str) -> Any:
+            attr = getattr(self.real, name)
+            if name in feeds:
+
+                def noted(*a: Any) -> Any:
+                    calls.append((name, a))
+                    return attr(*a)
+
+                return noted
+            if name == "defer_fsr_forces":
+
+                def deferred(convert: Any) -> Any:
+                    kept["convert"] = convert
+                    return attr(convert)
+
+                return deferred
+            return attr
+
+    real_init = session.OpenTrial.__init__
+
+    def init(self: Any, *a: Any) -> None:
+        real_init(self, *a[:5], Capture(a[5]), *a[6:])  # type: ignore[call-arg]
+
+    session.OpenTrial.__init__ = init  # type: ignore[assignment,method-assign]
+    try:
+        with open_trial(TrialSetup(object_name=obj, seed=0, calibration_dir=d / "cal",
+                                   log_path=d / "capture.mcap")) as trial:  # fmt: skip
+            res = trial.run()
+            real = trial.recorder.real  # type: ignore[attr-defined]
+            hand, meta = real._enc.tf.model, real._metadata
+    finally:
+        session.OpenTrial.__init__ = real_init  # type: ignore[method-assign]
+    spent: dict[str, list[float]] = {}
+    now: dict[str, float] = {}
+    tt = time.thread_time
+
+    def timed(owner: Any, name: str, label: str) -> Callable[[], None]:
+        fn = getattr(owner, name)
+
+        def run(*a: Any, **k: Any) -> Any:
+            t0 = tt()
+            try:
+                return fn(*a, **k)
+            finally:
+                now[label] = now.get(label, 0.0) + tt() - t0
+
+        setattr(owner, name, run)
+        return lambda: setattr(owner, name, fn)
+
+    undo = [timed(tactile, "encode_biotac", "BioTac + /rh/tactile"),
+            timed(tactile, "encode_fsr", "FSR (+ deferred forces)"),
+            timed(tf.TfTrack, "encode", "/tf"),
+            timed(writer.TrialRecorder, "_write_job", "container (zstd, write)")]  # fmt: skip
+    for name, label in (("_encode_controller", "controller state"),
+                        ("_encode_joint_like", "joints + hand command"),
+                        ("_encode_truth", "truth"), ("_encode_arm_cmd", "arm command"),
+                        ("_encode_arm", "arm state")):  # fmt: skip
+        undo.append(timed(encoders.BatchEncoder, name, label))
+    real_ns = time.time_ns
+    digest = ""
+    try:
+        for _ in range(repeat):
+            now.clear()
+            rec = writer.TrialRecorder(d / "replay.mcap", meta, threaded=False, hand_model=hand)
+            time.time_ns = lambda: 1_700_000_000_000_000_000  # pinned start: comparable bytes
+            try:
+                rec.open()
+            finally:
+                time.time_ns = real_ns
+            rec.defer_fsr_forces(kept["convert"])
+            fns = {n: getattr(rec, n) for n in feeds}
+            t0 = tt()
+            for name, a in calls:
+                fns[name](*a)
+            now["feed (what the loop pays)"] = tt() - t0
+            rec.close("success", {})
+            now["feed + close"] = tt() - t0
+            for k, t in now.items():
+                spent.setdefault(k, []).append(t)
+            digest = hashlib.sha256((d / "replay.mcap").read_bytes()).hexdigest()[:16]
+    finally:
+        for u in undo:
+            u()
+    print(f"\nsimulated {obj} trial, seed 0: {res.sim_duration_s:.2f} s simulated, {len(calls)} "
+          f"recorder calls, replayed {repeat}x inline; main-thread CPU ms (min / median), "
+          f"log sha256 {digest} (start pinned)")  # fmt: skip
+    for k, v in sorted(spent.items(), key=lambda kv: -min(kv[1])):
+        print(f"  {k:28s} {min(v) * 1e3:7.1f} / {statistics.median(v) * 1e3:7.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=30.0)
@@ -199,7 +315,13 @@ def main() -> None:
         default=0.0,
         help="per tick, sleep this long (GIL released) as the simulator would compute",
     )
+    ap.add_argument("--sim-trial", default="bottle", help="object of the replayed simulated trial")
+    ap.add_argument("--only-sim-trial", action="store_true", help="the replayed trial only")
     args = ap.parse_args()
+    if args.only_sim_trial:
+        with tempfile.TemporaryDirectory() as d:
+            sim_trial(args.sim_trial, args.repeat, Path(d))
+        return
     sc = synth.Scenario(duration_s=args.seconds, slips=(synth.SlipEpisode(5.0, 5.5),))
     ctl = synth.ScriptedController(sc)
     ticks = []
@@ -243,6 +365,7 @@ def main() -> None:
         for k, v in best.items():
             print(f"best {k}: recorder adds {v:7.0f} us of loop wall time per simulated second")
         compare_containers(args.trial_s, args.repeat, Path(d))
+        sim_trial(args.sim_trial, args.repeat, Path(d))
 
 
 if __name__ == "__main__":
