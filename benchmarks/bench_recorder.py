@@ -243,7 +243,9 @@ def sim_trial(obj: str, repeat: int, d: Path) -> None:
                                    log_path=d / "capture.mcap")) as trial:  # fmt: skip
             res = trial.run()
             real = trial.recorder.real  # type: ignore[attr-defined]
-            hand, meta = real._enc.tf.model, real._metadata
+            hand = real._enc.tf.model
+            # the calibration path is a temporary folder: pinned, so the sha compares runs
+            meta = {**real._metadata, "calibration_file": "calibration/fsr.yaml"}
     finally:
         session.OpenTrial.__init__ = real_init  # type: ignore[method-assign]
     spent: dict[str, list[float]] = {}
