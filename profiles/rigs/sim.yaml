@@ -94,6 +94,7 @@ hand:
 sim:
   timestep_s: 0.002
   impratio: 100.0
+  noslip_iterations: 3
   biotac_rate_hz: 100.0
   pac_rate_hz: 2000.0
   fsr_rate_hz: 500.0

@@ -14,6 +14,7 @@ pipeline at the commit above: ``python tests/sim/test_sim_speed_equivalence.py -
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -67,7 +68,11 @@ def _read(rig: SimRig, bt: list, fs: list, tr: list) -> None:  # type: ignore[ty
 
 def record_signals() -> dict[str, np.ndarray]:
     """Run the reference scenario on the current code; every signal as arrays."""
-    rig_p, bottle = load_rig("sim"), load_object("bottle")
+    # The reference predates the rig profile's noslip pass: it is recorded, and compared, on the
+    # physics it was made with (the pipeline under test reads the physics, whatever it is).
+    shipped = load_rig("sim")
+    rig_p = dataclasses.replace(shipped, sim=dataclasses.replace(shipped.sim, noslip_iterations=0))
+    bottle = load_object("bottle")
     out: dict[str, np.ndarray] = {}
     with SimRig(rig_p, bottle, seed=3) as rig:
         res = run_scripted(rig, ScriptParams(), stop_after_s=3.2)
