@@ -139,7 +139,7 @@ def test_a_tuna_can_trial_starts_palm_down_with_the_top_pregrasp(tmp_path: Path)
         thj5 = math.degrees(float(d.qpos[m.joint("rh_THJ5").qposadr[0]]))
         assert thj5 == pytest.approx(-60.0, abs=3.0)  # commanded by the controller, held
         palm_z = float(d.xpos[m.body("palm").id][2])
-        assert palm_z > load_object("tuna_can").shape.height_extent_m() + 0.06
+        assert palm_z > load_object("tuna_can").shape.height_extent_m() + ap.TOP_PALM_CLEARANCE_M
 
 
 def test_profile_errors_survive_a_trip_to_a_worker_process() -> None:

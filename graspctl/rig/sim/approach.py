@@ -27,7 +27,9 @@ height the tuna can's 60 mm clearance gives), at least ``TOP_MIN_CLEARANCE_M`` o
 
 The constants were swept on the tuna can only (the paper's low object; random seeds, 6-12 per
 setting): x 35-60 mm, z 60-92 mm, clearance 50-70 mm; z 80 held 21 of 30 against 14 of 30 at
-74 on the same seeds. The small and lying classes were set on tuning objects of their own
+74 on the same seeds. With the noslip pass (``sim.noslip_iterations``) the hold no longer crept,
+and z and the clearance were swept again on the tuna can (24 random seeds a setting): z 72-104
+mm, clearance 50-60 mm; z 88 with 55 mm won, and changed nothing on the dev set. The small and lying classes were set on tuning objects of their own
 (``profiles/dev``: three lying cylinders, seven small standing shapes; random seeds; the
 unseen set was never part of it): side-on against top for each, then the lying palm height
 (85-105 mm) and z (55-80 mm). The football (the paper's, lying) was swept on clearance only.
@@ -66,11 +68,15 @@ TOP_TILT_DEG = (-90.0, 0.0)
 TOP_GRASP_X_PALM_M = 0.045
 """Object axis across the palm, towards the thumb: under the first and middle fingers and
 in the thumb sweep's path."""
-TOP_GRASP_Z_PALM_M = 0.080
+TOP_GRASP_Z_PALM_M = 0.088
 """Object axis along the fingers (the knuckles are at 87-99 mm): the far side of an 85 mm disc
-then lies under the fingertips' last 20 deg of J3."""
-TOP_PALM_CLEARANCE_M = 0.06
-"""Palm face above a standing object's top: puts the thumb's sweep at table level."""
+then lies in the fingertips' sweep 20-30 mm under its top. 80 mm held the tuna can 50/72 and
+88 mm (with the 55 mm clearance) 60/72 on the same random seeds, once the noslip pass had
+stopped the hold's creep (docs/sensors.md, "Low objects")."""
+TOP_PALM_CLEARANCE_M = 0.055
+"""Palm face above a standing object's top: puts the thumb's sweep at table level. 60 mm (set
+before the noslip pass) put the fingertips on the can's rim, where a low-friction can was
+pushed off; 50 mm lost it in the lift."""
 TOP_LYING_PALM_HEIGHT_M = 0.095
 """Palm face above the table over a lying object: the fingertips reach round its far side."""
 TOP_MIN_CLEARANCE_M = 0.02
