@@ -75,9 +75,22 @@ def test_over_a_lying_object_the_palm_face_sits_at_the_wrapping_height() -> None
         face = p.palm_pos_m[2] - ap.PALM_FACE_M
         assert face == pytest.approx(ap.TOP_LYING_PALM_HEIGHT_M, abs=1e-9)
         assert face - obj.shape.height_extent_m() >= ap.TOP_MIN_CLEARANCE_M
-    # a low lying object (a torch) keeps the low class's clearance
-    torch = load_object(str(DEV.parent / "unseen" / "torch.yaml"))
-    assert ap.top_clearance_m(torch) == ap.TOP_PALM_CLEARANCE_M
+    # a low lying object is pinched like a low standing one, the palm no lower than the floor
+    rod = load_object(str(DEV / "dev_rod_lying.yaml"))
+    h = rod.shape.height_extent_m()
+    assert h + ap.TOP_PALM_CLEARANCE_M < ap.TOP_MIN_PALM_HEIGHT_M
+    assert h + ap.top_clearance_m(rod) == pytest.approx(ap.TOP_MIN_PALM_HEIGHT_M, abs=1e-12)
+
+
+def test_a_thin_low_object_never_brings_the_palm_under_the_thumbs_floor() -> None:
+    for name, h in (("dev_puck", 0.025), ("dev_rod_lying", 0.026)):
+        obj = load_object(str(DEV / f"{name}.yaml"))
+        assert obj.shape.height_extent_m() == pytest.approx(h)
+        face = ap.top_placement(obj, sample_placement(obj, 2)).palm_pos_m[2] - ap.PALM_FACE_M
+        assert face == pytest.approx(ap.TOP_MIN_PALM_HEIGHT_M, abs=1e-9)
+    # the tuna can (35 mm) is just at the floor with the standing clearance
+    tuna = load_object("tuna_can")
+    assert ap.top_clearance_m(tuna) == pytest.approx(ap.TOP_PALM_CLEARANCE_M)
 
 
 def test_the_top_pregrasp_replaces_the_thumbs_own_angles() -> None:

@@ -29,9 +29,11 @@ The constants were swept on the tuna can only (the paper's low object; random se
 setting): x 35-60 mm, z 60-92 mm, clearance 50-70 mm; z 80 held 21 of 30 against 14 of 30 at
 74 on the same seeds. With the noslip pass (``sim.noslip_iterations``) the hold no longer crept,
 and z and the clearance were swept again on the tuna can (24 random seeds a setting): z 72-104
-mm, clearance 50-60 mm; z 88 with 55 mm won, and changed nothing on the dev set. The small and lying classes were set on tuning objects of their own
-(``profiles/dev``: three lying cylinders, seven small standing shapes; random seeds; the
-unseen set was never part of it): side-on against top for each, then the lying palm height
+mm, clearance 50-60 mm; z 88 with 55 mm won, and changed nothing on the dev set. The 55 mm
+then put a thinner object's palm too low for the thumb, hence ``TOP_MIN_PALM_HEIGHT_M`` (set on
+a dev rod and puck). The small and lying classes were set on tuning objects of their own
+(``profiles/dev``: three lying cylinders and a lying rod, seven small standing shapes and a
+puck; random seeds; the unseen set was never part of it): side-on against top for each, then the lying palm height
 (85-105 mm) and z (55-80 mm). The football (the paper's, lying) was swept on clearance only.
 docs/sensors.md, "Small flat-topped and lying objects", has the figures.
 """
@@ -77,6 +79,10 @@ TOP_PALM_CLEARANCE_M = 0.055
 """Palm face above a standing object's top: puts the thumb's sweep at table level. 60 mm (set
 before the noslip pass) put the fingertips on the can's rim, where a low-friction can was
 pushed off; 50 mm lost it in the lift."""
+TOP_MIN_PALM_HEIGHT_M = 0.090
+"""The least height of the palm face above the table over a low object: the thumb's sweep
+(50-100 mm below the palm) then runs at table level; lower, it drives into the table. On the
+dev set's 26 mm lying rod: 0/6 with the face 81 mm up, 6/6 at 90 mm (and 2/6 at 95)."""
 TOP_LYING_PALM_HEIGHT_M = 0.095
 """Palm face above the table over a lying object: the fingertips reach round its far side."""
 TOP_MIN_CLEARANCE_M = 0.02
@@ -114,12 +120,14 @@ def lies(obj: ObjectProfile) -> bool:
 
 
 def top_clearance_m(obj: ObjectProfile) -> float:
-    """Palm face above the object's top, palm down. A low object keeps the tuna can's
-    clearance whether it stands or lies (a torch): the lying rule was set on thicker ones."""
+    """Palm face above the object's top, palm down. A lying object above the low class is
+    wrapped from ``TOP_LYING_PALM_HEIGHT_M``; any other gets ``TOP_PALM_CLEARANCE_M``, but
+    never a palm lower than ``TOP_MIN_PALM_HEIGHT_M`` over the table (a thin one, standing or
+    lying, would put the thumb's sweep into the table)."""
+    h = obj.shape.height_extent_m()
     if lies(obj) and not _no_taller(obj, LOW_OBJECT_HEIGHT_M):
-        h = obj.shape.height_extent_m()
         return max(TOP_LYING_PALM_HEIGHT_M - h, TOP_MIN_CLEARANCE_M)
-    return TOP_PALM_CLEARANCE_M
+    return max(TOP_PALM_CLEARANCE_M, TOP_MIN_PALM_HEIGHT_M - h)
 
 
 def top_yaw(obj: ObjectProfile, presented_yaw_rad: float) -> float:
