@@ -15,6 +15,7 @@ from graspctl.frames import FINGERS, BioTacFrame, FsrForces, FsrFrame
 from graspctl.recording import tactile
 from graspctl.recording.reader import open_log
 from graspctl.recording.writer import TrialRecorder
+from tests.recording.test_recorder import _frame
 
 NS = 1_000_000_000
 
@@ -24,20 +25,6 @@ def fixed_start(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """The log's wall-clock start (time.time_ns at open) pinned: equal input, equal bytes."""
     monkeypatch.setattr(time, "time_ns", lambda: 1_700_000_000 * NS)
     yield
-
-
-def _frame(rng: np.random.Generator, finger: str, stamp: int, n_pac: int = 20) -> BioTacFrame:
-    return BioTacFrame(
-        finger=finger,
-        stamp_ns=stamp,
-        pdc=int(rng.integers(2400, 2700)),
-        tdc=int(rng.integers(2400, 2600)),
-        tac=int(rng.integers(1900, 2100)),
-        electrodes=rng.integers(2800, 3700, 24).astype(np.int32),
-        pac=rng.integers(2000, 2100, n_pac).astype(np.int32),
-        pac_start_ns=stamp - 9_500_000,
-        pac_rate_hz=2000.0,
-    )
 
 
 def _write(path: Path, feed: Callable[[TrialRecorder], None], threaded: bool = False) -> bytes:

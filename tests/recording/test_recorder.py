@@ -59,7 +59,7 @@ def _oracle(path: Path) -> dict[str, list[tuple[int, object]]]:
     return out
 
 
-def _frame(rng: np.random.Generator, finger: str, stamp: int, n_pac: int, n_el: int = 24):
+def _frame(rng: np.random.Generator, finger: str, stamp: int, n_pac: int = 20, n_el: int = 24):
     return BioTacFrame(
         finger=finger,
         stamp_ns=stamp,
