@@ -82,9 +82,10 @@ class SimParams:
     noslip_iterations: int = field(default=0, metadata=rng(0, 100))
     """MuJoCo's noslip post-pass over the friction forces. MuJoCo's contacts are soft: under a
     steady tangential load a held object drifts at a speed set by the friction's impedance
-    (0.15-1.5 mm/s in held grasps here, at ``impratio`` 100), so a two-finger pinch at its load
-    crept out of the hand in the hold; static friction does not do that. 0 (the default for a
-    rig file without it) is the physics older logs were made with."""
+    (0.07-0.3 mm/s over 10 s holds here at ``impratio`` 100, under 0.007 with 3 iterations), so
+    a two-finger pinch at its load crept out of the hand in the hold; static friction does not
+    do that. 0 (the default for a rig file without it) is the physics older logs were made
+    with."""
     biotac_rate_hz: float = field(default=100.0, metadata=rng(1, 1000))
     pac_rate_hz: float = field(default=2000.0, metadata=rng(100, 20000))
     fsr_rate_hz: float = field(default=500.0, metadata=rng(1, 5000))

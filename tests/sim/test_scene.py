@@ -225,3 +225,29 @@ def test_the_rig_profile_sets_mujocos_noslip_pass(rig_profile) -> None:  # type:
         )
         m = mujoco.MjModel.from_xml_string(scene.build_mjcf(rig, obj, placement))
         assert m.opt.noslip_iterations == n
+
+
+def _hold_drift_mm(rig_profile, noslip: int) -> float:  # type: ignore[no-untyped-def]
+    """How far the scripted hand's held bottle moves (mm) over the last 1.5 s of a 2 s hold."""
+    import numpy as np
+
+    from graspctl.rig.sim import SimRig
+    from graspctl.rig.sim.scripted import ScriptParams, run_scripted
+
+    rig = dataclasses.replace(
+        rig_profile, sim=dataclasses.replace(rig_profile.sim, noslip_iterations=noslip)
+    )
+    with SimRig(rig, load_object("bottle"), seed=3) as sim:
+        res = run_scripted(sim, ScriptParams(hold_s=2.0), keep_frames=False)
+    assert res.held_at_end()
+    late = [t for t in res.truth if t.stamp_ns >= (res.phase_t_s["hold"] + 0.5) * 1e9]
+    moved = np.subtract(late[-1].object_pos_m, late[0].object_pos_m)
+    return float(np.linalg.norm(moved) * 1e3)
+
+
+def test_a_held_object_does_not_creep_with_the_shipped_noslip_pass(rig_profile) -> None:  # type: ignore[no-untyped-def]
+    """The soft contacts alone let a held bottle drift ~0.1 mm in 1.5 s (0.07 mm/s: a pinch
+    crept out over a 10 s hold); the shipped profile's noslip pass holds it still."""
+    assert rig_profile.sim.noslip_iterations > 0
+    assert _hold_drift_mm(rig_profile, 0) > 0.05
+    assert _hold_drift_mm(rig_profile, rig_profile.sim.noslip_iterations) < 0.02

@@ -23,7 +23,8 @@ moves the object within the palm plane (both axes), as an operator's would.
 
 A lying object above the low class is wrapped, not pinched: its far side has to come under
 the fingers' sweep, so the palm face goes ``TOP_LYING_PALM_HEIGHT_M`` above the table (the
-height the tuna can's 60 mm clearance gives), at least ``TOP_MIN_CLEARANCE_M`` over its top.
+height the tuna can's first clearance, 60 mm, gave), at least ``TOP_MIN_CLEARANCE_M`` over its
+top.
 
 The constants were swept on the tuna can only (the paper's low object; random seeds, 6-12 per
 setting): x 35-60 mm, z 60-92 mm, clearance 50-70 mm; z 80 held 21 of 30 against 14 of 30 at
@@ -33,9 +34,9 @@ mm, clearance 50-60 mm; z 88 with 55 mm won, and changed nothing on the dev set.
 then put a thinner object's palm too low for the thumb, hence ``TOP_MIN_PALM_HEIGHT_M`` (set on
 a dev rod and puck). The small and lying classes were set on tuning objects of their own
 (``profiles/dev``: three lying cylinders and a lying rod, seven small standing shapes and a
-puck; random seeds; the unseen set was never part of it): side-on against top for each, then the lying palm height
-(85-105 mm) and z (55-80 mm). The football (the paper's, lying) was swept on clearance only.
-docs/sensors.md, "Small flat-topped and lying objects", has the figures.
+puck; random seeds; the unseen set was never part of it): side-on against top for each, then
+the lying palm height (85-105 mm) and z (55-80 mm). The football (the paper's, lying) was
+swept on clearance only. docs/sensors.md, "Small flat-topped and lying objects", has the figures.
 """
 
 from __future__ import annotations

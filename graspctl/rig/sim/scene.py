@@ -646,7 +646,8 @@ def build_mjcf(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> str
     return f"""<mujoco model="graspctl_sim_{obj.name}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{sim.timestep_s:.6g}" cone="elliptic" impratio="{sim.impratio:.6g}"
-          noslip_iterations="{sim.noslip_iterations:d}" integrator="implicitfast" ls_iterations="20"/>
+          noslip_iterations="{sim.noslip_iterations:d}" integrator="implicitfast"
+          ls_iterations="20"/>
   <visual>
     <global offwidth="960" offheight="720"/>
     <quality shadowsize="2048"/>
