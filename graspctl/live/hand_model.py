@@ -252,40 +252,47 @@ class HandModel:
         ]
         cols = np.array([k for k, _ in pairs], dtype=np.intp)
         adrs = np.array([a for _, a in pairs], dtype=np.intp)
-        ids = self._ids
-        xpos = np.empty((n, len(ids) + 1, 3))
-        xquat = np.empty((n, len(ids) + 1, 4))
-        xmat = np.empty((n, len(ids) + 1, 9))
-        par = self.parents
         q = d.qpos
-        rot = np.empty(9)
+        # Every row's qpos first, in whole columns (~90 us a row of small numpy calls when
+        # done row by row), so the loop below is one copy in, the kinematics and three
+        # copies out. The values are those the row-by-row fill gave: a NaN (or inf) keeps
+        # the latest finite value of its column, the state before this batch where none.
+        qs = np.tile(q, (n, 1))
+        if n and cols.size:
+            vals = positions[:, cols]
+            rows = np.where(np.isfinite(vals), np.arange(n)[:, None], -1)
+            np.maximum.accumulate(rows, axis=0, out=rows)
+            filled = np.take_along_axis(vals, np.maximum(rows, 0), axis=0)
+            qs[:, adrs] = np.where(rows >= 0, filled, q[adrs])
+        if arm_height_m is not None:
+            qs[:, self._arm_z] = self._q0[self._arm_z] + arm_height_m[:n]
+        if object_pos_m is not None and object_quat_wxyz is not None:
+            rot = np.empty((n, 9))
+            for i in range(n):
+                mj.mju_quat2Mat(rot[i], object_quat_wxyz[i])
+            # Truth gives the centre of mass; the free joint holds the body frame's origin.
+            # (A stacked matmul runs the one-matrix product's loop per row: the same bits.)
+            oq = self._obj_q
+            qs[:, oq : oq + 3] = object_pos_m[:n] - np.matmul(rot.reshape(n, 3, 3), self._obj_ipos)
+            qs[:, oq + 3 : oq + 7] = object_quat_wxyz[:n]
+        nb = m.nbody
+        xpos = np.empty((n, nb, 3))
+        xquat = np.empty((n, nb, 4))
+        xmat = np.empty((n, nb, 9))
+        # MjData's attributes are new views at every access: taken once (they never move)
+        dpos, dquat, dmat = d.xpos, d.xquat, d.xmat
+        kin = mj.mj_kinematics
         for i in range(n):
-            row = positions[i, cols]
-            ok = np.isfinite(row)
-            q[adrs[ok]] = row[ok]
-            if arm_height_m is not None:
-                q[self._arm_z] = self._q0[self._arm_z] + arm_height_m[i]
-            if object_pos_m is not None and object_quat_wxyz is not None:
-                quat = object_quat_wxyz[i]
-                mj.mju_quat2Mat(rot, quat)
-                # Truth gives the centre of mass; the free joint holds the body frame's origin.
-                q[self._obj_q : self._obj_q + 3] = (
-                    object_pos_m[i] - rot.reshape(3, 3) @ self._obj_ipos
-                )
-                q[self._obj_q + 3 : self._obj_q + 7] = quat
-            mj.mj_kinematics(m, d)
-            xpos[i, :-1] = d.xpos[ids]
-            xquat[i, :-1] = d.xquat[ids]
-            xmat[i, :-1] = d.xmat[ids]
-            xpos[i, -1] = d.xpos[0]
-            xquat[i, -1] = d.xquat[0]
-            xmat[i, -1] = d.xmat[0]
-        # parent rows: the world (body 0) is the extra last row
-        pidx = np.array([len(ids) if p == 0 else int(np.flatnonzero(ids == p)[0]) for p in par])
-        pq = xquat[:, pidx].reshape(-1, 4)
-        cq = xquat[:, :-1].reshape(-1, 4)
-        rp = xmat[:, pidx].reshape(-1, 9)
-        dx = (xpos[:, :-1] - xpos[:, pidx]).reshape(-1, 3, 1)
+            q[:] = qs[i]
+            kin(m, d)
+            xpos[i] = dpos
+            xquat[i] = dquat
+            xmat[i] = dmat
+        ids, par = self._ids, self.parents  # par: body ids, the world (body 0) included
+        pq = xquat[:, par].reshape(-1, 4)
+        cq = xquat[:, ids].reshape(-1, 4)
+        rp = xmat[:, par].reshape(-1, 9)
+        dx = (xpos[:, ids] - xpos[:, par]).reshape(-1, 3, 1)
         t = np.matmul(rp.reshape(-1, 3, 3).transpose(0, 2, 1), dx)[:, :, 0]
         qr = _quat_mul(_quat_conj(pq), cq)
         return t.reshape(n, -1, 3), np.concatenate([qr[:, 1:], qr[:, :1]], axis=1).reshape(n, -1, 4)

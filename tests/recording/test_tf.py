@@ -134,3 +134,68 @@ def test_robot_description_is_a_urdf_of_the_links_tf_places(
     joints = {(j.find("parent").get("link"), j.find("child").get("link"))  # type: ignore[union-attr]
               for j in root.findall("joint")}  # fmt: skip
     assert joints == {(x.header.frame_id, x.child_frame_id) for x in tf.transforms}
+
+
+def _batch_row_by_row(hm: Any, names: list[str], pos: np.ndarray, h: Any, op: Any, oq: Any) -> Any:
+    """HandModel.transforms_batch as it was written before issue 14 (one row at a time)."""
+    mj, m, d = hm._mj, hm.m, hm.d
+    n = pos.shape[0]
+    pairs = [(k, hm._hinge_qadr[j]) for k, j in enumerate(names) if j in hm._hinge_qadr]
+    cols = np.array([k for k, _ in pairs], dtype=np.intp)
+    adrs = np.array([a for _, a in pairs], dtype=np.intp)
+    ids = hm._ids
+    xpos, xquat, xmat = (np.empty((n, len(ids) + 1, w)) for w in (3, 4, 9))
+    q = d.qpos
+    rot = np.empty(9)
+    for i in range(n):
+        row = pos[i, cols]
+        ok = np.isfinite(row)
+        q[adrs[ok]] = row[ok]
+        if h is not None:
+            q[hm._arm_z] = hm._q0[hm._arm_z] + h[i]
+        if op is not None and oq is not None:
+            mj.mju_quat2Mat(rot, oq[i])
+            q[hm._obj_q : hm._obj_q + 3] = op[i] - rot.reshape(3, 3) @ hm._obj_ipos
+            q[hm._obj_q + 3 : hm._obj_q + 7] = oq[i]
+        mj.mj_kinematics(m, d)
+        for x, src in ((xpos, d.xpos), (xquat, d.xquat), (xmat, d.xmat)):
+            x[i, :-1] = src[ids]
+            x[i, -1] = src[0]
+    pidx = np.array([len(ids) if p == 0 else int(np.flatnonzero(ids == p)[0]) for p in hm.parents])
+    pq, cq = xquat[:, pidx].reshape(-1, 4), xquat[:, :-1].reshape(-1, 4)
+    rp = xmat[:, pidx].reshape(-1, 9)
+    dx = (xpos[:, :-1] - xpos[:, pidx]).reshape(-1, 3, 1)
+    t = np.matmul(rp.reshape(-1, 3, 3).transpose(0, 2, 1), dx)[:, :, 0]
+    from graspctl.live.hand_model import _quat_conj, _quat_mul
+
+    qr = _quat_mul(_quat_conj(pq), cq)
+    return t.reshape(n, -1, 3), np.concatenate([qr[:, 1:], qr[:, :1]], axis=1).reshape(n, -1, 4)
+
+
+def test_transforms_batch_gives_the_row_by_row_bits() -> None:
+    """The batch fills qpos in whole columns (issue 14): the same bits as one row at a time,
+    a NaN keeping its column's last value (from an earlier batch too), qpos left as the
+    last row's."""
+    from graspctl.live.hand_model import model_for_trial
+    from graspctl.profiles import load_object, load_rig
+    from graspctl.rig.sim import SimRig
+
+    rig_p, obj = load_rig("sim"), load_object("bottle")
+    with SimRig(rig_p, obj, 3) as rig:
+        a, b = model_for_trial(rig, rig_p, obj, 3), model_for_trial(rig, rig_p, obj, 3)
+        names = sorted(a._hinge_qadr) + ["not_a_joint"]
+        rng = np.random.default_rng(7)
+        for n in (6, 1, 5):
+            pos = rng.uniform(-0.2, 1.2, (n, len(names)))
+            pos[rng.random(pos.shape) < 0.3] = np.nan
+            pos[:2, 0] = np.inf
+            h = rng.uniform(0.0, 0.1, n)
+            op = rng.normal(0.0, 0.1, (n, 3))
+            oq = rng.normal(size=(n, 4))
+            oq /= np.linalg.norm(oq, axis=1)[:, None]
+            for args in ((h, op, oq), (None, None, None)):
+                got = a.transforms_batch(names, pos, *args)
+                want = _batch_row_by_row(b, names, pos, *args)
+                for x, y in zip(got, want, strict=True):
+                    assert x.shape == y.shape and x.tobytes() == y.tobytes()
+                assert a.d.qpos.tobytes() == b.d.qpos.tobytes()
