@@ -207,7 +207,7 @@ def sim_trial(obj: str, repeat: int, d: Path) -> None:
 
     calls: list[tuple[str, tuple[Any, ...]]] = []
     kept: dict[str, Any] = {}
-    feeds = ("biotac", "fsr", "joints", "hand_command", "arm_command", "arm",
+    feeds = ("biotac", "fsr", "fsr_block", "joints", "hand_command", "arm_command", "arm",
              "controller_state", "event", "truth")  # fmt: skip
 
     class Capture:  # the trial's recorder, every per-tick call noted on the way
@@ -267,6 +267,7 @@ def sim_trial(obj: str, repeat: int, d: Path) -> None:
 
     undo = [timed(tactile, "encode_biotac", "BioTac + /rh/tactile"),
             timed(tactile, "encode_fsr", "FSR (+ deferred forces)"),
+            timed(tactile, "encode_fsr_blocks", "FSR (+ deferred forces)"),
             timed(tf.TfTrack, "encode", "/tf"),
             timed(writer.TrialRecorder, "_write_job", "container (zstd, write)")]  # fmt: skip
     for name, label in (("_encode_controller", "controller state"),

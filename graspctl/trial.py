@@ -30,7 +30,7 @@ from graspctl.control.grasp import (
 )
 from graspctl.errors import GraspctlError, RecordingError, RigError
 from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth, frozen_new
-from graspctl.recording.api import NullRecorder, Recorder
+from graspctl.recording.api import FsrBlock, NullRecorder, Recorder
 from graspctl.rig.base import Rig
 
 # Exit codes of `graspctl grasp`, one per outcome (documented in its --help).
@@ -148,6 +148,14 @@ def run_trial(
     defer = getattr(recorder, "defer_fsr_forces", None)
     if keep_all_forces and defer is not None and defer(converter.convert):
         keep_all_forces = False
+    # A rig that hands a tick's FSR readings over as rows and a recorder that takes them so
+    # (api.FsrBlock): one frame a tick (the controller's) instead of five, one call.
+    read_block: Callable[[], FsrBlock] | None = getattr(rig.fsr, "read_fsr_block", None)
+    rec_block: Callable[[FsrBlock, FsrForces | None], None] = getattr(
+        recorder, "fsr_block", _no_block
+    )
+    if keep_all_forces or rec_block is _no_block:
+        read_block = None
 
     def now_or_last() -> int:
         # After a transport fault the rig's clock may be gone too; the log keeps its last time.
@@ -189,18 +197,27 @@ def run_trial(
                 apply(out)
                 break
             frames = read_biotac()
-            fsr_frames = read_fsr()
-            joints = read_joints()
-            arm = read_arm()
-            rec_biotac(frames)
-            # Only the last frame's forces reach the controller: when the recorder keeps no
-            # forces, the others need no conversion (5 frames a tick at 500 Hz).
-            last = len(fsr_frames) - 1
-            for i, f in enumerate(fsr_frames):
-                forces = convert(f) if keep_all_forces or i == last else None
-                rec_fsr(f, forces)
-                if i == last:
-                    last_forces = forces
+            if read_block is not None:
+                block = read_block()
+                joints = read_joints()
+                arm = read_arm()
+                rec_biotac(frames)
+                if block.last is not None:
+                    last_forces = convert(block.last)
+                    rec_block(block, last_forces)
+            else:
+                fsr_frames = read_fsr()
+                joints = read_joints()
+                arm = read_arm()
+                rec_biotac(frames)
+                # Only the last frame's forces reach the controller: when the recorder keeps
+                # no forces, the others need no conversion (5 frames a tick at 500 Hz).
+                last = len(fsr_frames) - 1
+                for i, f in enumerate(fsr_frames):
+                    forces = convert(f) if keep_all_forces or i == last else None
+                    rec_fsr(f, forces)
+                    if i == last:
+                        last_forces = forces
             rec_joints(joints)
             rec_arm(arm)
             if truth is not None:
@@ -290,6 +307,10 @@ def run_trial(
         attempts=out.state.attempt,
         failures=failures,
     )
+
+
+def _no_block(block: FsrBlock, forces: FsrForces | None) -> None:
+    raise AssertionError("unreachable: a recorder without fsr_block gets frames")
 
 
 def _failure_entry(ev: ControlEvent, t0_ns: int) -> dict[str, Any]:

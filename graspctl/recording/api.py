@@ -12,6 +12,7 @@ callers hand over frozen frames, ControllerState and a fresh ``detail`` mapping 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -30,6 +31,33 @@ if TYPE_CHECKING:
     from graspctl.control.grasp import ControllerState
 
 
+@dataclass(frozen=True)
+class FsrBlock:
+    """A tick's FSR readings as rows: what :meth:`Rig.fsr.read_fsr` would give as frames,
+    from a rig that can hand them over so (the simulator's ``read_fsr_block``).
+
+    ``counts[i]`` are the pads' counts at ``stamps[i]`` in ``pads`` order; ``last`` is the
+    last reading as the frame ``read_fsr`` would have made (the one the controller reads).
+    :meth:`frames` makes the others (equal to ``read_fsr``'s): a recorder that keeps rows
+    needs no frame for them, and a trial without a log builds none (4 of 5 at 500 Hz)."""
+
+    stamps: list[int]
+    counts: list[list[int]]
+    pads: tuple[str, ...]
+    last: FsrFrame | None
+
+    def frames(self) -> list[FsrFrame]:
+        """Every reading as the frame ``read_fsr`` would have made."""
+        pads = self.pads
+        out = [
+            FsrFrame(s, dict(zip(pads, c, strict=True)))
+            for s, c in zip(self.stamps[:-1], self.counts[:-1], strict=True)
+        ]
+        if self.last is not None:
+            out.append(self.last)
+        return out
+
+
 class Recorder(Protocol):
     """What the trial loop calls, per tick; each call must return within microseconds."""
 
@@ -37,7 +65,12 @@ class Recorder(Protocol):
         """The BioTac frames of one tick (any fingers)."""
 
     def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
-        """One FSR reading and its newtons (None when uncalibrated)."""
+        """One FSR reading and its newtons (None when uncalibrated).
+
+        A recorder may also take a tick's readings at once, ``fsr_block(block, forces)``
+        (:class:`FsrBlock`, the newtons of its last reading; the others' as ``fsr`` gets
+        them without forces): the trial loop uses it where the rig has ``read_fsr_block``
+        and every reading but the last goes without its newtons."""
 
     def joints(self, state: JointState) -> None: ...
 
@@ -80,6 +113,14 @@ class NullRecorder:
 
     def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
         pass
+
+    def fsr_block(self, block: FsrBlock, forces: FsrForces | None) -> None:
+        if type(self).fsr is not NullRecorder.fsr:  # a subclass that keeps fsr()'s frames
+            frames = block.frames()
+            for f in frames[:-1]:
+                self.fsr(f, None)
+            if frames:
+                self.fsr(frames[-1], forces)
 
     def joints(self, state: JointState) -> None:
         pass

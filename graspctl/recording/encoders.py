@@ -112,6 +112,9 @@ def _yield() -> None:
     time.sleep(0)
 
 
+FsrRun = tuple[list[int], list[list[int]], tuple[str, ...], FsrForces | None]
+
+
 @dataclass
 class Pending:
     """One chunk's raw frames, handed from the loop to the worker (kept by reference)."""
@@ -119,6 +122,9 @@ class Pending:
     biotac: list[BioTacFrame] = field(default_factory=list)
     biotac_ticks: list[int] = field(default_factory=list)  # frames per biotac() call
     fsr: list[tuple[FsrFrame, FsrForces | None]] = field(default_factory=list)
+    # or the same readings as runs of rows (TrialRecorder.fsr_block), never both in a chunk:
+    # (stamps, counts, pads, the forces of the run's last reading or None)
+    fsr_blocks: list[FsrRun] = field(default_factory=list)
     joints: list[JointState] = field(default_factory=list)
     hand_cmd: list[HandCommand] = field(default_factory=list)
     arm_cmd: list[ArmCommand] = field(default_factory=list)
@@ -178,6 +184,8 @@ class BatchEncoder:
             tactile.encode_biotac(self, out, p.biotac, p.biotac_ticks)
         if p.fsr:
             tactile.encode_fsr(self, out, p.fsr, self.fsr_converter)
+        elif p.fsr_blocks:
+            tactile.encode_fsr_blocks(self, out, p.fsr_blocks, self.fsr_converter)
         if p.joints:
             self._encode_joint_like(out, S.TOPIC_JOINTS, p.joints, "position_rad", "effort_nm")
         if p.hand_cmd:

@@ -26,7 +26,7 @@ from graspctl.recording import schemas as S
 from graspctl.recording.container import ChannelRecords
 
 if TYPE_CHECKING:
-    from graspctl.recording.encoders import BatchEncoder
+    from graspctl.recording.encoders import BatchEncoder, FsrRun
 
 _NS = 1_000_000_000
 _I16 = (-32768, 32767)
@@ -309,6 +309,59 @@ def encode_fsr(
         return
     stamps = np.fromiter(map(_STAMP, frs), np.int64, m)
     fsr_batch_arrays(enc, out, names, stamps, counts, forces)
+
+
+class _BlockFrames(Sequence[FsrFrame]):
+    """The frames of readings given as rows, each made when asked for (``_deferred`` asks
+    for one per distinct reading)."""
+
+    def __init__(self, stamps: list[int], rows: list[list[int]], pads: tuple[str, ...]) -> None:
+        self._stamps, self._rows, self._pads = stamps, rows, pads
+
+    def __len__(self) -> int:
+        return len(self._stamps)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        return FsrFrame(self._stamps[i], dict(zip(self._pads, self._rows[i], strict=True)))
+
+
+def encode_fsr_blocks(
+    enc: BatchEncoder,
+    out: _Out,
+    runs: list[FsrRun],
+    convert: Callable[[FsrFrame], FsrForces] | None = None,
+) -> None:
+    """/fsr from readings given as runs of rows (``Pending.fsr_blocks``: stamps, counts, pads
+    and the forces of the run's last reading): :func:`encode_fsr`'s records for the same
+    readings as frames, through its fast path without a frame or a dict per reading."""
+    pads = runs[0][2]
+    if convert is None or not pads or any(r[2] != pads for r in runs):
+        items: list[tuple[FsrFrame, FsrForces | None]] = []
+        for st, rows, pd, fo in runs:
+            fs = _BlockFrames(st, rows, pd)
+            items.extend((fs[k], fo if k == len(st) - 1 else None) for k in range(len(st)))
+        encode_fsr(enc, out, items, convert)
+        return
+    stamps: list[int] = []
+    counts_l: list[list[int]] = []
+    given: list[FsrForces | None] = []
+    for st, rows, _pd, fo in runs:
+        stamps += st
+        counts_l += rows
+        given += [None] * (len(st) - 1)
+        given.append(fo)
+    m, n = len(counts_l), len(pads)
+    if given.count(None) == 0:  # every reading came with its forces: encode_fsr's other branch
+        counts = np.array(counts_l, np.int64).reshape(m, n)
+        forces = table([fo.force_n for fo in given], pads, np.float64)  # type: ignore[union-attr]
+    else:
+        f64 = np.array(counts_l, np.float64).reshape(m, n)
+        counts = f64.astype(np.int64)  # the counts are ints: the floats are exact
+        frames = _BlockFrames(stamps, counts_l, pads)
+        forces = _deferred(convert, frames, given, pads, f64, enc.fsr_memo)
+    fsr_batch_arrays(enc, out, pads, np.array(stamps, np.int64), counts, forces)
 
 
 def _deferred(

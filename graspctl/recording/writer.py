@@ -74,7 +74,7 @@ from graspctl.frames import (
     SimTruth,
 )
 from graspctl.recording import schemas as S
-from graspctl.recording.api import NullRecorder
+from graspctl.recording.api import FsrBlock, NullRecorder
 from graspctl.recording.container import ChannelRecords, ContainerSink, ContainerWriter
 from graspctl.recording.encoders import BatchEncoder, NewChannel, NewSchema, Pending, dumps
 
@@ -243,6 +243,8 @@ class TrialRecorder:
                 last = max(last, max(x.stamp_ns for x in items))
         if p.fsr:
             last = max(last, max(fr.stamp_ns for fr, _ in p.fsr))
+        if p.fsr_blocks:
+            last = max(last, max(max(b[0]) for b in p.fsr_blocks))
         if p.json:
             last = max(last, max(t for _, t, _ in p.json))
         if p.ctrl:
@@ -281,6 +283,8 @@ class TrialRecorder:
             out[t] = out.get(t, 0) + 1
         if p.biotac_ticks:  # one BiotacAll per call (more if a finger repeats in one)
             out[S.TOPIC_TACTILE] = out.get(S.TOPIC_TACTILE, 0) + len(p.biotac_ticks)
+        if p.fsr_blocks:  # where the frames' count goes (one of the two is empty)
+            out[S.TOPIC_FSR] = out.get(S.TOPIC_FSR, 0) + sum(len(b[0]) for b in p.fsr_blocks)
         for topic, items in (
             (S.TOPIC_FSR, p.fsr),
             (S.TOPIC_JOINTS, p.joints),
@@ -298,6 +302,7 @@ class TrialRecorder:
         if p.ctrl:
             t = S.TOPIC_CONTROLLER_STATE
             out[t] = out.get(t, 0) + len(p.ctrl)
+
         for topic, n in self._bulk_pending.items():
             out[topic] = out.get(topic, 0) + n
         return out
@@ -323,10 +328,52 @@ class TrialRecorder:
         return True
 
     def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
+        if self._p.fsr_blocks:  # one form a chunk: the rows before it as frames
+            self._unblock()
         self._p.fsr.append((frame, forces))
         self._pending += 1
         if frame.stamp_ns >= self._flush_at or self._pending >= self._max_pending:
             self._boundary(frame.stamp_ns)
+
+    def fsr_block(self, block: FsrBlock, forces: FsrForces | None) -> None:
+        """A tick's FSR readings as rows (the trial loop's, from a rig with
+        ``read_fsr_block``), ``forces`` its last reading's: the log ``fsr()`` of each would
+        write (the others without forces; the chunks cut at the same reading), with no frame
+        made for them."""
+        stamps, counts = block.stamps, block.counts
+        n = len(stamps)
+        if self._p.fsr:  # this chunk has frames already: these go as frames too
+            frames = block.frames()
+            for k, f in enumerate(frames):
+                self.fsr(f, forces if k == n - 1 else None)
+            return
+        i = 0
+        while i < n:
+            # readings i..j go in as one run: j is the first that reaches the chunk boundary
+            # (its stamp, or the pending count, as fsr() checks each), else the last
+            room = self._max_pending - self._pending
+            lim = min(n - 1, i + max(room - 1, 0))
+            fa = self._flush_at
+            j = i
+            while j < lim and stamps[j] < fa:
+                j += 1
+            self._p.fsr_blocks.append(
+                (stamps[i : j + 1], counts[i : j + 1], block.pads, forces if j == n - 1 else None)
+            )
+            self._pending += j + 1 - i
+            s = stamps[j]
+            if s >= self._flush_at or self._pending >= self._max_pending:
+                self._boundary(s)
+            i = j + 1
+
+    def _unblock(self) -> None:
+        """The chunk's rows as frames, before a frame joins them (one form a chunk)."""
+        p = self._p
+        runs, p.fsr_blocks = p.fsr_blocks, []
+        for stamps, counts, pads, fo in runs:
+            for k, (s, c) in enumerate(zip(stamps, counts, strict=True)):
+                f = FsrFrame(s, dict(zip(pads, c, strict=True)))
+                p.fsr.append((f, fo if k == len(stamps) - 1 else None))
 
     def joints(self, state: JointState) -> None:
         self._p.joints.append(state)

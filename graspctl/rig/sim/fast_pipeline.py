@@ -299,7 +299,8 @@ class FastPipeline:
             e._fsr_noise is not None, fcounts,
         )  # fmt: skip
         if nfsr:
-            emit.fsr_frames(e.out_fsr, [base + t for t in pl.rel_f], fcounts.tolist())
+            e.fsr_stamps += [base + t for t in pl.rel_f]
+            e.fsr_rows += fcounts.tolist()
         if npac:
             emit.queue_pac(e, counts[pl.nslow :].reshape(_NF, npac), p0)
         if nbt:

@@ -27,7 +27,8 @@ Ground truth (:class:`~graspctl.frames.SimTruth`, at the BioTac rate) is read fr
 and is never mixed into what the controller sees.
 
 Size: one engine whose per-step sensor pipeline shares its buffers and row indices with the
-parts (clock, hand, arm, sensors) that read them; splitting it would pass those buffers around.
+hand and the arm; the clock and the sensor readers, which only drain its output lists, are in
+:mod:`.readers`.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 
 from graspctl.control.params import Approach
-from graspctl.errors import RigError, SafetyError, SensorAbsentError
+from graspctl.errors import RigError, SafetyError
 from graspctl.frames import (
     FINGERS,
     N_ELECTRODES,
@@ -51,7 +52,6 @@ from graspctl.frames import (
     ArmMode,
     ArmState,
     BioTacFrame,
-    FsrFrame,
     HandCommand,
     JointState,
     SimTruth,
@@ -65,6 +65,7 @@ from graspctl.rig.sim.approach import top_placement
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
+from graspctl.rig.sim.readers import SimClock, SimFsr, SimTactile, SimTruthSource
 from graspctl.rig.sim.scene import (
     ALL_JOINTS,
     Placement,
@@ -209,7 +210,8 @@ class _Engine:
         self.pac_pending: npt.NDArray[np.int32] | None = None  # (5, n) PAC not yet in a frame
         self.pac_pending_j = 0  # sample index of its first column
         self.out_bt: list[BioTacFrame] = []
-        self.out_fsr: list[FsrFrame] = []
+        self.fsr_stamps: list[int] = []  # FSR readings not yet read (readers.SimFsr)
+        self.fsr_rows: list[list[int]] = []
         self.out_truth: list[SimTruth] = []
         self._zero_e = np.zeros(N_ELECTRODES, dtype=np.int32)
         self._absent_idx = [i for i, f in enumerate(FINGERS) if f in absent]
@@ -440,7 +442,8 @@ class _Engine:
         ideal = self.fsr_table.ideal_counts(f, self._fsr_u)
         if self._fsr_noise is not None:
             ideal += self._fsr_noise.take(ideal.shape[0])
-        emit.fsr_frames(self.out_fsr, stamps, quantise_counts(ideal).tolist())
+        self.fsr_stamps += stamps
+        self.fsr_rows += quantise_counts(ideal).tolist()
 
     def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
@@ -540,19 +543,6 @@ class _BlockNormal:
 
 
 # ------------------------------------------------------------------------------- parts ---
-
-
-class SimClock:
-    """Simulated time: ``wait_until`` steps the physics."""
-
-    def __init__(self, rig: SimRig) -> None:
-        self._rig = rig
-
-    def now_ns(self) -> int:
-        return self._rig._eng().now_ns()
-
-    def wait_until(self, t_ns: int) -> None:
-        self._rig._eng().advance_to(t_ns)
 
 
 class SimHand:
@@ -701,48 +691,6 @@ class SimArm:
         d.ctrl[a] = 0.0
         d.act[m.actuator_actadr[a]] = z
         m.actuator_actrange[a] = (z - 1e-9, z + 1e-9)
-
-
-class SimTactile:
-    def __init__(self, rig: SimRig) -> None:
-        self._rig = rig
-
-    @property
-    def fingers(self) -> Sequence[str]:
-        return FINGERS
-
-    def read_biotac(self) -> list[BioTacFrame]:
-        if "biotac" in self._rig.missing:
-            raise SensorAbsentError("no BioTac data: the tactile sensors are not connected")
-        e = self._rig._eng()
-        out, e.out_bt = e.out_bt, []
-        return out
-
-
-class SimFsr:
-    def __init__(self, rig: SimRig) -> None:
-        self._rig = rig
-
-    @property
-    def pads(self) -> Sequence[str]:
-        return FINGERS
-
-    def read_fsr(self) -> list[FsrFrame]:
-        if "fsr" in self._rig.missing:
-            raise SensorAbsentError("no FSR data: the FSR pads' Arduino is not connected")
-        e = self._rig._eng()
-        out, e.out_fsr = e.out_fsr, []
-        return out
-
-
-class SimTruthSource:
-    def __init__(self, rig: SimRig) -> None:
-        self._rig = rig
-
-    def read_truth(self) -> list[SimTruth]:
-        e = self._rig._eng()
-        out, e.out_truth = e.out_truth, []
-        return out
 
 
 class SimRig(Connection):

@@ -1,0 +1,94 @@
+"""The simulated rig's clock and sensor readers: what :class:`~.rig.SimRig` hands the trial
+loop from its engine's output buffers (split out of rig.py, which holds the engine).
+
+The FSR readings wait in the engine as rows (stamps, counts per pad), not frames: ``read_fsr``
+makes every frame, ``read_fsr_block`` only the last one (the controller's) and hands the rows
+over as an :class:`~graspctl.recording.api.FsrBlock`, for a recorder that keeps rows, or none
+(the trial loop without a log: four frames fewer a tick at 500 Hz). The frames are the same
+either way (tests/sim/test_sim_fast_paths.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+from graspctl.errors import SensorAbsentError
+from graspctl.frames import FINGERS, BioTacFrame, FsrFrame, SimTruth
+from graspctl.recording.api import FsrBlock
+from graspctl.rig.sim import emit
+
+if TYPE_CHECKING:
+    from graspctl.rig.sim.rig import SimRig
+
+_PADS = tuple(FINGERS)
+
+
+class SimClock:
+    """Simulated time: ``wait_until`` steps the physics."""
+
+    def __init__(self, rig: SimRig) -> None:
+        self._rig = rig
+
+    def now_ns(self) -> int:
+        return self._rig._eng().now_ns()
+
+    def wait_until(self, t_ns: int) -> None:
+        self._rig._eng().advance_to(t_ns)
+
+
+class SimTactile:
+    def __init__(self, rig: SimRig) -> None:
+        self._rig = rig
+
+    @property
+    def fingers(self) -> Sequence[str]:
+        return FINGERS
+
+    def read_biotac(self) -> list[BioTacFrame]:
+        if "biotac" in self._rig.missing:
+            raise SensorAbsentError("no BioTac data: the tactile sensors are not connected")
+        e = self._rig._eng()
+        out, e.out_bt = e.out_bt, []
+        return out
+
+
+class SimFsr:
+    def __init__(self, rig: SimRig) -> None:
+        self._rig = rig
+
+    @property
+    def pads(self) -> Sequence[str]:
+        return FINGERS
+
+    def read_fsr(self) -> list[FsrFrame]:
+        if "fsr" in self._rig.missing:
+            raise SensorAbsentError("no FSR data: the FSR pads' Arduino is not connected")
+        e = self._rig._eng()
+        stamps, rows = e.fsr_stamps, e.fsr_rows
+        e.fsr_stamps, e.fsr_rows = [], []
+        out: list[FsrFrame] = []
+        emit.fsr_frames(out, stamps, rows)
+        return out
+
+    def read_fsr_block(self) -> FsrBlock:
+        """The readings since the last read as rows, the last one also as its frame."""
+        if "fsr" in self._rig.missing:
+            raise SensorAbsentError("no FSR data: the FSR pads' Arduino is not connected")
+        e = self._rig._eng()
+        stamps, rows = e.fsr_stamps, e.fsr_rows
+        e.fsr_stamps, e.fsr_rows = [], []
+        last: list[FsrFrame] = []
+        if stamps:
+            emit.fsr_frames(last, stamps[-1:], rows[-1:])
+        return FsrBlock(stamps, rows, _PADS, last[0] if last else None)
+
+
+class SimTruthSource:
+    def __init__(self, rig: SimRig) -> None:
+        self._rig = rig
+
+    def read_truth(self) -> list[SimTruth]:
+        e = self._rig._eng()
+        out, e.out_truth = e.out_truth, []
+        return out

@@ -1,0 +1,129 @@
+"""A tick's FSR readings as rows (issue 14): the simulated rig's ``read_fsr_block`` holds the
+frames ``read_fsr`` gives, and a trial that hands the rows to the recorder (``fsr_block``)
+writes the log the per-frame path writes, byte for byte."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from graspctl.frames import FsrFrame
+from graspctl.profiles import load_object, load_rig
+from graspctl.recording import TrialRecorder
+from graspctl.recording.api import FsrBlock, NullRecorder
+from graspctl.rig.sim import SimRig
+from graspctl.rig.sim.readers import SimFsr
+from graspctl.session import TrialSetup, open_trial
+
+WAITS_NS = [600_000_000, 3_300_000, 1, 700_001, 9_000_000, 2_000_000, 250_000, 10_499_999]
+
+
+def test_block_holds_the_frames_read_fsr_gives() -> None:
+    rig_p, obj = load_rig("sim"), load_object("bottle")
+    with SimRig(rig_p, obj, 2) as a, SimRig(rig_p, obj, 2) as b:
+        t = 0
+        for w in WAITS_NS * 3:
+            t += w
+            a.clock.wait_until(t)
+            b.clock.wait_until(t)
+            frames = a.fsr.read_fsr()
+            block = b.fsr.read_fsr_block()
+            assert block.frames() == frames
+            assert block.last == (frames[-1] if frames else None)
+            assert len(block.counts) == len(block.stamps) == len(frames)
+
+
+class _Frames(NullRecorder):
+    """Keeps fsr()'s frames: a NullRecorder subclass gets a block through fsr()."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.got: list[tuple[FsrFrame, Any]] = []
+
+    def fsr(self, frame: FsrFrame, forces: Any) -> None:
+        self.got.append((frame, forces))
+
+
+def test_null_recorder_subclass_gets_the_block_as_frames() -> None:
+    last = FsrFrame(30, {"ff": 3})
+    rec = _Frames()
+    rec.fsr_block(FsrBlock([10, 20, 30], [[1], [2], [3]], ("ff",), last), "forces")  # type: ignore[arg-type]
+    assert rec.got == [(FsrFrame(10, {"ff": 1}), None), (FsrFrame(20, {"ff": 2}), None),
+                       (last, "forces")]  # fmt: skip
+
+
+def _log(path: Path, monkeypatch: pytest.MonkeyPatch, blocks: bool) -> bytes:
+    with monkeypatch.context() as mp:
+        if not blocks:
+            mp.delattr(SimFsr, "read_fsr_block")
+        with open_trial(TrialSetup(object_name="bottle", seed=6, max_duration_s=2.5)) as trial:
+            rec = TrialRecorder(path, {"seed": 6}, threaded=False, flush_interval_s=0.37)
+            mp.setattr(time, "time_ns", lambda: 1_700_000_000_000_000_000)
+            rec.open()
+            trial.recorder = rec
+            trial.run()
+            rec.close("success", {})
+    return path.read_bytes()
+
+
+def test_a_trial_writes_the_same_log_through_blocks(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[str] = []
+    real = TrialRecorder.fsr_block
+
+    def counted(self: TrialRecorder, block: FsrBlock, forces: Any) -> None:
+        calls.append("block")
+        real(self, block, forces)
+
+    monkeypatch.setattr(TrialRecorder, "fsr_block", counted)
+    with_blocks = _log(tmp_path / "blocks.mcap", monkeypatch, True)
+    assert calls, "the trial did not take the block path"
+    n = len(calls)
+    frames = _log(tmp_path / "frames.mcap", monkeypatch, False)
+    assert len(calls) == n
+    assert with_blocks == frames
+
+
+def test_frames_and_blocks_mixed_in_one_chunk_write_the_frames_bytes(tmp_path: Path) -> None:
+    pads = ("ff", "mf", "rf", "lf", "th")
+
+    def convert(fr: FsrFrame) -> Any:
+        from graspctl.frames import FsrForces
+
+        return FsrForces(fr.stamp_ns, {k: v * 0.01 + 0.5 for k, v in fr.counts.items()})
+
+    ticks = []
+    for t in range(40):
+        stamps = [t * 10_000_000 + k * 2_000_000 for k in range(5 if t % 3 else 1)]
+        rows = [[(t * 7 + k * 3 + j) % 11 for j in range(5)] for k in range(len(stamps))]
+        last = FsrFrame(stamps[-1], dict(zip(pads, rows[-1], strict=True)))
+        ticks.append(FsrBlock(stamps, rows, pads, last))
+
+    def write(path: Path, how: str) -> bytes:
+        rec = TrialRecorder(path, {}, threaded=False, flush_interval_s=0.13)
+        real = time.time_ns
+        time.time_ns = lambda: 1_700_000_000_000_000_000  # type: ignore[assignment]
+        try:
+            rec.open()
+        finally:
+            time.time_ns = real  # type: ignore[assignment]
+        rec.defer_fsr_forces(convert)
+        for i, b in enumerate(ticks):
+            forces = convert(b.last)  # type: ignore[arg-type]
+            if how == "blocks" or (how == "mixed" and i % 4 in (1, 2)):
+                rec.fsr_block(b, forces)
+            else:
+                frs = b.frames()
+                for f in frs[:-1]:
+                    rec.fsr(f, None)
+                rec.fsr(frs[-1], forces)
+        rec.close("success", {})
+        return path.read_bytes()
+
+    ref = write(tmp_path / "f.mcap", "frames")
+    assert write(tmp_path / "b.mcap", "blocks") == ref
+    assert write(tmp_path / "m.mcap", "mixed") == ref
