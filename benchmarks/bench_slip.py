@@ -54,7 +54,9 @@ LEAD_TARGET_S = 0.2
 def variants(base: SlipParams) -> dict[str, SlipParams]:
     """The detector variants of issue 11, each a profile's ``slip`` block (on ``base``)."""
     r = dataclasses.replace
-    return {
+    base_logged = base
+    base = r(base, ringing_dose=0.0)  # each variant names its own cues
+    out = {
         "paper (slope, both)": r(base, method="slope", channel="pdc", direction="both",
                                  confirm_windows=0, confirm_slope=0.0, threshold=1.0),
         "slope falling+confirm": r(base, method="slope", channel="pdc", direction="falling",
@@ -74,6 +76,13 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
                               threshold=2.0, pattern_threshold=2.0, vibration_threshold=3e5,
                               fusion_votes=2, confirm_windows=0),
     }  # fmt: skip
+    slope_fc = out["slope falling+confirm"]
+    for dose in (1e4, 3e4, 1e5):
+        out[f"slope f+c, ringing {dose:.0e}"] = r(slope_fc, ringing_dose=dose, ringing_floor=100.0)
+    out["pattern_shift 2, ringing 3e4"] = r(out["pattern_shift 2"], ringing_dose=3e4,
+                                            ringing_floor=100.0)  # fmt: skip
+    out["profile (as logged)"] = base_logged
+    return out
 
 
 @dataclasses.dataclass
@@ -211,6 +220,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("logs", nargs="*", type=Path, help="folders of simulated trial logs")
     ap.add_argument("--dos", type=Path, help="BioTacSP-DoS csvs/ folder (real recordings)")
+    ap.add_argument("--only", action="append", help="run only the variants naming this (repeat)")
     args = ap.parse_args()
     tare = TareParams()
     base = SlipParams()
@@ -221,6 +231,8 @@ def main() -> None:
               f"{', '.join(map(str, args.logs))}; their seeds are in the log names")  # fmt: skip
         print(header())
         for name, sp in variants(base).items():
+            if args.only and not any(o in name for o in args.only):
+                continue
             print(row(name, evaluate(logs, sp, tare)), flush=True)
     if args.dos:
         from graspctl.profiles import load_rig
@@ -231,12 +243,15 @@ def main() -> None:
               "the shadow profile's tare, channel electrodes")  # fmt: skip
         print(f"{'variant':24s} {'slips':>6s} {'FA':>6s} {'b.acc':>7s}   per class (t: stable)")
         for name, sp in variants(rig.slip).items():
+            if args.only and not any(o in name for o in args.only):
+                continue
             if sp.method == "vibration":
                 continue  # no PAC in these recordings
             sp = dataclasses.replace(sp, channel="electrodes")
             print(dos_row(name, seqs, sp, rig.tare), flush=True)
-        print(dos_row("shadow profile", seqs, dataclasses.replace(rig.slip, channel="electrodes")
-                      if rig.slip.method != "pattern_shift" else rig.slip, rig.tare))  # fmt: skip
+        # electrodes only: the channel too (a pdc channel would drop every frame)
+        print(dos_row("shadow profile", seqs, dataclasses.replace(rig.slip, channel="electrodes"),
+                      rig.tare))  # fmt: skip
 
 
 if __name__ == "__main__":

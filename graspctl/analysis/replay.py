@@ -31,6 +31,7 @@ from graspctl.analysis.slopes import channel_signal
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import SlipEvent, slip_events, window_slopes
 from graspctl.control.slip_cues import FingerSlip
+from graspctl.control.slip_ringing import RingingDetector, merge_events, pac_ringing
 from graspctl.control.tare import HandBaseline
 from graspctl.recording.reader import BioTacSeries, GraspctlLog, LoggedEvent
 
@@ -172,13 +173,30 @@ def _detect_watch(
         keep = t >= w.origin_ns
         if w.end_ns is not None:
             keep &= t <= w.end_ns
-        return _detect(t[keep], x[keep], f, sp, w.origin_ns)
+        own = _detect(t[keep], x[keep], f, sp, w.origin_ns)
+        if sp.ringing_dose <= 0:
+            return own
+        # The ringing cue beside the slope rule, as FingerSlip runs it (every frame, in order,
+        # those the slope rule drops too: live, the controller feeds it every frame).
+        return merge_events(own, _ringing(s, np.flatnonzero(use), sp, w.origin_ns))
     idx = np.flatnonzero(use)
     if idx.size == 0:
         return []
     # The very object the controller runs, fed the logged frames (exactly its inputs).
     det = FingerSlip(f, sp, tare, baseline[f], w.origin_ns)
     return det.push_frames(s.frames(int(idx[0]), int(idx[-1]) + 1))
+
+
+def _ringing(s: BioTacSeries, idx: np.ndarray, sp: SlipParams, origin: int) -> list[SlipEvent]:
+    """The ringing cue's events on frames ``idx`` of a series (:func:`pac_ringing` per frame,
+    the function the live frames go through)."""
+    det = RingingDetector(s.finger, sp.window_s, sp.ringing_floor, sp.ringing_dose, origin)
+    off, rate, pac = s.pac_offsets, s.pac_rate_hz, s.pac
+    out: list[SlipEvent] = []
+    for i in idx.tolist():
+        e, span = pac_ringing(pac[int(off[i]) : int(off[i + 1])], float(rate[i]))
+        out.extend(det.push_one(int(s.stamp_ns[i]), e, span))
+    return out
 
 
 def replay_events(log: GraspctlLog, sp: SlipParams, tare: TareParams) -> list[SlipEvent]:

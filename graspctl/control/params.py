@@ -140,6 +140,15 @@ class SlipParams:
     fusion_votes: int = field(default=2, metadata=rng(1, 3))
     """``fusion``: how many cues must fire in the same window (fewer when fewer cues have data:
     a recording without PAC fuses the other two)."""
+    ringing_dose: float = field(default=0.0, metadata=rng(0, 1e12))
+    """PAC ringing beside any method (graspctl.control.slip_ringing): a run of frames whose PAC
+    rings (mean squared first difference above ``ringing_floor``) is slip once the sum of each
+    frame's energy times its PAC span reaches this, counts^2 s; 0: off. A fingertip sliding
+    millimetres rings for tens of ms at up to 1e6 counts^2, a grip's micro-slip of a few tenths
+    of a mm (the arm stopping) for about as long at 1e3-1e4 (docs/slip.md)."""
+    ringing_floor: float = field(default=100.0, metadata=rng(0, 1e12))
+    """A frame rings when the mean squared first difference of its PAC samples is above this,
+    counts^2 (the simulated sensor's noise alone gives about 8, p99 12 in still windows)."""
 
     def validate(self) -> Problems:
         if self.method == "load_compensated" and self.channel == "pac_energy":

@@ -52,6 +52,7 @@ from graspctl.control.slip import (
     window_runs,
     window_slopes,
 )
+from graspctl.control.slip_ringing import RingingDetector, merge_events
 from graspctl.control.tare import (
     ELECTRODE_SIGN,
     TareBaseline,
@@ -395,6 +396,14 @@ class FingerSlip:
             )  # fmt: skip
         else:
             self.detector = CueDetector(finger, params, origin_ns)
+        self.ringing = (
+            RingingDetector(
+                finger, params.window_s, params.ringing_floor, params.ringing_dose, origin_ns
+            )
+            if params.ringing_dose > 0
+            else None
+        )
+        """The PAC ringing cue beside the method (``ringing_dose`` > 0), or None."""
 
     @property
     def channel(self) -> str:
@@ -409,7 +418,16 @@ class FingerSlip:
         return self.detector.last_delta
 
     def push_frames(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
-        """Feed frames (time-ordered); the slip events of every window they closed."""
+        """Feed frames (time-ordered); the slip events of every window they closed (with the
+        ringing cue, one per window: :func:`~graspctl.control.slip_ringing.merge_events`)."""
+        if self.ringing is None:
+            return self._push_method(frames)
+        seq = [frames] if isinstance(frames, BioTacFrame) else list(frames)
+        own = self._push_method(seq[0] if len(seq) == 1 else seq)
+        rung = self.ringing.push_frames(seq)
+        return merge_events(own, rung) if rung else own
+
+    def _push_method(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
         sp = self.params
         det = self.detector
         if isinstance(frames, BioTacFrame) and isinstance(det, SlipDetector):
