@@ -39,6 +39,7 @@ _ELECTRODES = attrgetter("electrodes")
 _PAC = attrgetter("pac")
 _COUNTS = attrgetter("counts")
 _STAMP = attrgetter("stamp_ns")
+_PADS_OF = itemgetter(2)
 
 
 def i16(name: str, a: np.ndarray) -> np.ndarray:
@@ -337,7 +338,7 @@ def encode_fsr_blocks(
     and the forces of the run's last reading): :func:`encode_fsr`'s records for the same
     readings as frames, through its fast path without a frame or a dict per reading."""
     pads = runs[0][2]
-    if convert is None or not pads or any(r[2] != pads for r in runs):
+    if convert is None or not pads or len(set(map(_PADS_OF, runs))) != 1:
         items: list[tuple[FsrFrame, FsrForces | None]] = []
         for st, rows, pd, fo in runs:
             fs = _BlockFrames(st, rows, pd)
@@ -353,12 +354,12 @@ def encode_fsr_blocks(
         given += [None] * (len(st) - 1)
         given.append(fo)
     m, n = len(counts_l), len(pads)
+    # the rows' ints pulled in C (np.array of a nested list takes ~4x as long)
+    counts = np.fromiter(chain.from_iterable(counts_l), np.int64, m * n).reshape(m, n)
     if given.count(None) == 0:  # every reading came with its forces: encode_fsr's other branch
-        counts = np.array(counts_l, np.int64).reshape(m, n)
         forces = table([fo.force_n for fo in given], pads, np.float64)  # type: ignore[union-attr]
     else:
-        f64 = np.array(counts_l, np.float64).reshape(m, n)
-        counts = f64.astype(np.int64)  # the counts are ints: the floats are exact
+        f64 = counts.astype(np.float64)  # encode_fsr's floats of the same ints (exact)
         frames = _BlockFrames(stamps, counts_l, pads)
         forces = _deferred(convert, frames, given, pads, f64, enc.fsr_memo)
     fsr_batch_arrays(enc, out, pads, np.array(stamps, np.int64), counts, forces)

@@ -78,10 +78,11 @@ class SimFsr:
         e = self._rig._eng()
         stamps, rows = e.fsr_stamps, e.fsr_rows
         e.fsr_stamps, e.fsr_rows = [], []
+        if not stamps:
+            return FsrBlock(stamps, rows, _PADS, None)
         last: list[FsrFrame] = []
-        if stamps:
-            emit.fsr_frames(last, stamps[-1:], rows[-1:])
-        return FsrBlock(stamps, rows, _PADS, last[0] if last else None)
+        emit.fsr_frames(last, stamps[-1:], rows[-1:])
+        return FsrBlock(stamps, rows, _PADS, last[0])
 
 
 class SimTruthSource:
