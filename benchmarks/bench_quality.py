@@ -74,9 +74,26 @@ def main() -> None:
     ap.add_argument("--per-object", type=int, default=2, help="random seeds per object")
     ap.add_argument("--seeds", help="comma-separated seeds instead of random ones")
     ap.add_argument("--rig", default="sim")
+    ap.add_argument("--keep", help="keep the trial logs in this folder (bench_slip replays them)")
+    ap.add_argument("--override", dest="settings", action="append", default=[],
+                    help="FIELD=VALUE on the rig profile (repeatable), as batch --set takes it, "
+                         "e.g. control.slip.ringing_dose=0 for the profile without that cue")  # fmt: skip
     args = ap.parse_args()
 
+    from graspctl.batch.plan import override_profile, parse_set
+    from graspctl.profiles import load_rig
     from graspctl.session import TrialSetup, open_trial
+
+    rig = None
+    if args.settings:
+        setting = []
+        for opt in args.settings:
+            path, values = parse_set(opt)
+            if len(values) != 1:
+                raise SystemExit(f"--override {opt}: one value (sweeps are graspctl batch's)")
+            setting.append((path, values[0]))
+        rig = override_profile(load_rig(args.rig), tuple(setting))
+        print(f"rig {args.rig} with {', '.join(args.settings)}")
 
     seeds = (
         [int(s) for s in args.seeds.split(",")]
@@ -85,12 +102,15 @@ def main() -> None:
     )
     print(f"seeds (drawn for this run): {','.join(map(str, seeds))}")
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = args.keep or scratch
+        Path(tmp).mkdir(parents=True, exist_ok=True)
         for obj in _objects(args.set):
             name = Path(obj).stem
             for seed in seeds:
                 log = Path(tmp) / f"{name}_s{seed}.mcap"
-                setup = TrialSetup(rig_name=args.rig, object_name=obj, seed=seed, log_path=log)
+                setup = TrialSetup(rig_name=args.rig, object_name=obj, seed=seed, log_path=log,
+                                   rig_profile=rig)  # fmt: skip
                 with open_trial(setup) as trial:
                     res = trial.run()
                 s = res.summary()
@@ -120,25 +140,31 @@ def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
         print(f"{st:7s} overall: first try {100 * first_rate:.1f} %, with retry {100 * ok_rate:.1f} % "
               f"(x{ok_rate / PAPER_RATE:.2f} the paper's 73.5 %); target >= {100 * tot:.0f} % "
               f"overall, every object >= {100 * low:.0f} % ({basis})")  # fmt: skip
-    sl = [r["slip"] for rs in rows.values() for r in rs if r["slip"]]
-    if sl:
-        eps = sum(s["episodes"] for s in sl)
-        found = sum(s["found"] for s in sl)
-        eps_all = sum(s["episodes_all"] for s in sl)
-        found_all = sum(s["found_all"] for s in sl)
-        fa = sum(s["false_alarms"] for s in sl)
-        holds = sum(s["holds"] for s in sl)
-        stable = sum(s["stable_holds"] for s in sl)
-        fa_stable = sum(s["false_alarms_stable"] for s in sl)
-        drops = [s for s in sl if s["drop"]]
-        leads = [s["lead_s"] for s in drops]
-        good = sum(1 for x in leads if x is not None and x >= 0.2)
-        print(
-            f"slip (lifts and holds): recall {found}/{eps} slides > 2 mm (target >= 95 %; "
-            f"whole trials {found_all}/{eps_all}); false alarms {fa / max(holds, 1):.2f} per "
-            f"hold, {fa_stable}/{stable} in stable holds (target <= 0.1 per hold); drops "
-            f"{len(drops)}, alarm >= 200 ms before {good}/{len(drops)} (leads {leads})"
-        )
+    for label, pick in (("all", None), ("paper", "paper"), ("unseen", "unseen")):
+        sl = [r["slip"] for rs in rows.values() for r in rs
+              if r["slip"] and (pick is None or r["set"] == pick)]  # fmt: skip
+        if sl and (pick is None or len(per_set) > 1):
+            _slip_line(label, sl)
+
+
+def _slip_line(label: str, sl: list[dict[str, Any]]) -> None:
+    eps = sum(s["episodes"] for s in sl)
+    found = sum(s["found"] for s in sl)
+    eps_all = sum(s["episodes_all"] for s in sl)
+    found_all = sum(s["found_all"] for s in sl)
+    fa = sum(s["false_alarms"] for s in sl)
+    holds = sum(s["holds"] for s in sl)
+    stable = sum(s["stable_holds"] for s in sl)
+    fa_stable = sum(s["false_alarms_stable"] for s in sl)
+    drops = [s for s in sl if s["drop"]]
+    leads = [s["lead_s"] for s in drops]
+    good = sum(1 for x in leads if x is not None and x >= 0.2)
+    print(
+        f"slip, {label} (lifts and holds): recall {found}/{eps} slides > 2 mm (target >= 95 %; "
+        f"whole trials {found_all}/{eps_all}); false alarms {fa / max(holds, 1):.2f} per "
+        f"hold, {fa_stable}/{stable} in stable holds (target <= 0.1 per stable hold); drops "
+        f"{len(drops)}, alarm >= 200 ms before {good}/{len(drops)} (leads {leads})"
+    )
 
 
 if __name__ == "__main__":
