@@ -156,6 +156,12 @@ def run_trial(
     )
     if keep_all_forces or rec_block is _no_block:
         read_block = None
+    # Nothing reads the truth during the trial (no log, no display): a rig that can drop its
+    # rows keeps only the latest, which the read after the loop gives (one frame a tick fewer).
+    skip_truth: Callable[[], None] | None = None
+    no_reader = display is None and getattr(type(recorder), "truth", None) is NullRecorder.truth
+    if rig.truth is not None and no_reader:
+        skip_truth = getattr(rig.truth, "skip_truth", None)
 
     def now_or_last() -> int:
         # After a transport fault the rig's clock may be gone too; the log keeps its last time.
@@ -220,7 +226,9 @@ def run_trial(
                         last_forces = forces
             rec_joints(joints)
             rec_arm(arm)
-            if truth is not None:
+            if skip_truth is not None:
+                skip_truth()
+            elif truth is not None:
                 for t in truth.read_truth():
                     rec_truth(t)
                     last_truth = t

@@ -302,7 +302,6 @@ class TrialRecorder:
         if p.ctrl:
             t = S.TOPIC_CONTROLLER_STATE
             out[t] = out.get(t, 0) + len(p.ctrl)
-
         for topic, n in self._bulk_pending.items():
             out[topic] = out.get(topic, 0) + n
         return out

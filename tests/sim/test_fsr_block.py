@@ -1,6 +1,7 @@
 """A tick's FSR readings as rows (issue 14): the simulated rig's ``read_fsr_block`` holds the
 frames ``read_fsr`` gives, and a trial that hands the rows to the recorder (``fsr_block``)
-writes the log the per-frame path writes, byte for byte."""
+writes the log the per-frame path writes, byte for byte. The truth rows a trial without a log
+never reads (``skip_truth``) leave its result as it was."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from graspctl.profiles import load_object, load_rig
 from graspctl.recording import TrialRecorder
 from graspctl.recording.api import FsrBlock, NullRecorder
 from graspctl.rig.sim import SimRig
-from graspctl.rig.sim.readers import SimFsr
+from graspctl.rig.sim.readers import SimFsr, SimTruthSource
 from graspctl.session import TrialSetup, open_trial
 
 WAITS_NS = [600_000_000, 3_300_000, 1, 700_001, 9_000_000, 2_000_000, 250_000, 10_499_999]
@@ -127,3 +128,42 @@ def test_frames_and_blocks_mixed_in_one_chunk_write_the_frames_bytes(tmp_path: P
     ref = write(tmp_path / "f.mcap", "frames")
     assert write(tmp_path / "b.mcap", "blocks") == ref
     assert write(tmp_path / "m.mcap", "mixed") == ref
+
+
+def test_skip_truth_keeps_the_last_truth_read_truth_gives() -> None:
+    rig_p, obj = load_rig("sim"), load_object("bottle")
+    with SimRig(rig_p, obj, 2) as a, SimRig(rig_p, obj, 2) as b:
+        assert a.truth is not None and b.truth is not None
+        t = 0
+        for w in WAITS_NS * 2:
+            t += w
+            a.clock.wait_until(t)
+            b.clock.wait_until(t)
+            got = a.truth.read_truth()
+            b.truth.skip_truth()  # type: ignore[attr-defined]
+            if got:
+                assert b.truth.read_truth() == got[-1:]
+            else:
+                assert b.truth.read_truth() == []
+
+
+def test_a_trial_without_a_log_skipping_the_truth_ends_the_same(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def result(skip: bool) -> dict[str, Any]:
+        with monkeypatch.context() as mp:
+            if not skip:
+                mp.delattr(SimTruthSource, "skip_truth")
+            calls: list[int] = []
+            if skip:
+                real = SimTruthSource.skip_truth
+                mp.setattr(SimTruthSource, "skip_truth", lambda self: calls.append(1) or real(self))
+            with open_trial(TrialSetup(object_name="bottle", seed=6)) as tr:
+                res = tr.run()
+            assert bool(calls) == skip
+        out = res.summary()
+        out.pop("wall_s")
+        out["final_object_height_m"] = res.final_object_height_m
+        return out
+
+    assert result(True) == result(False)

@@ -312,7 +312,8 @@ class FastPipeline:
                 counts[nel : pl.nslow].reshape(nbt, _NF, 3).tolist(),
                 counts[:nel].reshape(nbt, _NF, _NE),
             )
-            emit.truth_frames(e.out_truth, e.z_rest, bstamps, pl.truth.tolist())
+            e.truth_stamps += bstamps
+            e.truth_rows += pl.truth.tolist()
         if not pl.carry_in_a:
             pl.carry_to[...] = pl.carry_from
 

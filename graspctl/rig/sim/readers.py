@@ -1,11 +1,12 @@
 """The simulated rig's clock and sensor readers: what :class:`~.rig.SimRig` hands the trial
 loop from its engine's output buffers (split out of rig.py, which holds the engine).
 
-The FSR readings wait in the engine as rows (stamps, counts per pad), not frames: ``read_fsr``
-makes every frame, ``read_fsr_block`` only the last one (the controller's) and hands the rows
-over as an :class:`~graspctl.recording.api.FsrBlock`, for a recorder that keeps rows, or none
-(the trial loop without a log: four frames fewer a tick at 500 Hz). The frames are the same
-either way (tests/sim/test_sim_fast_paths.py).
+The FSR readings and the truth wait in the engine as rows (stamps and values), not frames:
+``read_fsr`` makes every frame, ``read_fsr_block`` only the last one (the controller's) and
+hands the rows over as an :class:`~graspctl.recording.api.FsrBlock`, for a recorder that keeps
+rows, or none (the trial loop without a log: four frames fewer a tick at 500 Hz);
+``skip_truth`` drops the truth rows a trial without a log or a display never reads (it keeps
+the last). The frames are the same either way (tests/sim/test_fsr_block.py).
 """
 
 from __future__ import annotations
@@ -91,5 +92,16 @@ class SimTruthSource:
 
     def read_truth(self) -> list[SimTruth]:
         e = self._rig._eng()
-        out, e.out_truth = e.out_truth, []
+        stamps, rows = e.truth_stamps, e.truth_rows
+        e.truth_stamps, e.truth_rows = [], []
+        out: list[SimTruth] = []
+        emit.truth_frames(out, e.z_rest, stamps, rows)
         return out
+
+    def skip_truth(self) -> None:
+        """Drop every truth row not yet read but the latest: for a reader that only wants
+        the last truth (the trial loop without a log or a display), which ``read_truth``
+        then gives as ever, without a frame made per tick."""
+        e = self._rig._eng()
+        if len(e.truth_stamps) > 1:
+            del e.truth_stamps[:-1], e.truth_rows[:-1]

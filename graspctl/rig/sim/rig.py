@@ -54,7 +54,6 @@ from graspctl.frames import (
     BioTacFrame,
     HandCommand,
     JointState,
-    SimTruth,
     frozen_new,
     joint_name,
 )
@@ -212,7 +211,8 @@ class _Engine:
         self.out_bt: list[BioTacFrame] = []
         self.fsr_stamps: list[int] = []  # FSR readings not yet read (readers.SimFsr)
         self.fsr_rows: list[list[int]] = []
-        self.out_truth: list[SimTruth] = []
+        self.truth_stamps: list[int] = []  # truth rows not yet read (readers.SimTruthSource)
+        self.truth_rows: list[list[float]] = []
         self._zero_e = np.zeros(N_ELECTRODES, dtype=np.int32)
         self._absent_idx = [i for i, f in enumerate(FINGERS) if f in absent]
         # Hand state.
@@ -514,7 +514,8 @@ class _Engine:
         per = np.concatenate(
             (normal[sel], tangential, slip[sel], fsr_f[sel], rows[sel][:, self.obj_cols]), 1
         )
-        emit.truth_frames(self.out_truth, self.z_rest, stamps, per.tolist())
+        self.truth_stamps += stamps
+        self.truth_rows += per.tolist()
 
 
 class _BlockNormal:
