@@ -7,17 +7,35 @@
    machine), trial and bare replay alternated; prints each pair's ratio and their median (target
    <= 1.2x), and the trial's split: physics (inside the rig's step loop), the sensor pipeline
    (``_Engine.process``), the controller's steps, the FSR conversions and the rest (the trial
-   loop, the rig's reads and commands). Then each ``mj_step`` timed alone in both, to show
-   where the physics' extra time goes. The sensor pipeline is the compiled one where numba
-   is installed (``GRASPCTL_SIM_KERNEL=numpy``: the numpy one; same numbers either way).
+   loop, the rig's reads and commands), and the trial's overhead over its own physics, both
+   timed in one run (the bare replay runs in another load window: the ratio to it swings
+   more). Then each ``mj_step`` timed alone in both, to show where the physics' extra time
+   goes. The sensor pipeline is the compiled one where numba is installed
+   (``GRASPCTL_SIM_KERNEL=numpy``: the numpy one; same numbers either way).
    Measured on the 2-core shared dev VM (bottle, seed 0, 3 repeats a run, other simulations
    running; medians of runs, the ratio swings +-0.2 between runs): at 9d0dc7a 1.64x (physics
    1.15, sensors 0.25, controller 0.15, FSR 0.02, loop 0.08); side by side with the frame
    building in rig/sim/emit.py and fewer calls a tick (8222810), runs of 1.79/1.99/1.83x before
-   (sensors 0.30/0.32/0.30) against 1.80/1.61/1.66x after (sensors 0.28/0.24/0.24).
+   (sensors 0.30/0.32/0.30) against 1.80/1.61/1.66x after (sensors 0.28/0.24/0.24). With
+   MuJoCo's noslip pass on (832d50f: the physics ~35-70 % dearer) the same split at b4bc3ff was
+   1.30x (1.30, 1.55, 1.21; physics 1.00, sensors 0.15, controller 0.09, FSR 0.01, loop 0.05).
+   Issue 14's second pass (FSR readings and truth kept as rows, ``rig/sim/readers.py``: one
+   FSR frame a tick instead of five and no truth frame without a log), alternated with the same
+   tree with that pass's files at b4bc3ff (9e68d20, load 4-6 on the 2 cores): the whole trial's
+   overhead over its own physics ((trial - physics) / physics, steadier than the ratio to a
+   separate bare replay) 0.311, 0.283, 0.303 against 0.301, 0.289, 0.298: no change beyond
+   the noise. Sensors went 0.143-0.151 -> 0.131-0.143, the loop 0.047-0.050 -> 0.054-0.061:
+   the frames cost less than the per-tick calls around them, whose cost is mostly the caches
+   the physics left cold. The ratio itself swung 1.09-1.40x across these runs (physics 0.87-
+   1.10 of bare): it cannot resolve changes of this size.
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
-   (target <= 1.05x).
+   (target <= 1.05x). Process CPU on/off at b4bc3ff 1.122x. After issue 14's second pass (/tf
+   kinematics in whole columns, FSR readings as rows), alternated with its files at b4bc3ff
+   (on 9e68d20): pairs 1.043, 0.904, 1.042, 1.074 against 1.123, 1.242, 1.154, 1.261 (earlier
+   runs of this benchmark: 1.069x against 1.133x, 1.128x against 1.224x). The pairs spread
+   +-0.1 at load ~5: ``bench_recorder.py --only-sim-trial`` measures the recorder's own CPU
+   more steadily (docs/log-format.md).
 2. A realtime-paced trial: per-tick wall-clock lateness against the 100 Hz schedule
    (target p99 <= 1 ms).
 
@@ -160,6 +178,12 @@ def bare_physics(setup: TrialSetup, repeats: int) -> None:
     print(
         f"  ratio trial / bare: {med(ratios):.2f}x (median of {repeats}: "
         f"{', '.join(f'{r:.2f}' for r in ratios)}; target <= 1.2x)"
+    )
+    # the same overhead over the trial's own physics: both from one run, so one load window
+    over = [(p[5] - p[0] * p[6]) / (p[0] * p[6]) for p in parts]
+    print(
+        f"  (trial - its physics) / its physics: {med(over):.3f} (runs "
+        f"{', '.join(f'{o:.3f}' for o in over)}; steadier than the ratio to the bare replay)"
     )
 
 
