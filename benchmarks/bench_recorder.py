@@ -18,7 +18,11 @@ Then (``--sim-trial OBJECT``, issue 14) a real simulated trial: its recorder cal
 (seed 0), replayed into the inline recorder ``--repeat`` times; per stage (each encoder, the
 container, the whole feed and close), the main thread's CPU time (min and median of the
 repeats), and the log's sha256 with its start time pinned (equal across code versions when the
-bytes are).
+bytes are). Issue 14's second pass (/tf in whole columns, FSR readings as rows: ``fsr_block``
+is captured and replayed like the other feeds, 12,992 calls against 19,476), alternated with
+the code before it on the 2-core VM at load 3-5: feed + close 405 and 483 ms against 474 and
+424 (4.7x the container's own time both rounds, against 5.3x and 5.0x); sha256 530b36649dfd860a
+both (at 9e68d20's profiles).
 
     .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
         [--sim-trial bottle] [--only-sim-trial]
