@@ -30,7 +30,7 @@ from graspctl.control.grasp import (
 )
 from graspctl.errors import GraspctlError, RecordingError, RigError
 from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth, frozen_new
-from graspctl.recording.api import FsrBlock, NullRecorder, Recorder
+from graspctl.recording.api import BioTacBlock, FsrBlock, NullRecorder, Recorder
 from graspctl.rig.base import Rig
 
 # Exit codes of `graspctl grasp`, one per outcome (documented in its --help).
@@ -156,6 +156,14 @@ def run_trial(
     )
     if keep_all_forces or rec_block is _no_block:
         read_block = None
+    # The same for the BioTac frames, which the controller reads every one of: a rig that
+    # hands over the rows it made them from, to a recorder that takes its columns from them.
+    read_bt_block: Callable[[], BioTacBlock] | None = getattr(
+        rig.tactile, "read_biotac_block", None
+    )
+    rec_bt_block: Callable[[BioTacBlock], None] | None = getattr(recorder, "biotac_block", None)
+    if rec_bt_block is None:
+        read_bt_block = None
     # Nothing reads the truth during the trial (no log, no display): a rig that can drop its
     # rows keeps only the latest, which the read after the loop gives (one frame a tick fewer).
     skip_truth: Callable[[], None] | None = None
@@ -202,12 +210,19 @@ def run_trial(
                 reason = "timeout"
                 apply(out)
                 break
-            frames = read_biotac()
+            if read_bt_block is not None:
+                bt_block = read_bt_block()
+                frames = bt_block.frames
+            else:
+                frames = read_biotac()
             if read_block is not None:
                 block = read_block()
                 joints = read_joints()
                 arm = read_arm()
-                rec_biotac(frames)
+                if read_bt_block is not None:
+                    rec_bt_block(bt_block)  # type: ignore[misc]
+                else:
+                    rec_biotac(frames)
                 if block.last is not None:
                     last_forces = convert(block.last)
                     rec_block(block, last_forces)
@@ -215,7 +230,10 @@ def run_trial(
                 fsr_frames = read_fsr()
                 joints = read_joints()
                 arm = read_arm()
-                rec_biotac(frames)
+                if read_bt_block is not None:
+                    rec_bt_block(bt_block)  # type: ignore[misc]
+                else:
+                    rec_biotac(frames)
                 # Only the last frame's forces reach the controller: when the recorder keeps
                 # no forces, the others need no conversion (5 frames a tick at 500 Hz).
                 last = len(fsr_frames) - 1

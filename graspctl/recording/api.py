@@ -30,6 +30,29 @@ if TYPE_CHECKING:
     from graspctl.control.grasp import ControllerState
 
 
+class BioTacRows(NamedTuple):
+    """A run of BioTac readings as the simulator computed them, every finger each stamp (in
+    ``FINGERS`` order): the values its frames hold, kept as the rows and arrays they view."""
+
+    stamps: list[int]
+    values: list[list[list[int]]]  # per stamp, per finger: pdc, tdc, tac
+    electrodes: Any  # int array (stamps, fingers, electrodes)
+    pac: list[Any]  # per stamp: int array (fingers, samples), its frames' PAC samples
+    pac_start: list[int]  # per stamp: its frames' pac_start_ns
+
+
+class BioTacBlock(NamedTuple):
+    """A tick's BioTac readings: ``frames`` is what ``read_biotac`` gives (the controller
+    reads every one, so they are made anyway); ``rows`` the same readings as
+    :class:`BioTacRows` (None where the rig has none for them, e.g. a disconnected finger's
+    stand-in frames), from which a recorder takes its columns without walking the frames
+    (the simulator's ``read_biotac_block``, a recorder's ``biotac_block``)."""
+
+    frames: list[BioTacFrame]
+    rows: list[BioTacRows] | None
+    pac_rate_hz: float
+
+
 class FsrBlock(NamedTuple):
     """A tick's FSR readings as rows: what :meth:`Rig.fsr.read_fsr` would give as frames,
     from a rig that can hand them over so (the simulator's ``read_fsr_block``).
@@ -61,7 +84,11 @@ class Recorder(Protocol):
     """What the trial loop calls, per tick; each call must return within microseconds."""
 
     def biotac(self, frames: Sequence[BioTacFrame]) -> None:
-        """The BioTac frames of one tick (any fingers)."""
+        """The BioTac frames of one tick (any fingers).
+
+        A recorder may also take them with their rows, ``biotac_block(block)``
+        (:class:`BioTacBlock`): the trial loop uses it where the rig has
+        ``read_biotac_block``; the log is the one ``biotac(block.frames)`` writes."""
 
     def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
         """One FSR reading and its newtons (None when uncalibrated).

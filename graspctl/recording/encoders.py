@@ -60,6 +60,7 @@ from graspctl.recording.container import MESSAGE_HEADER, ChannelRecords
 from graspctl.recording.tactile import table
 
 if TYPE_CHECKING:
+    from graspctl.recording.api import BioTacRows
     from graspctl.recording.tf import TfTrack
 
 _NS = 1_000_000_000
@@ -121,6 +122,9 @@ class Pending:
 
     biotac: list[BioTacFrame] = field(default_factory=list)
     biotac_ticks: list[int] = field(default_factory=list)  # frames per biotac() call
+    # the same frames as rows (TrialRecorder.biotac_block), used when every call gave them
+    biotac_rows: list[BioTacRows] = field(default_factory=list)
+    biotac_rate: float | None = None  # their PAC rate; None: some frames came without rows
     fsr: list[tuple[FsrFrame, FsrForces | None]] = field(default_factory=list)
     # or the same readings as runs of rows (TrialRecorder.fsr_block), never both in a chunk:
     # (stamps, counts, pads, the forces of the run's last reading or None)
@@ -181,7 +185,8 @@ class BatchEncoder:
         """One chunk's worth: the definitions first seen in it, and the records per channel."""
         out: dict[int, _Encoded] = {}
         if p.biotac:
-            tactile.encode_biotac(self, out, p.biotac, p.biotac_ticks)
+            rows = p.biotac_rows if p.biotac_rate is not None else None
+            tactile.encode_biotac(self, out, p.biotac, p.biotac_ticks, rows, p.biotac_rate)
         if p.fsr:
             tactile.encode_fsr(self, out, p.fsr, self.fsr_converter)
         elif p.fsr_blocks:

@@ -21,11 +21,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from graspctl.errors import RecordingError
-from graspctl.frames import BioTacFrame, FsrForces, FsrFrame
+from graspctl.frames import FINGERS, BioTacFrame, FsrForces, FsrFrame
 from graspctl.recording import schemas as S
 from graspctl.recording.container import ChannelRecords
 
 if TYPE_CHECKING:
+    from graspctl.recording.api import BioTacRows
     from graspctl.recording.encoders import BatchEncoder, FsrRun
 
 _NS = 1_000_000_000
@@ -40,6 +41,8 @@ _PAC = attrgetter("pac")
 _COUNTS = attrgetter("counts")
 _STAMP = attrgetter("stamp_ns")
 _PADS_OF = itemgetter(2)
+# BioTacRows' finger order (the simulator's FINGERS) when it is a permutation of /rh/tactile's
+_ROW_FINGERS = FINGERS if sorted(FINGERS) == sorted(S.TACTILE_FINGERS) else None
 
 
 def i16(name: str, a: np.ndarray) -> np.ndarray:
@@ -109,12 +112,63 @@ def _regular(frames: Sequence[BioTacFrame], ticks: Sequence[int]) -> list[tuple[
     return out
 
 
+def _row_columns(
+    rows: Sequence[BioTacRows], rate: float, n_frames: int, ticks: Sequence[int]
+) -> list[tuple[str, _Cols]]:
+    """Each finger's columns from the frames' rows (``Pending.biotac_rows``), what
+    :func:`_regular` and :func:`_columns` give from the frames: a handful of array calls a
+    chunk instead of walking ~20 attributes of every frame. [] when the rows do not hold the
+    regular case (one stamp of the five fingers a call, one PAC length): the frames decide."""
+    k = len(ticks)
+    stamps = list(chain.from_iterable(r.stamps for r in rows))
+    n = len(stamps)
+    if not k or n != k or n_frames != 5 * n or ticks.count(5) != k or _ROW_FINGERS is None:
+        return []
+    pac_l = list(chain.from_iterable(r.pac for r in rows))
+    try:  # (stamps, fingers, samples): one PAC length throughout, else ValueError
+        pac = np.stack(pac_l)
+    except ValueError:
+        return []
+    if pac.ndim != 3 or pac.shape[1] != 5:
+        return []
+    elec = np.concatenate([r.electrodes for r in rows])
+    if elec.ndim != 3 or elec.shape[:2] != (n, 5):
+        return []
+    vals = chain.from_iterable(chain.from_iterable(chain.from_iterable(r.values for r in rows)))
+    ints = np.fromiter(vals, np.int64, 15 * n).reshape(n, 5, 3)
+    i16("pdc/tdc/tac", ints)
+    stamp = np.array(stamps, np.int64)
+    pac_start = np.fromiter(chain.from_iterable(r.pac_start for r in rows), np.int64, n)
+    rate_col = np.full(n, rate, np.float64)
+    out: list[tuple[str, _Cols]] = []
+    for j, finger in enumerate(_ROW_FINGERS):
+        c: _Cols = {"stamp": stamp, "pdc": ints[:, j, 0], "tdc": ints[:, j, 1]}
+        c.update(tac=ints[:, j, 2], pac_start=pac_start, rate=rate_col)
+        c.update(electrodes=elec[:, j], pac=pac[:, j])
+        out.append((finger, c))
+    return out
+
+
 def encode_biotac(
-    enc: BatchEncoder, out: _Out, frames: list[BioTacFrame], ticks: Sequence[int] = ()
+    enc: BatchEncoder,
+    out: _Out,
+    frames: list[BioTacFrame],
+    ticks: Sequence[int] = (),
+    rows: Sequence[BioTacRows] | None = None,
+    rate: float | None = None,
 ) -> None:
     """Per-finger topics, then /rh/tactile: one BiotacAll per biotac() call (``ticks``:
     frames per call), a finger seen twice in one call going to a second message; by
-    equal stamps when the calls are not known."""
+    equal stamps when the calls are not known. ``rows`` (with their PAC ``rate``): the same
+    frames as :class:`~graspctl.recording.api.BioTacRows`, whence the columns when regular."""
+    by_rows = _row_columns(rows, rate, len(frames), ticks) if rows and rate is not None else []
+    if by_rows:
+        parts = []
+        for finger, cols in by_rows:
+            biotac_batch(enc, out, finger, cols, checked=True)
+            parts.append((S.TACTILE_FINGERS.index(finger), cols))
+        _tactile_ticks(enc, out, parts)
+        return
     slots = _regular(frames, ticks)
     if slots:
         parts = []

@@ -74,7 +74,7 @@ from graspctl.frames import (
     SimTruth,
 )
 from graspctl.recording import schemas as S
-from graspctl.recording.api import FsrBlock, NullRecorder
+from graspctl.recording.api import BioTacBlock, FsrBlock, NullRecorder
 from graspctl.recording.container import ChannelRecords, ContainerSink, ContainerWriter
 from graspctl.recording.encoders import BatchEncoder, NewChannel, NewSchema, Pending, dumps
 
@@ -309,8 +309,29 @@ class TrialRecorder:
     def biotac(self, frames: Sequence[BioTacFrame]) -> None:
         if not frames:
             return
+        self._p.biotac_rate = None  # a chunk's rows are used only if they hold all its frames
         self._p.biotac.extend(frames)
         self._p.biotac_ticks.append(len(frames))
+        self._pending += len(frames)
+        s = frames[-1].stamp_ns
+        if s >= self._flush_at or self._pending >= self._max_pending:
+            self._boundary(max(f.stamp_ns for f in frames))
+
+    def biotac_block(self, block: BioTacBlock) -> None:
+        """A tick's BioTac frames with their rows (the trial loop's, from a rig with
+        ``read_biotac_block``): the log ``biotac(block.frames)`` writes, its columns taken
+        from the rows (encode_biotac) rather than from each frame's fields."""
+        frames, rows = block.frames, block.rows
+        if not frames:
+            return
+        p = self._p
+        if rows is None or (p.biotac and p.biotac_rate != block.pac_rate_hz):
+            self.biotac(frames)
+            return
+        p.biotac_rows += rows
+        p.biotac_rate = block.pac_rate_hz
+        p.biotac.extend(frames)
+        p.biotac_ticks.append(len(frames))
         self._pending += len(frames)
         s = frames[-1].stamp_ns
         if s >= self._flush_at or self._pending >= self._max_pending:

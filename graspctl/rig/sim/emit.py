@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from graspctl.frames import FINGERS, SHADOW_ABSENT_PDC, BioTacFrame, FsrFrame, SimTruth
+from graspctl.recording.api import BioTacRows
 
 if TYPE_CHECKING:
     from graspctl.rig.sim.rig import _Engine
@@ -52,7 +53,9 @@ def biotac_frames(
     e: _Engine, stamps: list[int], scal: list[list[list[int]]], elec: npt.NDArray[np.int32]
 ) -> None:
     """BioTac frames onto ``e.out_bt`` (``scal``: PDC, TDC, TAC per stamp and finger; ``elec``:
-    the electrodes, stamps x fingers x 24); each takes the queued PAC samples up to its stamp."""
+    the electrodes, stamps x fingers x 24); each takes the queued PAC samples up to its stamp.
+    The same readings go onto ``e.bt_rows`` as :class:`BioTacRows` (the lists and arrays the
+    frames hold: a recorder's columns without walking the frames), unless a finger is absent."""
     pac = e.pac_pending
     if pac is None:
         pac = np.zeros((_NF, 0), dtype=np.int32)
@@ -65,6 +68,8 @@ def biotac_frames(
     out = e.out_bt
     add = out.append
     start = 0
+    segs: list[npt.NDArray[np.int32]] = []
+    starts: list[int] = []
     for stamp, sc, el5 in zip(stamps, scal, elec, strict=True):
         # last PAC sample with round(j * period) <= stamp
         if p_int:
@@ -79,6 +84,8 @@ def biotac_frames(
         j0 = pj + start
         p0 = (j0 * p_int if p_int else round(j0 * period)) if end > start else stamp
         seg = pac if start == 0 and end == npend else pac[:, start:end]
+        segs.append(seg)
+        starts.append(p0)
         for finger, (pdc, tdc, tac), el, sg in zip(FINGERS, sc, el5, seg, strict=True):
             fr = _new(BioTacFrame)
             _put(
@@ -110,6 +117,8 @@ def biotac_frames(
                 rate,
             )
         start = end
+    if not absent:
+        e.bt_rows.append(BioTacRows(stamps, scal, elec, segs, starts))
     e.pac_pending = pac[:, start:]
     e.pac_pending_j = pj + start
 

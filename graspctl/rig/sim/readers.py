@@ -7,6 +7,12 @@ hands the rows over as an :class:`~graspctl.recording.api.FsrBlock`, for a recor
 rows, or none (the trial loop without a log: four frames fewer a tick at 500 Hz);
 ``skip_truth`` drops the truth rows a trial without a log or a display never reads (it keeps
 the last). The frames are the same either way (tests/sim/test_fsr_block.py).
+
+The BioTac frames are all made (the controller reads every one), but the engine also keeps
+the rows they view (``emit.biotac_frames``: PDC/TDC/TAC lists, the electrode array, the PAC
+segments and their start stamps); ``read_biotac_block`` hands both over, so a recorder takes
+its columns from the rows instead of ~20 attribute reads a frame
+(tests/sim/test_biotac_block.py).
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from typing import TYPE_CHECKING
 
 from graspctl.errors import SensorAbsentError
 from graspctl.frames import FINGERS, BioTacFrame, FsrFrame, SimTruth
-from graspctl.recording.api import FsrBlock
+from graspctl.recording.api import BioTacBlock, FsrBlock
 from graspctl.rig.sim import emit
 
 if TYPE_CHECKING:
@@ -51,7 +57,18 @@ class SimTactile:
             raise SensorAbsentError("no BioTac data: the tactile sensors are not connected")
         e = self._rig._eng()
         out, e.out_bt = e.out_bt, []
+        e.bt_rows = []
         return out
+
+    def read_biotac_block(self) -> BioTacBlock:
+        """``read_biotac``'s frames with the rows they were made from (none when a finger is
+        absent: its frames are stand-ins, not rows)."""
+        if "biotac" in self._rig.missing:
+            raise SensorAbsentError("no BioTac data: the tactile sensors are not connected")
+        e = self._rig._eng()
+        out, e.out_bt = e.out_bt, []
+        rows, e.bt_rows = e.bt_rows, []
+        return BioTacBlock(out, None if e._absent_idx else rows, e.pac_rate_hz)
 
 
 class SimFsr:

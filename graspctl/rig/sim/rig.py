@@ -58,6 +58,7 @@ from graspctl.frames import (
     joint_name,
 )
 from graspctl.profiles import ObjectProfile, RigProfile
+from graspctl.recording.api import BioTacRows
 from graspctl.rig.base import Connection, JointLimit, check_hand_command
 from graspctl.rig.sim import emit, fast_pipeline
 from graspctl.rig.sim.approach import top_placement
@@ -203,12 +204,11 @@ class _Engine:
         self.pac_rate_hz = sim.pac_rate_hz
         self._pac_int = float(self.pac_period).is_integer()
         self._pac_w: dict[tuple[int, int, int], npt.NDArray[np.float64]] = {}
-        self.next_fsr = 1
-        self.next_bt = 1
-        self.next_pac = 1
+        self.next_fsr = self.next_bt = self.next_pac = 1
         self.pac_pending: npt.NDArray[np.int32] | None = None  # (5, n) PAC not yet in a frame
         self.pac_pending_j = 0  # sample index of its first column
         self.out_bt: list[BioTacFrame] = []
+        self.bt_rows: list[BioTacRows] = []  # the same readings as rows (readers.SimTactile)
         self.fsr_stamps: list[int] = []  # FSR readings not yet read (readers.SimFsr)
         self.fsr_rows: list[list[int]] = []
         self.truth_stamps: list[int] = []  # truth rows not yet read (readers.SimTruthSource)
