@@ -34,9 +34,16 @@ control:
   # closed loop (the detector's alarms tighten the fingers; the ten, seeds 1952-1953, 20 trials
   # each) slope found 27 of 29 slides with 1 false alarm, pattern_shift 26 of 29 with 7, the
   # same 17/20 grasps held. So the simulated rig keeps the slope rule (docs/slip.md).
+  # ringing_dose 2e4 counts^2 s: beside the slope rule, a run of PAC ringing (first difference
+  # above ringing_floor 100 counts^2) that reaches this dose is slip at once (short fingertip
+  # slides, which the confirmation window missed). Offline on 166 random-seed logs (the ten and
+  # the dev set; docs/slip.md) recall 91/98 -> 93/98, false alarms in stable holds 0 -> 3/81;
+  # lower doses found more (96/98 at 4e3) at up to 0.2 per stable hold. Closed loop (bench_quality,
+  # 84 trials, seeds 635561, 962898, 657735) the same as without it: 48/57 vs 48/58, 0/35.
   slip: {window_s: 0.1, method: slope, channel: pdc, threshold: 1.0, min_samples: 3,
          clip_signal: false, direction: falling, confirm_windows: 1, confirm_slope: 1.0,
-         pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2}
+         pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2,
+         ringing_dose: 2.0e+4, ringing_floor: 100.0}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}
