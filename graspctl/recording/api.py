@@ -35,7 +35,7 @@ class BioTacRows(NamedTuple):
     ``FINGERS`` order): the values its frames hold, kept as the rows and arrays they view."""
 
     stamps: list[int]
-    values: list[list[list[int]]]  # per stamp, per finger: pdc, tdc, tac
+    values: Any  # int array (stamps, fingers, 3): pdc, tdc, tac
     electrodes: Any  # int array (stamps, fingers, electrodes)
     pac: list[Any]  # per stamp: int array (fingers, samples), its frames' PAC samples
     pac_start: list[int]  # per stamp: its frames' pac_start_ns

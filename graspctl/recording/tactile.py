@@ -134,8 +134,11 @@ def _row_columns(
     elec = np.concatenate([r.electrodes for r in rows])
     if elec.ndim != 3 or elec.shape[:2] != (n, 5):
         return []
-    vals = chain.from_iterable(chain.from_iterable(chain.from_iterable(r.values for r in rows)))
-    ints = np.fromiter(vals, np.int64, 15 * n).reshape(n, 5, 3)
+    i16("electrodes", elec)  # once for the five fingers (biotac_batch: arrays_checked)
+    i16("pac", pac)
+    ints = np.concatenate([r.values for r in rows])
+    if ints.shape != (n, 5, 3):
+        return []
     i16("pdc/tdc/tac", ints)
     stamp = np.array(stamps, np.int64)
     pac_start = np.fromiter(chain.from_iterable(r.pac_start for r in rows), np.int64, n)
@@ -165,7 +168,7 @@ def encode_biotac(
     if by_rows:
         parts = []
         for finger, cols in by_rows:
-            biotac_batch(enc, out, finger, cols, checked=True)
+            biotac_batch(enc, out, finger, cols, checked=True, arrays_checked=True)
             parts.append((S.TACTILE_FINGERS.index(finger), cols))
         _tactile_ticks(enc, out, parts)
         return
@@ -266,8 +269,15 @@ def tactile_all(enc: BatchEncoder, out: _Out, parts: list[tuple[int, np.ndarray,
 
 
 def biotac_batch(
-    enc: BatchEncoder, out: _Out, finger: str, c: _Cols, checked: bool = False
+    enc: BatchEncoder,
+    out: _Out,
+    finger: str,
+    c: _Cols,
+    checked: bool = False,
+    arrays_checked: bool = False,
 ) -> None:
+    """One finger's topic from its columns; ``checked``: pdc/tac/tdc already checked against
+    int16, ``arrays_checked``: the electrodes and PAC too."""
     n_el = c["electrodes"].shape[1]
     n_pac = c["pac"].shape[1]
     fid = S.finger_frame(finger).encode()
@@ -277,13 +287,14 @@ def biotac_batch(
         a["tac"] = c["tac"] if checked else i16("tac", c["tac"])
         a["tdc"] = c["tdc"] if checked else i16("tdc", c["tdc"])
         if n_el:
-            a["electrodes"] = i16("electrodes", c["electrodes"])
+            e = c["electrodes"]
+            a["electrodes"] = e if arrays_checked else i16("electrodes", e)
         ps = c["pac_start"]
         a["pac_start.sec"] = ps // _NS
         a["pac_start.nanosec"] = ps % _NS
         a["pac_rate_hz"] = c["rate"]
         if n_pac:
-            pac = i16("pac", c["pac"])
+            pac = c["pac"] if arrays_checked else i16("pac", c["pac"])
             a["pac"] = pac
             a["pac0"] = pac[:, 0]
             if n_pac > 1:

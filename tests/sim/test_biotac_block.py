@@ -48,7 +48,7 @@ def test_block_holds_the_frames_read_biotac_gives_and_their_rows() -> None:
                         f = frames[i]
                         i += 1
                         assert (f.finger, f.stamp_ns) == (finger, stamp)
-                        assert [f.pdc, f.tdc, f.tac] == r.values[k][j]
+                        assert [f.pdc, f.tdc, f.tac] == r.values[k, j].tolist()
                         assert np.array_equal(f.electrodes, r.electrodes[k, j])
                         assert np.array_equal(f.pac, r.pac[k][j])
                         assert f.pac_start_ns == r.pac_start[k]

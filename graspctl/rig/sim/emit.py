@@ -50,9 +50,9 @@ def queue_pac(e: _Engine, pac: npt.NDArray[np.int32], p0: int) -> None:
 
 
 def biotac_frames(
-    e: _Engine, stamps: list[int], scal: list[list[list[int]]], elec: npt.NDArray[np.int32]
+    e: _Engine, stamps: list[int], scal: npt.NDArray[np.int32], elec: npt.NDArray[np.int32]
 ) -> None:
-    """BioTac frames onto ``e.out_bt`` (``scal``: PDC, TDC, TAC per stamp and finger; ``elec``:
+    """BioTac frames onto ``e.out_bt`` (``scal``: PDC, TDC, TAC, stamps x fingers x 3; ``elec``:
     the electrodes, stamps x fingers x 24); each takes the queued PAC samples up to its stamp.
     The same readings go onto ``e.bt_rows`` as :class:`BioTacRows` (the lists and arrays the
     frames hold: a recorder's columns without walking the frames), unless a finger is absent."""
@@ -70,7 +70,7 @@ def biotac_frames(
     start = 0
     segs: list[npt.NDArray[np.int32]] = []
     starts: list[int] = []
-    for stamp, sc, el5 in zip(stamps, scal, elec, strict=True):
+    for stamp, sc, el5 in zip(stamps, scal.tolist(), elec, strict=True):
         # last PAC sample with round(j * period) <= stamp
         if p_int:
             j = stamp // p_int

@@ -309,7 +309,7 @@ class FastPipeline:
             emit.biotac_frames(
                 e,
                 bstamps,
-                counts[nel : pl.nslow].reshape(nbt, _NF, 3).tolist(),
+                counts[nel : pl.nslow].reshape(nbt, _NF, 3),
                 counts[:nel].reshape(nbt, _NF, _NE),
             )
             e.truth_stamps += bstamps

@@ -9,7 +9,7 @@ rows, or none (the trial loop without a log: four frames fewer a tick at 500 Hz)
 the last). The frames are the same either way (tests/sim/test_fsr_block.py).
 
 The BioTac frames are all made (the controller reads every one), but the engine also keeps
-the rows they view (``emit.biotac_frames``: PDC/TDC/TAC lists, the electrode array, the PAC
+the rows they view (``emit.biotac_frames``: the PDC/TDC/TAC and electrode arrays, the PAC
 segments and their start stamps); ``read_biotac_block`` hands both over, so a recorder takes
 its columns from the rows instead of ~20 attribute reads a frame
 (tests/sim/test_biotac_block.py).

@@ -401,7 +401,7 @@ class _Engine:
             emit.biotac_frames(
                 self,
                 stamps,
-                counts[nel:nslow].reshape(nbt, _NF, 3).tolist(),
+                counts[nel:nslow].reshape(nbt, _NF, 3),
                 counts[:nel].reshape(nbt, _NF, N_ELECTRODES),
             )
             self._emit_truth(stamps, rows, sel, normal, tangential, slip, fsr_f)
