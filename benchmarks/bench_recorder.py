@@ -22,7 +22,10 @@ bytes are). Issue 14's second pass (/tf in whole columns, FSR readings as rows: 
 is captured and replayed like the other feeds, 12,992 calls against 19,476), alternated with
 the code before it on the 2-core VM at load 3-5: feed + close 405 and 483 ms against 474 and
 424 (4.7x the container's own time both rounds, against 5.3x and 5.0x); sha256 530b36649dfd860a
-both (at 9e68d20's profiles).
+both (at 9e68d20's profiles). Third pass (BioTac frames with their rows, ``biotac_block``
+captured and replayed too), alternated with the code before it at load 1.3-2.2: BioTac encode
+0.73-0.84x the container's time before against 0.38-0.50x after, feed + close 4.4-4.8x
+against 4.1-4.6x; sha256 530b36649dfd860a both.
 
     .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
         [--sim-trial bottle] [--only-sim-trial]

@@ -35,7 +35,10 @@
    (on 9e68d20): pairs 1.043, 0.904, 1.042, 1.074 against 1.123, 1.242, 1.154, 1.261 (earlier
    runs of this benchmark: 1.069x against 1.133x, 1.128x against 1.224x). The pairs spread
    +-0.1 at load ~5: ``bench_recorder.py --only-sim-trial`` measures the recorder's own CPU
-   more steadily (docs/log-format.md).
+   more steadily (docs/log-format.md). Third pass (BioTac frames with their rows), alternated
+   with the code before it at load 1.3-2.2: pairs 0.915, 0.980, 1.104, 1.103, 0.690, 1.073,
+   1.152, 1.033, 0.974 (median 1.033) against 0.810, 1.143, 1.011, 1.212, 1.132, 0.988, 1.210,
+   1.097, 1.069 (median 1.097); the trials' CPU swung 4.4-8.0 s, too much to call 1.05x.
 2. A realtime-paced trial: per-tick wall-clock lateness against the 100 Hz schedule
    (target p99 <= 1 ms).
 
