@@ -48,8 +48,18 @@ def pac_ringing(pac: npt.NDArray[np.integer], rate_hz: float) -> tuple[float, fl
     n = int(pac.shape[0])
     if n < 2 or not rate_hz > 0:
         return math.nan, 0.0
-    d = np.diff(pac.astype(np.float64))
-    return float(np.dot(d, d)) / (n - 1), n / float(rate_hz)
+    # A frame has ~22 samples: plain Python on the list costs ~3 us where np.diff and np.dot
+    # took 5-15 us each inside the trial (cache misses after mj_step; bench_trial: the cue
+    # raised the trial's overhead from 0.29 to 0.35 of its physics). Counts are integers, so
+    # the sum of squares is exact either way (below 2^53) and the result is the same float.
+    vals = pac.tolist()
+    total = 0
+    prev = vals[0]
+    for v in vals[1:]:
+        d = v - prev
+        total += d * d
+        prev = v
+    return float(total) / (n - 1), n / float(rate_hz)
 
 
 def frame_ringing(frame: BioTacFrame) -> tuple[float, float]:
