@@ -25,7 +25,8 @@ the code before it on the 2-core VM at load 3-5: feed + close 405 and 483 ms aga
 both (at 9e68d20's profiles). Third pass (BioTac frames with their rows, ``biotac_block``
 captured and replayed too), alternated with the code before it at load 1.3-2.2: BioTac encode
 0.73-0.84x the container's time before against 0.38-0.50x after, feed + close 4.4-4.8x
-against 4.1-4.6x; sha256 530b36649dfd860a both.
+against 4.1-4.6x; sha256 530b36649dfd860a both (5b6e8e31953c23b0 both with ea4d63c's sim
+profile, whose slip cue changes the trial).
 
     .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
         [--sim-trial bottle] [--only-sim-trial]
