@@ -210,30 +210,22 @@ def run_trial(
                 reason = "timeout"
                 apply(out)
                 break
-            if read_bt_block is not None:
-                bt_block = read_bt_block()
-                frames = bt_block.frames
+            # Rig reads first (BioTac, FSR, joints, arm), then the recorder's calls.
+            bt_block = read_bt_block() if read_bt_block is not None else None
+            frames = bt_block.frames if bt_block is not None else read_biotac()
+            block = read_block() if read_block is not None else None
+            fsr_frames = read_fsr() if block is None else []
+            joints = read_joints()
+            arm = read_arm()
+            if bt_block is not None and rec_bt_block is not None:
+                rec_bt_block(bt_block)
             else:
-                frames = read_biotac()
-            if read_block is not None:
-                block = read_block()
-                joints = read_joints()
-                arm = read_arm()
-                if read_bt_block is not None:
-                    rec_bt_block(bt_block)  # type: ignore[misc]
-                else:
-                    rec_biotac(frames)
+                rec_biotac(frames)
+            if block is not None:
                 if block.last is not None:
                     last_forces = convert(block.last)
                     rec_block(block, last_forces)
             else:
-                fsr_frames = read_fsr()
-                joints = read_joints()
-                arm = read_arm()
-                if read_bt_block is not None:
-                    rec_bt_block(bt_block)  # type: ignore[misc]
-                else:
-                    rec_biotac(frames)
                 # Only the last frame's forces reach the controller: when the recorder keeps
                 # no forces, the others need no conversion (5 frames a tick at 500 Hz).
                 last = len(fsr_frames) - 1

@@ -5,7 +5,6 @@ writes, byte for byte, with the same frames reaching the controller."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -18,42 +17,34 @@ from graspctl.recording import TrialRecorder, tactile
 from graspctl.recording.api import BioTacBlock
 from graspctl.rig.sim import SimRig
 from graspctl.rig.sim.readers import SimTactile
-from graspctl.session import TrialSetup, open_trial
-
-WAITS_NS = [600_000_000, 3_300_000, 1, 700_001, 9_000_000, 2_000_000, 250_000, 10_499_999]
+from tests.sim.block_logs import WAITS_NS, lockstep, pinned_recorder, trial_log
 
 
 def test_block_holds_the_frames_read_biotac_gives_and_their_rows() -> None:
-    rig_p, obj = load_rig("sim"), load_object("bottle")
-    with SimRig(rig_p, obj, 2) as a, SimRig(rig_p, obj, 2) as b:
-        t = 0
-        for w in WAITS_NS * 3:
-            t += w
-            a.clock.wait_until(t)
-            b.clock.wait_until(t)
-            frames = a.tactile.read_biotac()
-            block = b.tactile.read_biotac_block()  # type: ignore[attr-defined]
-            assert len(block.frames) == len(frames)
-            for x, y in zip(block.frames, frames, strict=True):
-                assert (x.finger, x.stamp_ns, x.pdc, x.tdc, x.tac) == (
-                    y.finger, y.stamp_ns, y.pdc, y.tdc, y.tac)  # fmt: skip
-                assert np.array_equal(x.electrodes, y.electrodes)
-                assert np.array_equal(x.pac, y.pac)
-                assert (x.pac_start_ns, x.pac_rate_hz) == (y.pac_start_ns, y.pac_rate_hz)
-            assert block.rows is not None
-            i = 0
-            for r in block.rows:  # the rows hold each frame's values, FINGERS order a stamp
-                for k, stamp in enumerate(r.stamps):
-                    for j, finger in enumerate(FINGERS):
-                        f = frames[i]
-                        i += 1
-                        assert (f.finger, f.stamp_ns) == (finger, stamp)
-                        assert [f.pdc, f.tdc, f.tac] == r.values[k, j].tolist()
-                        assert np.array_equal(f.electrodes, r.electrodes[k, j])
-                        assert np.array_equal(f.pac, r.pac[k][j])
-                        assert f.pac_start_ns == r.pac_start[k]
-                        assert f.pac_rate_hz == block.pac_rate_hz
-            assert i == len(frames)
+    for a, b in lockstep(seed=2, repeats=3):
+        frames = a.tactile.read_biotac()
+        block = b.tactile.read_biotac_block()  # type: ignore[attr-defined]
+        assert len(block.frames) == len(frames)
+        for x, y in zip(block.frames, frames, strict=True):
+            assert (x.finger, x.stamp_ns, x.pdc, x.tdc, x.tac) == (
+                y.finger, y.stamp_ns, y.pdc, y.tdc, y.tac)  # fmt: skip
+            assert np.array_equal(x.electrodes, y.electrodes)
+            assert np.array_equal(x.pac, y.pac)
+            assert (x.pac_start_ns, x.pac_rate_hz) == (y.pac_start_ns, y.pac_rate_hz)
+        assert block.rows is not None
+        i = 0
+        for r in block.rows:  # the rows hold each frame's values, FINGERS order a stamp
+            for k, stamp in enumerate(r.stamps):
+                for j, finger in enumerate(FINGERS):
+                    f = frames[i]
+                    i += 1
+                    assert (f.finger, f.stamp_ns) == (finger, stamp)
+                    assert [f.pdc, f.tdc, f.tac] == r.values[k, j].tolist()
+                    assert np.array_equal(f.electrodes, r.electrodes[k, j])
+                    assert np.array_equal(f.pac, r.pac[k][j])
+                    assert f.pac_start_ns == r.pac_start[k]
+                    assert f.pac_rate_hz == block.pac_rate_hz
+        assert i == len(frames)
 
 
 def test_an_absent_finger_gives_no_rows() -> None:
@@ -61,22 +52,6 @@ def test_an_absent_finger_gives_no_rows() -> None:
         rig.clock.wait_until(50_000_000)
         block = rig.tactile.read_biotac_block()  # type: ignore[attr-defined]
         assert block.frames and block.rows is None
-
-
-def _log(path: Path, monkeypatch: pytest.MonkeyPatch, blocks: bool) -> tuple[bytes, Any]:
-    with monkeypatch.context() as mp:
-        if not blocks:
-            mp.delattr(SimTactile, "read_biotac_block")
-        with open_trial(TrialSetup(object_name="bottle", seed=6, max_duration_s=2.5)) as trial:
-            rec = TrialRecorder(path, {"seed": 6}, threaded=False, flush_interval_s=0.37)
-            mp.setattr(time, "time_ns", lambda: 1_700_000_000_000_000_000)
-            rec.open()
-            trial.recorder = rec
-            res = trial.run()
-            rec.close("success", {})
-    out = res.summary()
-    out.pop("wall_s")
-    return path.read_bytes(), out
 
 
 def test_a_trial_writes_the_same_log_through_biotac_blocks(
@@ -91,11 +66,11 @@ def test_a_trial_writes_the_same_log_through_biotac_blocks(
 
     monkeypatch.setattr(TrialRecorder, "biotac_block", counted)
     used = _rows_used(monkeypatch)
-    with_blocks = _log(tmp_path / "blocks.mcap", monkeypatch, True)
+    with_blocks = trial_log(tmp_path / "blocks.mcap", monkeypatch, None)
     assert calls and all(calls) and all(used), "the trial did not take the rows path"
     used.clear()
     n = len(calls)
-    frames = _log(tmp_path / "frames.mcap", monkeypatch, False)
+    frames = trial_log(tmp_path / "frames.mcap", monkeypatch, (SimTactile, "read_biotac_block"))
     assert len(calls) == n and not used
     assert with_blocks == frames
 
@@ -114,13 +89,7 @@ def test_frames_and_blocks_mixed_in_one_chunk_write_the_frames_bytes(
             ticks.append(rig.tactile.read_biotac_block())  # type: ignore[attr-defined]
 
     def write(path: Path, how: str) -> bytes:
-        rec = TrialRecorder(path, {}, threaded=False, flush_interval_s=0.05)
-        real = time.time_ns
-        time.time_ns = lambda: 1_700_000_000_000_000_000  # type: ignore[assignment]
-        try:
-            rec.open()
-        finally:
-            time.time_ns = real  # type: ignore[assignment]
+        rec = pinned_recorder(path, 0.05)
         for i, b in enumerate(ticks):
             if how == "blocks" or (how == "mixed" and i % 4 in (1, 2)):
                 rec.biotac_block(b)

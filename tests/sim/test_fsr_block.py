@@ -5,36 +5,26 @@ never reads (``skip_truth``) leave its result as it was."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from graspctl.frames import FsrFrame
-from graspctl.profiles import load_object, load_rig
 from graspctl.recording import TrialRecorder
 from graspctl.recording.api import FsrBlock, NullRecorder
-from graspctl.rig.sim import SimRig
 from graspctl.rig.sim.readers import SimFsr, SimTruthSource
 from graspctl.session import TrialSetup, open_trial
-
-WAITS_NS = [600_000_000, 3_300_000, 1, 700_001, 9_000_000, 2_000_000, 250_000, 10_499_999]
+from tests.sim.block_logs import lockstep, pinned_recorder, trial_log
 
 
 def test_block_holds_the_frames_read_fsr_gives() -> None:
-    rig_p, obj = load_rig("sim"), load_object("bottle")
-    with SimRig(rig_p, obj, 2) as a, SimRig(rig_p, obj, 2) as b:
-        t = 0
-        for w in WAITS_NS * 3:
-            t += w
-            a.clock.wait_until(t)
-            b.clock.wait_until(t)
-            frames = a.fsr.read_fsr()
-            block = b.fsr.read_fsr_block()
-            assert block.frames() == frames
-            assert block.last == (frames[-1] if frames else None)
-            assert len(block.counts) == len(block.stamps) == len(frames)
+    for a, b in lockstep(seed=2, repeats=3):
+        frames = a.fsr.read_fsr()
+        block = b.fsr.read_fsr_block()  # type: ignore[attr-defined]
+        assert block.frames() == frames
+        assert block.last == (frames[-1] if frames else None)
+        assert len(block.counts) == len(block.stamps) == len(frames)
 
 
 class _Frames(NullRecorder):
@@ -56,20 +46,6 @@ def test_null_recorder_subclass_gets_the_block_as_frames() -> None:
                        (last, "forces")]  # fmt: skip
 
 
-def _log(path: Path, monkeypatch: pytest.MonkeyPatch, blocks: bool) -> bytes:
-    with monkeypatch.context() as mp:
-        if not blocks:
-            mp.delattr(SimFsr, "read_fsr_block")
-        with open_trial(TrialSetup(object_name="bottle", seed=6, max_duration_s=2.5)) as trial:
-            rec = TrialRecorder(path, {"seed": 6}, threaded=False, flush_interval_s=0.37)
-            mp.setattr(time, "time_ns", lambda: 1_700_000_000_000_000_000)
-            rec.open()
-            trial.recorder = rec
-            trial.run()
-            rec.close("success", {})
-    return path.read_bytes()
-
-
 def test_a_trial_writes_the_same_log_through_blocks(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -81,10 +57,10 @@ def test_a_trial_writes_the_same_log_through_blocks(
         real(self, block, forces)
 
     monkeypatch.setattr(TrialRecorder, "fsr_block", counted)
-    with_blocks = _log(tmp_path / "blocks.mcap", monkeypatch, True)
+    with_blocks = trial_log(tmp_path / "blocks.mcap", monkeypatch, None)
     assert calls, "the trial did not take the block path"
     n = len(calls)
-    frames = _log(tmp_path / "frames.mcap", monkeypatch, False)
+    frames = trial_log(tmp_path / "frames.mcap", monkeypatch, (SimFsr, "read_fsr_block"))
     assert len(calls) == n
     assert with_blocks == frames
 
@@ -105,13 +81,7 @@ def test_frames_and_blocks_mixed_in_one_chunk_write_the_frames_bytes(tmp_path: P
         ticks.append(FsrBlock(stamps, rows, pads, last))
 
     def write(path: Path, how: str) -> bytes:
-        rec = TrialRecorder(path, {}, threaded=False, flush_interval_s=0.13)
-        real = time.time_ns
-        time.time_ns = lambda: 1_700_000_000_000_000_000  # type: ignore[assignment]
-        try:
-            rec.open()
-        finally:
-            time.time_ns = real  # type: ignore[assignment]
+        rec = pinned_recorder(path, 0.13)
         rec.defer_fsr_forces(convert)
         for i, b in enumerate(ticks):
             forces = convert(b.last)  # type: ignore[arg-type]
@@ -131,20 +101,11 @@ def test_frames_and_blocks_mixed_in_one_chunk_write_the_frames_bytes(tmp_path: P
 
 
 def test_skip_truth_keeps_the_last_truth_read_truth_gives() -> None:
-    rig_p, obj = load_rig("sim"), load_object("bottle")
-    with SimRig(rig_p, obj, 2) as a, SimRig(rig_p, obj, 2) as b:
+    for a, b in lockstep(seed=2, repeats=2):
         assert a.truth is not None and b.truth is not None
-        t = 0
-        for w in WAITS_NS * 2:
-            t += w
-            a.clock.wait_until(t)
-            b.clock.wait_until(t)
-            got = a.truth.read_truth()
-            b.truth.skip_truth()  # type: ignore[attr-defined]
-            if got:
-                assert b.truth.read_truth() == got[-1:]
-            else:
-                assert b.truth.read_truth() == []
+        got = a.truth.read_truth()
+        b.truth.skip_truth()  # type: ignore[attr-defined]
+        assert b.truth.read_truth() == got[-1:]
 
 
 def test_a_trial_without_a_log_skipping_the_truth_ends_the_same(

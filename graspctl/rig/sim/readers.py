@@ -53,16 +53,14 @@ class SimTactile:
         return FINGERS
 
     def read_biotac(self) -> list[BioTacFrame]:
-        if "biotac" in self._rig.missing:
-            raise SensorAbsentError("no BioTac data: the tactile sensors are not connected")
-        e = self._rig._eng()
-        out, e.out_bt = e.out_bt, []
-        e.bt_rows = []
-        return out
+        return self._take().frames
 
     def read_biotac_block(self) -> BioTacBlock:
         """``read_biotac``'s frames with the rows they were made from (none when a finger is
         absent: its frames are stand-ins, not rows)."""
+        return self._take()
+
+    def _take(self) -> BioTacBlock:
         if "biotac" in self._rig.missing:
             raise SensorAbsentError("no BioTac data: the tactile sensors are not connected")
         e = self._rig._eng()
