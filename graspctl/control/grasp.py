@@ -60,11 +60,14 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from typing import Any
 
 from graspctl.control.coupling import WrapJoint
 from graspctl.control.easing import wrap_step_rad
+from graspctl.control.finger import Fault as _Fault
+from graspctl.control.finger import Finger as _Finger
+from graspctl.control.finger import capped as _capped  # noqa: F401 (tests import it here)
+from graspctl.control.finger import enforce_lead, finger_states, sense
 from graspctl.control.params import ControlParams, HandParams
 from graspctl.control.slip import SlipEvent
 from graspctl.control.slip_cues import FingerSlip
@@ -83,11 +86,11 @@ from graspctl.control.tare import (
     TareBaseline,
     check_baseline,
     compute_baseline,
-    contact_signal,
 )
 from graspctl.errors import SafetyError, SensorAbsentError
 from graspctl.frames import (
     FINGERS,
+    SHADOW_ABSENT_PDC,
     ArmCommand,
     ArmMode,
     BioTacFrame,
@@ -96,63 +99,6 @@ from graspctl.frames import (
 )
 
 _EPS = 1e-9  # rad: "at the limit" tolerance for float targets
-
-
-def _capped(target: float, cap: float, lo: float, hi: float) -> float:
-    """``min(max(min(target, cap), lo), hi)``: a target held within its lead cap, then within
-    its range. Written as comparisons, which give the same float for any input, NaN and the
-    sign of a zero included (``min`` keeps its first argument unless the second is smaller,
-    ``max`` unless it is larger), without three builtin calls: ~0.7 us against ~0.2 here, ten
-    a tick in :meth:`GraspController._enforce_lead` (tests/unit/test_control_tick_paths.py)."""
-    v = cap if cap < target else target
-    v = lo if lo > v else v
-    return hi if hi < v else v
-
-
-@dataclass
-class _Finger:
-    """Mutable per-finger bookkeeping (private; published as FingerState)."""
-
-    name: str
-    contact_joint: str
-    wrap: WrapJoint
-    status: FingerStatus = FingerStatus.IDLE
-    s: float = 0.0
-    fsr_force_n: float = 0.0
-    last_frame: BioTacFrame | None = None
-    baseline: TareBaseline | None = None  # this finger's entry of the controller's tare baseline
-    pdc_above: float | None = None
-    contact_time_ns: int | None = None
-    tip_time_ns: int | None = None
-    j0_target: float = 0.0
-    j0_measured: float = 0.0
-    detector: FingerSlip | None = None
-    slip_now: bool = False
-    n_slips: int = 0
-    n_tightens: int = 0
-    tare_frames: list[BioTacFrame] = field(default_factory=list)
-    stall_since_ns: int | None = None
-    tip_stopped: bool = False
-    pad_seen: bool = False  # its FSR read contact during this attempt's contact/wrap
-    limit_no_pad: bool = False  # contact joint ended at its limit without pad contact
-    tip_j0_fraction: float | None = None  # J0 (fraction of its range) when the tip touched
-    joints: tuple[str, ...] = ()  # contact joint, then the wrap's: checked present every tick
-
-    def __post_init__(self) -> None:
-        self.joints = (self.contact_joint, *self.wrap.names)
-
-    def reset_attempt(self) -> None:
-        """Forget one attempt's contact history (a re-grasp starts from the pre-grasp pose)."""
-        self.contact_time_ns = self.tip_time_ns = self.stall_since_ns = None
-        self.detector = None
-        self.tip_stopped = self.pad_seen = self.limit_no_pad = False
-        self.tip_j0_fraction = None
-
-
-class _Fault(Exception):
-    def __init__(self, reason: str, finger: str | None = None) -> None:
-        super().__init__(reason)
-        self.finger = finger
 
 
 class GraspController:
@@ -172,6 +118,7 @@ class GraspController:
             )
             for f in order
         }
+        self._flist = tuple(self._fingers.values())  # the same fingers, for the per-tick loops
         self._lead = math.radians(control.safety.max_lead_deg)
         # Every joint some finger needs in the joint state (_ingest checks them all at once).
         self._needed_joints = frozenset(j for fi in self._fingers.values() for j in fi.joints)
@@ -214,7 +161,7 @@ class GraspController:
         if self._phase is Phase.DONE:  # finished: nothing new to command
             return ControlOutput(None, None, self._state(dict(self._targets)), ())
         events: list[ControlEvent] = []
-        for fi in self._fingers.values():
+        for fi in self._flist:
             fi.slip_now = False
         if self._phase_started is None:
             self._phase_started = self._stamp
@@ -316,24 +263,22 @@ class GraspController:
 
     def _ingest(self, obs: Observation) -> None:
         """Absent checks, latest frame/S/FSR per finger, measured J0."""
-        tare = self.control.tare
+        fingers = self._fingers
         latest: dict[str, BioTacFrame] = {}
         for fr in obs.biotac:
-            fi = self._fingers.get(fr.finger)
-            if fi is None:
+            f = fr.finger
+            if f not in fingers:
                 continue
-            if fr.absent:
-                fi.status = FingerStatus.ABSENT
-                raise _Fault(
-                    f"BioTac {fr.finger}: sensor absent (pdc = {fr.pdc}) at {fr.stamp_ns} ns",
-                    fr.finger,
-                )
-            latest[fr.finger] = fr
+            if fr.pdc == SHADOW_ABSENT_PDC:  # fr.absent, without its property call
+                fingers[f].status = FingerStatus.ABSENT
+                raise _Fault(f"BioTac {f}: sensor absent (pdc = {fr.pdc}) at {fr.stamp_ns} ns", f)
+            latest[f] = fr
         if obs.fsr is not None:
             force = obs.fsr.force_n
-            watch = self._phase in (Phase.CONTACT, Phase.WRAP)
+            watch = self._phase is Phase.CONTACT or self._phase is Phase.WRAP
             pad = self.control.contact.fsr_contact_force_n
-            for f, fi in self._fingers.items():
+            for fi in self._flist:
+                f = fi.name
                 if f not in force:
                     fi.status = FingerStatus.ABSENT
                     raise _Fault(f"FSR {f}: no reading in the FSR forces (sensor absent)", f)
@@ -341,24 +286,9 @@ class GraspController:
                 if watch and fi.fsr_force_n >= pad:
                     fi.pad_seen = True
         pos = obs.joints.position_rad
-        # Every joint there (one set test a tick), or each finger's looked up in turn, the
-        # first missing one a fault once the fingers before it are updated.
+        # Every joint there (one set test a tick), or each finger's looked up in turn (sense).
         complete = pos.keys() >= self._needed_joints
-        channel = self.control.wrap.channel
-        for f, fi in self._fingers.items():
-            if not complete:
-                for j in fi.joints:
-                    if j not in pos:
-                        raise _Fault(f"joint {j} missing from the joint state", f)
-            fi.j0_measured = fi.wrap.measured(pos)
-            new = latest.get(f)
-            if new is None:
-                continue
-            fi.last_frame = new
-            b = fi.baseline
-            if b is not None:
-                fi.s = contact_signal(new, b, tare, channel)
-                fi.pdc_above = float(new.pdc) - b.pdc_mean
+        sense(self._flist, pos, complete, latest, self.control.tare, self.control.wrap.channel)
 
     def _advance(self, obs: Observation, events: list[ControlEvent]) -> None:
         if self._phase is Phase.PREGRASP:
@@ -741,15 +671,7 @@ class GraspController:
 
     def _enforce_lead(self, pos: Mapping[str, float]) -> None:
         """No closing target leads its measured joint by more than max_lead (module docstring)."""
-        t, lead, limits = self._targets, self._lead, self._limits
-        for fi in self._fingers.values():  # _clamp and WrapJoint.clamp inlined: every tick
-            j = fi.contact_joint
-            lo, hi = limits[j]
-            t[j] = _capped(t[j], pos[j] + lead, lo, hi)
-            w = fi.wrap
-            j0 = _capped(fi.j0_target, fi.j0_measured + lead, w.j0_min_rad, w.j0_max_rad)
-            fi.j0_target = j0
-            w.put_targets(j0, t)
+        enforce_lead(self._flist, self._targets, self._limits, pos, self._lead)
 
     def _finish(self, outcome: Outcome, reason: str, events: list[ControlEvent]) -> None:
         self._outcome = outcome
@@ -826,28 +748,7 @@ class GraspController:
 
     def _state(self, targets: dict[str, float]) -> ControllerState:
         """The published state; ``targets`` is the targets' copy it holds (not copied again)."""
-        fingers: dict[str, FingerState] = {}
-        for f, fi in self._fingers.items():
-            det = fi.detector
-            fingers[f] = frozen_new(
-                FingerState,
-                {
-                    "status": fi.status,
-                    "s": fi.s,
-                    "fsr_force_n": fi.fsr_force_n,
-                    "slope": det.last_slope if det is not None else None,
-                    "slip": fi.slip_now,
-                    "contact_time_ns": fi.contact_time_ns,
-                    "tip_contact_time_ns": fi.tip_time_ns,
-                    "contact_target_rad": targets.get(fi.contact_joint, 0.0),
-                    "j0_target_rad": fi.j0_target,
-                    "j0_measured_rad": fi.j0_measured,
-                    "pdc_above_baseline": fi.pdc_above,
-                    "at_force_ceiling": self._at_ceiling(fi),
-                    "n_slips": fi.n_slips,
-                    "n_tightens": fi.n_tightens,
-                },
-            )
+        fingers = finger_states(self._flist, targets, self.control.safety)
         return frozen_new(
             ControllerState,
             {
