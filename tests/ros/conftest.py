@@ -23,9 +23,12 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 GRASPCTL = [sys.executable, "-m", "graspctl"]
-STREAM_TIMEOUT_S = 0.5
+STREAM_TIMEOUT_S = 1.5
 """The tests' rig profile raises ros.stream_timeout_s from 100 ms: this CI machine has 2 cores
-shared by several jobs, and a stand-in descheduled for >100 ms is not a stopped sensor."""
+shared by several jobs, and a stand-in descheduled for >100 ms is not a stopped sensor. At
+500 ms about one run in five of these tests faulted at load ~5 ("no /rh/tactile for 507 ms");
+the stopped-stream test stops the stream 4 s into a trial that runs for ~15 s, so it still
+sees the fault."""
 
 
 def _need_ros() -> None:
