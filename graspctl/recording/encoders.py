@@ -46,8 +46,8 @@ from graspctl.frames import (
     JointState,
     SimTruth,
 )
+from graspctl.recording import arm_truth, control_state, tactile
 from graspctl.recording import schemas as S
-from graspctl.recording import tactile
 from graspctl.recording.cdr import (
     MESSAGE_OPCODE,
     RECORD_HEADER,
@@ -173,13 +173,15 @@ class BatchEncoder:
         self._channel_ids: dict[str, int] = {}
         self._new: list[NewSchema | NewChannel] = []
         self._seq: dict[int, int] = {}
-        self._templates: dict[tuple[Any, ...], np.ndarray] = {}  # (channel, shape, consts)
+        # (channel, shape, consts) -> the template record, whether it has header.stamp
+        self._templates: dict[tuple[Any, ...], tuple[np.ndarray, bool]] = {}
+        self._size_cols: dict[tuple[int, int], np.ndarray] = {}
         self._last_baseline: Any = None  # last baseline dict written (JSON states)
         self._last_baseline_obj: Any = None  # last HandBaseline written (CDR states)
         self.tf: TfTrack | None = None  # /robot_description and /tf (simulated trials)
         # the forces of FSR frames given without them (TrialRecorder.defer_fsr_forces)
         self.fsr_converter: Callable[[FsrFrame], FsrForces] | None = None
-        self.fsr_memo: dict[tuple[tuple[str, ...], bytes], tuple[float, ...]] = {}
+        self.fsr_memo: dict[tuple[Any, ...], tuple[float, ...]] = {}  # tactile._deferred
 
     def encode(self, p: Pending) -> tuple[list[NewSchema | NewChannel], dict[int, ChannelRecords]]:
         """One chunk's worth: the definitions first seen in it, and the records per channel."""
@@ -284,8 +286,8 @@ class BatchEncoder:
             shape = (*shape[:k], len(frame), *shape[k + 1 :])
             consts = (*consts, ("header.frame_id", frame))
         key = (ch, shape, consts)
-        tmpl = self._templates.get(key)
-        if tmpl is None:
+        got = self._templates.get(key)
+        if got is None:
             # One record of this channel, shape and constants with everything that follows
             # from them (record header, encapsulation, length prefixes), copied per batch.
             if len(self._templates) > 4096:
@@ -300,7 +302,9 @@ class BatchEncoder:
             fill_constants(tmpl, slots, shape)
             for name, value in consts:
                 tmpl[name] = value
-            self._templates[key] = tmpl
+            # dtype.fields builds a new mapping of every field at each access (~300 for /tf)
+            got = self._templates[key] = (tmpl, "header.stamp.sec" in dt.fields)  # type: ignore[operator]
+        tmpl, stamped = got
         dt = tmpl.dtype
         n = stamps.shape[0]
         self.counted[topic] = self.counted.get(topic, 0) + n
@@ -318,16 +322,27 @@ class BatchEncoder:
         log_times = stamps + self.log_offset_ns if self.log_offset_ns else stamps
         arr["_log_time"] = log_times
         arr["_publish_time"] = log_times
-        if "header.stamp.sec" in dt.fields:  # type: ignore[operator]
-            arr["header.stamp.sec"] = stamps // _NS
-            arr["header.stamp.nanosec"] = stamps % _NS
+        if stamped:
+            arr["header.stamp.sec"], arr["header.stamp.nanosec"] = np.divmod(stamps, _NS)
         fill(arr)
         enc = out.setdefault(ch, _Encoded())
-        enc.parts.append(arr.tobytes())
+        # the records' own buffer (the container joins a chunk's parts: no tobytes() copy)
+        enc.parts.append(arr.view(np.uint8).data)
         enc.times.append(log_times)
-        enc.sizes.append(np.full(n, dt.itemsize, dtype=np.int64))
+        enc.sizes.append(self._sizes(n, dt.itemsize))
         if self._yield_between:
             _yield()
+
+    def _sizes(self, n: int, itemsize: int) -> np.ndarray:
+        """n record sizes of ``itemsize`` (read-only, shared: most batches of a trial have
+        one of a few lengths; the container only reads them)."""
+        col = self._size_cols.get((n, itemsize))
+        if col is None:
+            if len(self._size_cols) > 256:
+                self._size_cols.clear()
+            col = self._size_cols[(n, itemsize)] = np.full(n, itemsize, dtype=np.int64)
+            col.flags.writeable = False
+        return col
 
     def _encode_joint_like(
         self,
@@ -345,7 +360,7 @@ class BatchEncoder:
         effs = list(map(attrgetter(eff_attr), items)) if eff_attr else [{}] * len(items)
         keys = list(zip(map(tuple, poss), map(bool, effs), strict=True))
         groups: dict[tuple[tuple[str, ...], bool], list[int]] = {}
-        if len(dict.fromkeys(keys)) == 1:
+        if keys.count(keys[0]) == len(keys):  # compared in C, no hash of each name tuple
             groups[keys[0]] = list(range(len(keys)))
         else:
             for i, key in enumerate(keys):
@@ -378,178 +393,16 @@ class BatchEncoder:
             self._batch(out, topic, S.JOINT_STATE, shape, stamps, fill, consts)
 
     def _encode_arm_cmd(self, out: dict[int, _Encoded], items: list[ArmCommand]) -> None:
-        groups: dict[str, list[ArmCommand]] = {}
-        for c in items:
-            groups.setdefault(_mode_str(c.mode), []).append(c)
-        for mode, cs in groups.items():
-            stamps = np.fromiter((c.stamp_ns for c in cs), np.int64, len(cs))
-            m = mode.encode()
-
-            def fill(a: np.ndarray, cs: list[ArmCommand] = cs) -> None:
-                a["target_height_m"] = [c.target_height_m for c in cs]
-                a["speed_mps"] = [c.speed_mps for c in cs]
-
-            self._batch(out, S.TOPIC_ARM_COMMAND, S.ARM_COMMAND, (0, 0, 0, len(m), 0, 0),
-                        stamps, fill, (("mode", m),))  # fmt: skip
+        arm_truth.encode_arm_cmd(self, out, items)
 
     def _encode_arm(self, out: dict[int, _Encoded], items: list[ArmState]) -> None:
-        stamps = np.fromiter((s.stamp_ns for s in items), np.int64, len(items))
-
-        def fill(a: np.ndarray) -> None:
-            a["height_m"] = [s.height_m for s in items]
-            a["velocity_mps"] = [s.velocity_mps for s in items]
-
-        self._batch(out, S.TOPIC_ARM_STATE, S.ARM_STATE, (0, 0, 0, 0, 0), stamps, fill)
+        arm_truth.encode_arm(self, out, items)
 
     def _encode_truth(self, out: dict[int, _Encoded], items: list[SimTruth]) -> None:
-        stamps = np.fromiter((t.stamp_ns for t in items), np.int64, len(items))
-
-        def fill_pose(a: np.ndarray) -> None:
-            p = np.array([t.object_pos_m for t in items], dtype=np.float64).reshape(-1, 3)
-            q = np.array([t.object_quat for t in items], dtype=np.float64).reshape(-1, 4)
-            a["pose.position.x"], a["pose.position.y"], a["pose.position.z"] = p.T
-            # SimTruth is (w, x, y, z); geometry_msgs/Quaternion is (x, y, z, w)
-            a["pose.orientation.w"] = q[:, 0]
-            a["pose.orientation.x"] = q[:, 1]
-            a["pose.orientation.y"] = q[:, 2]
-            a["pose.orientation.z"] = q[:, 3]
-
-        self._batch(out, S.TOPIC_TRUTH_POSE, S.POSE_STAMPED, (0,) * 10, stamps, fill_pose)
-
-        def fill_obj(a: np.ndarray) -> None:
-            a["height_m"] = [t.object_height_m for t in items]
-            a["in_contact"] = [t.object_in_contact for t in items]
-            a["held"] = [t.object_held for t in items]
-
-        self._batch(out, S.TOPIC_TRUTH_OBJECT, S.TRUTH_OBJECT, (0,) * 6, stamps, fill_obj)
-
-        groups: dict[tuple[tuple[str, ...], tuple[str, ...]], list[SimTruth]] = {}
-        for t in items:
-            groups.setdefault((tuple(t.normal_force_n), tuple(t.fsr_force_n)), []).append(t)
-        for (fingers, pads), ts in groups.items():
-            st = np.fromiter((t.stamp_ns for t in ts), np.int64, len(ts))
-            ef = [f.encode() for f in fingers]
-            ep = [f.encode() for f in pads]
-
-            def fill_c(a: np.ndarray, ts: list[SimTruth] = ts, fingers: Any = fingers,
-                       pads: Any = pads) -> None:  # fmt: skip
-                m, nf = len(ts), len(fingers)
-                if fingers:
-                    a["normal_force_n"] = np.fromiter(
-                        chain.from_iterable(t.normal_force_n.values() for t in ts),
-                        np.float64, m * nf,
-                    ).reshape(m, nf)  # fmt: skip
-                    for name, attr in (("tangential_force_n", "tangential_force_n"),
-                                       ("slip_speed_mps", "slip_speed_mps")):  # fmt: skip
-                        rows = [getattr(t, attr) for t in ts]
-                        try:
-                            a[name] = table(rows, fingers, np.float64)
-                        except KeyError:  # missing for some finger: NaN there
-                            a[name] = [[r.get(f, np.nan) for f in fingers] for r in rows]
-                if pads:
-                    a["fsr_force_n"] = np.fromiter(
-                        chain.from_iterable(t.fsr_force_n.values() for t in ts),
-                        np.float64, m * len(pads),
-                    ).reshape(m, len(pads))  # fmt: skip
-
-            nf, np_ = len(fingers), len(pads)
-            shape = (0, 0, 0, tuple(map(len, ef)), nf, nf, nf, tuple(map(len, ep)), np_)
-            consts = tuple((f"finger#{k}", e) for k, e in enumerate(ef)) + tuple(
-                (f"fsr_finger#{k}", e) for k, e in enumerate(ep)
-            )
-            self._batch(out, S.TOPIC_TRUTH_CONTACTS, S.TRUTH_CONTACTS, shape, st, fill_c, consts)
+        arm_truth.encode_truth(self, out, items)
 
     def _encode_controller(self, out: dict[int, _Encoded], items: list[tuple[int, Any]]) -> None:
-        """ControllerState objects -> graspctl_msgs/msg/ControllerState, one batch per shape
-        (phase, outcome, reason, fingers and their statuses: they change a few times a trial);
-        the baseline to /controller/baseline when the controller's object changes. The joint
-        targets are not repeated here: they are the /hand/command messages."""
-        groups: dict[tuple[Any, ...], list[tuple[int, Any]]] = {}
-        baselines: list[tuple[str, int, Any]] = []
-        last_b = self._last_baseline_obj
-        for stamp, st in items:
-            b = st.baseline
-            if b is not None and b is not last_b:
-                last_b = b
-                baselines.append((S.TOPIC_BASELINE, stamp, {"baseline": b.to_dict()}))
-            fs = st.fingers
-            key = (st.phase, st.outcome, st.reason, tuple(fs), *[f.status for f in fs.values()])
-            groups.setdefault(key, []).append((stamp, st))
-        self._last_baseline_obj = last_b
-        if baselines:
-            self._encode_docs(out, baselines)
-        for key, sts in groups.items():
-            phase, outcome, reason, fingers, *status = key
-            self._controller_batch(
-                out,
-                _enum_str(phase),
-                "" if outcome is None else _enum_str(outcome),
-                reason or "",
-                fingers,
-                [_enum_str(x) for x in status],
-                sts,
-            )
-
-    def _controller_batch(
-        self,
-        out: dict[int, _Encoded],
-        phase: str,
-        outcome: str,
-        reason: str,
-        fingers: tuple[str, ...],
-        status: list[str],
-        sts: list[tuple[int, Any]],
-    ) -> None:
-        n, nf = len(sts), len(fingers)
-        stamps = np.fromiter((t for t, _ in sts), np.int64, n)
-        e_phase, e_outcome, e_reason = phase.encode(), outcome.encode(), reason.encode()
-        e_fingers = [f.encode() for f in fingers]
-        e_status = [x.encode() for x in status]
-
-        def fill(a: np.ndarray) -> None:
-            a["arm_target_m"] = np.fromiter((st.arm_target_m for _, st in sts), np.float64, n)
-            a["phase_started_ns"] = [st.phase_started_ns for _, st in sts]  # exact int64
-            a["lift_started_ns"] = [
-                -1 if st.lift_started_ns is None else st.lift_started_ns for _, st in sts
-            ]
-            if "attempt" in (a.dtype.names or ()):
-                a["attempt"] = [getattr(st, "attempt", 1) for _, st in sts]
-            if not nf:
-                return
-            per = [f for _, st in sts for f in st.fingers.values()]
-            # the numeric per-finger fields in one pass (None -> NaN), the stamps exactly
-            v = np.fromiter(
-                chain.from_iterable(map(_CTRL_NUM, per)), np.float64, n * nf * len(_CTRL_NUM_F)
-            ).reshape(n, nf, len(_CTRL_NUM_F))
-            for k, name in enumerate(_CTRL_NUM_F):
-                a[name] = v[:, :, k] if name not in _CTRL_BOOL_F else v[:, :, k] != 0
-            for name in _CTRL_STAMP_F:
-                a[name] = np.array(
-                    [-1 if x is None else x for x in map(attrgetter(name), per)], np.int64
-                ).reshape(n, nf)
-
-        # shape by field name (the definition's order is the schema's business): strings by
-        # length, the per-finger sequences by finger count
-        lengths = {
-            "header.frame_id": 0,
-            "phase": len(e_phase),
-            "outcome": len(e_outcome),
-            "reason": len(e_reason),
-            "finger": tuple(map(len, e_fingers)),
-            "status": tuple(map(len, e_status)),
-        }
-        shape = tuple(
-            lengths.get(sl.path, nf if sl.kind == "seq" else 0)
-            for sl in S.slots(S.CONTROLLER_STATE)
-        )
-        consts = (
-            ("phase", e_phase),
-            ("outcome", e_outcome),
-            ("reason", e_reason),
-            *((f"finger#{k}", e) for k, e in enumerate(e_fingers)),
-            *((f"status#{k}", e) for k, e in enumerate(e_status)),
-        )
-        self._batch(out, S.TOPIC_CONTROLLER_STATE, S.CONTROLLER_STATE, shape, stamps, fill, consts)
+        control_state.encode_controller(self, out, items)
 
     def _encode_docs(self, out: dict[int, _Encoded], items: list[tuple[str, int, Any]]) -> None:
         """Events, baselines, outcomes and dict controller states: one CDR message each
@@ -608,23 +461,18 @@ _FRAME_BYTES = {t: f.encode() for t, f in S.FRAME_OF_TOPIC.items()}
 
 
 def _frame_slot(msg: str) -> int:
-    return _FRAME_SLOT.setdefault(msg, [sl.path for sl in S.slots(msg)].index("header.frame_id"))
+    k = _FRAME_SLOT.get(msg)
+    if k is None:  # not setdefault: its default (a walk of every slot) is built at each call
+        k = _FRAME_SLOT[msg] = [sl.path for sl in S.slots(msg)].index("header.frame_id")
+    return k
 
 
 _FRAME_SLOT: dict[str, int] = {}
-
-
-def _mode_str(mode: Any) -> str:
-    return str(mode.value if isinstance(mode, Enum) else mode)
 
 
 def _enum_str(v: Any) -> str:
     return str(v.value if isinstance(v, Enum) else v)
 
 
-_CTRL_NUM_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS[1:] if kind != "stamp")
-_CTRL_BOOL_F = frozenset(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "bool")
-_CTRL_STAMP_F = tuple(n for n, kind in S.CONTROLLER_FINGER_FIELDS if kind == "stamp")
-_CTRL_NUM = attrgetter(*_CTRL_NUM_F)
 _STAMP_NS = attrgetter("stamp_ns")
 _VALUES = methodcaller("values")

@@ -424,9 +424,8 @@ def encode_fsr_blocks(
     if given.count(None) == 0:  # every reading came with its forces: encode_fsr's other branch
         forces = table([fo.force_n for fo in given], pads, np.float64)  # type: ignore[union-attr]
     else:
-        f64 = counts.astype(np.float64)  # encode_fsr's floats of the same ints (exact)
         frames = _BlockFrames(stamps, counts_l, pads)
-        forces = _deferred(convert, frames, given, pads, f64, enc.fsr_memo)
+        forces = _deferred(convert, frames, given, pads, counts, enc.fsr_memo)
     fsr_batch_arrays(enc, out, pads, np.array(stamps, np.int64), counts, forces)
 
 
@@ -436,24 +435,24 @@ def _deferred(
     given: Sequence[FsrForces | None],
     names: tuple[str, ...],
     counts: np.ndarray,
-    memo: dict[tuple[tuple[str, ...], bytes], tuple[float, ...]],
+    memo: dict[tuple[Any, ...], tuple[float, ...]],
 ) -> np.ndarray:
     """(m, pads) newtons: the given forces where given, else ``convert``'s, called once per
-    distinct reading of the log (``counts`` as floats, compared by their bytes: exact for any
-    count; ``memo`` keeps the log's conversions). A trial repeats its readings (a bottle
-    trial: 624 distinct in 8115 frames) and a calibration is a pure function of the counts
-    (defer_fsr_forces' contract): ~4 us a frame saved. KeyError (the general path) if a
-    conversion lacks a pad."""
-    keys = np.ascontiguousarray(counts).view(np.dtype((np.void, 8 * len(names)))).reshape(-1)
+    distinct reading of the log (``counts``, int64 or float64, compared exactly: see
+    :func:`reading_keys`; ``memo`` keeps the log's conversions). A trial repeats its readings
+    (a bottle trial: 624 distinct in 8115 frames) and a calibration is a pure function of the
+    counts (defer_fsr_forces' contract): ~4 us a frame saved. KeyError (the general path) if
+    a conversion lacks a pad."""
+    keys, form = reading_keys(counts)
     uniq, first, inv = np.unique(keys, return_index=True, return_inverse=True)
     if len(memo) > 100_000:  # bounded: a noisy real rig seldom repeats a reading
         memo.clear()
     done = []
     for key, i in zip(uniq.tolist(), first.tolist(), strict=True):
-        row = memo.get((names, key))
+        row = memo.get((names, form, key))
         if row is None:
             force = convert(frames[i]).force_n
-            row = memo[(names, key)] = tuple(force[k] for k in names)
+            row = memo[(names, form, key)] = tuple(force[k] for k in names)
         done.append(row)
     forces: np.ndarray = np.array(done, np.float64).reshape(-1, len(names))[inv.reshape(-1)]
     have = np.flatnonzero(np.fromiter(map(is_not, given, repeat(None)), bool, len(given)))
@@ -461,6 +460,24 @@ def _deferred(
         kept = [given[i].force_n for i in have.tolist()]  # type: ignore[union-attr]
         forces[have] = table(kept, names, np.float64)
     return forces
+
+
+def reading_keys(counts: np.ndarray) -> tuple[np.ndarray, Any]:
+    """One key per row of ``counts`` (m, pads), equal exactly where the rows are, and the
+    keys' form (part of a memo key: keys of different forms never meet). Integer counts
+    that fit (non-negative, ``pads`` x their bit length <= 62 bits: 12-bit ADC counts of 5
+    pads take 60) are packed into one int64, whose np.unique is ~5x that of the rows' bytes
+    as 40-byte voids; anything else is compared by its float64 bytes."""
+    m, n = counts.shape
+    if m and n and counts.dtype.kind in "iu":
+        lo, hi = int(counts.min()), int(counts.max())
+        bits = max(hi.bit_length(), 1)
+        if lo >= 0 and bits * n <= 62:
+            shifts = np.arange(n, dtype=np.int64) * bits
+            packed: np.ndarray = (counts.astype(np.int64, copy=False) << shifts).sum(axis=1)
+            return packed, bits
+    f64 = np.ascontiguousarray(counts, dtype=np.float64)
+    return f64.view(np.dtype((np.void, 8 * n))).reshape(-1), "f8"
 
 
 def _fsr_group(

@@ -23,7 +23,7 @@ import numpy as np
 
 from graspctl.frames import ArmState, JointState, SimTruth
 from graspctl.recording import schemas as S
-from graspctl.recording.cdr import Slot, flatten
+from graspctl.recording.cdr import Slot
 from graspctl.recording.tactile import table
 
 if TYPE_CHECKING:
@@ -69,11 +69,25 @@ def _runs(dt: np.dtype[Any], nl: int) -> list[tuple[int, int]] | None:
 _RUNS: dict[np.dtype[Any], list[tuple[int, int]] | None] = {}
 
 
-def _view(a: np.ndarray, offset: int, cols: int, dtype: str) -> np.ndarray:
-    """(rows, cols) of ``dtype`` at ``offset`` in each record of ``a`` (writable, strided)."""
-    size = np.dtype(dtype).itemsize
-    return np.ndarray((a.shape[0], cols), dtype, buffer=a, offset=offset,
-                      strides=(a.dtype.itemsize, size))  # fmt: skip
+def _byte_columns(dt: np.dtype[Any], nl: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The byte columns of a /tf record (dtype ``dt``) that hold each link's [sec, nanosec]
+    (nl, 8) and its 7 pose doubles (nl, 56), from :func:`_runs`; None where it has none.
+    Every link is then written by one fancy-indexed copy of the records' bytes (48 strided
+    views a chunk, ~10 us each to make, took more than the copies)."""
+    got = _COLUMNS.get(dt)
+    if got is None:
+        runs = _runs(dt, nl)
+        if runs is None:
+            return None
+        st = np.array([s for s, _p in runs], np.intp)[:, None] + np.arange(8)
+        po = np.array([p for _s, p in runs], np.intp)[:, None] + np.arange(56)
+        if len(_COLUMNS) > 64:
+            _COLUMNS.clear()
+        got = _COLUMNS[dt] = (st, po)
+    return got
+
+
+_COLUMNS: dict[np.dtype[Any], tuple[np.ndarray, np.ndarray]] = {}
 
 
 def tf_slots(n_transforms: int) -> tuple[Slot, ...]:
@@ -82,8 +96,12 @@ def tf_slots(n_transforms: int) -> tuple[Slot, ...]:
     TransformStamped's fields as ``transforms[k].header.stamp.sec`` ... (CDR aligns each
     field by itself, so an unrolled sequence of structs has the same bytes)."""
     out = [Slot("transforms", "uint8", "seq")]
+    # flatten(prefix=p) gives p + each path of the message's own slots: parsed once, not per
+    # transform (24 parses of the definitions took ~6 ms a trial at the recorder's start)
+    one = S.slots(S.TRANSFORM_STAMPED)
     for k in range(n_transforms):
-        out.extend(flatten(S.TRANSFORM_STAMPED, S.DEFINITIONS, prefix=f"transforms[{k}]."))
+        pre = f"transforms[{k}]."
+        out.extend(Slot(pre + sl.path, sl.prim, sl.kind, sl.count) for sl in one)
     return tuple(out)
 
 
@@ -188,11 +206,11 @@ class TfTrack:
         nl = len(self.frames)
 
         def fill(a: np.ndarray) -> None:
-            runs = _runs(a.dtype, nl)
-            if runs is not None:  # each link's two runs of fields, one strided copy each
-                for k, (st, po) in enumerate(runs):
-                    _view(a, st, 2, "<u4")[:] = stamp2
-                    _view(a, po, 7, "<f8")[:] = pose[:, k]
+            cols = _byte_columns(a.dtype, nl)
+            if cols is not None:  # each link's two runs of fields, all links at once
+                b = a.view(np.uint8).reshape(n, a.dtype.itemsize)
+                b[:, cols[0]] = stamp2.astype("<u4", copy=False).view(np.uint8)[:, None, :]
+                b[:, cols[1]] = np.ascontiguousarray(pose, "<f8").view(np.uint8).reshape(n, nl, 56)
                 return
             for k in range(nl):
                 pre = f"transforms[{k}]."

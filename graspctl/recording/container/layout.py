@@ -155,9 +155,10 @@ class ChunkIndex:
 @dataclass
 class ChannelRecords:
     """One channel's Message records for the next chunk: the bytes (whole records, laid end
-    to end), each record's log time and size."""
+    to end: bytes, or the uint8 view of the records' array, which the chunk's join copies
+    once), each record's log time and size."""
 
-    parts: list[bytes] = field(default_factory=list)
+    parts: list[bytes | memoryview] = field(default_factory=list)
     times: list[np.ndarray] = field(default_factory=list)
     sizes: list[np.ndarray] = field(default_factory=list)
 

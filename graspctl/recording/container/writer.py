@@ -104,7 +104,7 @@ class ContainerWriter:
     def add_chunk(self, channels: Mapping[int, ChannelRecords]) -> None:
         """One zstd Chunk of these channels' records (grouped by channel, not interleaved:
         readers order by the Message Index records), then its Message Index records."""
-        parts: list[bytes] = []
+        parts: list[bytes | memoryview] = []
         offset = 0
         index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         t_lo: int | None = None
