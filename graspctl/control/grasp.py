@@ -538,17 +538,28 @@ class GraspController:
     def _slip(self, obs: Observation, events: list[ControlEvent]) -> None:
         """Algorithm 2: feed each contacting finger's detector; tighten on slip."""
         assert self._baseline is not None and self._lift_start_ns is not None
-        by_finger: dict[str, list[BioTacFrame]] = {}
+        lift0 = self._lift_start_ns
+        fingers = self._fingers
+        # Each watched finger's frames of the tick, fingers in the order of their first frame:
+        # its one frame (nearly every tick) on its own, which the detector takes without
+        # lists, or a list of them.
+        by_finger: dict[str, BioTacFrame | list[BioTacFrame]] = {}
         for fr in obs.biotac:
-            fi = self._fingers.get(fr.finger)
-            if fi is not None and fi.detector is not None and fr.stamp_ns >= self._lift_start_ns:
-                by_finger.setdefault(fr.finger, []).append(fr)
+            f = fr.finger
+            fi = fingers.get(f)
+            if fi is None or fi.detector is None or fr.stamp_ns < lift0:
+                continue
+            got = by_finger.get(f)
+            if got is None:
+                by_finger[f] = fr
+            elif isinstance(got, list):
+                got.append(fr)
+            else:
+                by_finger[f] = [got, fr]
         for f, frames in by_finger.items():
-            fi = self._fingers[f]
+            fi = fingers[f]
             assert fi.detector is not None
-            # A finger's one frame of the tick (nearly every tick) goes on its own: the
-            # detector's one-frame path, no lists.
-            for ev in fi.detector.push_frames(frames[0] if len(frames) == 1 else frames):
+            for ev in fi.detector.push_frames(frames):
                 self._on_slip(fi, ev, events)
 
     def _at_ceiling(self, fi: _Finger) -> bool:

@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 _NF = len(FINGERS)
 _new = object.__new__
 _put = object.__setattr__
+_tuple_new = tuple.__new__
 
 
 def fsr_frames(out: list[FsrFrame], stamps: list[int], counts: list[list[int]]) -> None:
@@ -36,6 +37,15 @@ def fsr_frames(out: list[FsrFrame], stamps: list[int], counts: list[list[int]]) 
             fr, "__dict__", {"stamp_ns": stamp, "counts": {f0: c0, f1: c1, f2: c2, f3: c3, f4: c4}}
         )
         add(fr)
+
+
+def fsr_frame(stamp: int, counts: list[int]) -> FsrFrame:
+    """:func:`fsr_frames`' frame of one reading (the controller's, every tick), built alone."""
+    c0, c1, c2, c3, c4 = counts
+    f0, f1, f2, f3, f4 = FINGERS
+    fr = _new(FsrFrame)
+    _put(fr, "__dict__", {"stamp_ns": stamp, "counts": {f0: c0, f1: c1, f2: c2, f3: c3, f4: c4}})
+    return fr
 
 
 def queue_pac(e: _Engine, pac: npt.NDArray[np.int32], p0: int) -> None:
@@ -118,7 +128,8 @@ def biotac_frames(
             )
         start = end
     if not absent:
-        e.bt_rows.append(BioTacRows(stamps, scal, elec, segs, starts))
+        # the named tuple made as its __new__ makes it (tuple.__new__), a Python call fewer
+        e.bt_rows.append(_tuple_new(BioTacRows, (stamps, scal, elec, segs, starts)))
     e.pac_pending = pac[:, start:]
     e.pac_pending_j = pj + start
 

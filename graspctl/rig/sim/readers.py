@@ -29,6 +29,8 @@ if TYPE_CHECKING:
     from graspctl.rig.sim.rig import SimRig
 
 _PADS = tuple(FINGERS)
+# The readers take the engine as ``rig._engine or rig._eng()``: the attribute, one Python call
+# fewer a read (a few reads a tick); ``_eng()`` only for its error when the rig is not connected.
 
 
 class SimClock:
@@ -38,10 +40,11 @@ class SimClock:
         self._rig = rig
 
     def now_ns(self) -> int:
-        return self._rig._eng().now_ns()
+        e = self._rig._engine or self._rig._eng()
+        return e.steps * e.dt_ns  # e.now_ns()
 
     def wait_until(self, t_ns: int) -> None:
-        self._rig._eng().advance_to(t_ns)
+        (self._rig._engine or self._rig._eng()).advance_to(t_ns)
 
 
 class SimTactile:
@@ -63,7 +66,7 @@ class SimTactile:
     def _take(self) -> BioTacBlock:
         if "biotac" in self._rig.missing:
             raise SensorAbsentError("no BioTac data: the tactile sensors are not connected")
-        e = self._rig._eng()
+        e = self._rig._engine or self._rig._eng()
         out, e.out_bt = e.out_bt, []
         rows, e.bt_rows = e.bt_rows, []
         return BioTacBlock(out, None if e._absent_idx else rows, e.pac_rate_hz)
@@ -91,14 +94,11 @@ class SimFsr:
         """The readings since the last read as rows, the last one also as its frame."""
         if "fsr" in self._rig.missing:
             raise SensorAbsentError("no FSR data: the FSR pads' Arduino is not connected")
-        e = self._rig._eng()
+        e = self._rig._engine or self._rig._eng()
         stamps, rows = e.fsr_stamps, e.fsr_rows
         e.fsr_stamps, e.fsr_rows = [], []
-        if not stamps:
-            return FsrBlock(stamps, rows, _PADS, None)
-        last: list[FsrFrame] = []
-        emit.fsr_frames(last, stamps[-1:], rows[-1:])
-        return FsrBlock(stamps, rows, _PADS, last[0])
+        last = emit.fsr_frame(stamps[-1], rows[-1]) if stamps else None
+        return FsrBlock(stamps, rows, _PADS, last)
 
 
 class SimTruthSource:
@@ -117,6 +117,6 @@ class SimTruthSource:
         """Drop every truth row not yet read but the latest: for a reader that only wants
         the last truth (the trial loop without a log or a display), which ``read_truth``
         then gives as ever, without a frame made per tick."""
-        e = self._rig._eng()
+        e = self._rig._engine or self._rig._eng()
         if len(e.truth_stamps) > 1:
             del e.truth_stamps[:-1], e.truth_rows[:-1]

@@ -167,6 +167,12 @@ class _Engine:
         # reads without the gather of an index array.
         self.q_span = _span(self.q_idx)
         self.act_span = _span(self.act_idx)
+        # ... and those views themselves, taken once (read_joints, every tick), where they are
+        # views (an index array's gather is a copy: taken at each read then).
+        self.q_view = self.qpos[self.q_span] if isinstance(self.q_span, slice) else None
+        self.effort_view = (
+            self.act_force[self.act_span] if isinstance(self.act_span, slice) else None
+        )
         self.arm_z_q = int(m.joint("arm_z").qposadr[0])
         self.arm_z_v = int(m.joint("arm_z").dofadr[0])
         self.arm_z_act = int(m.actuator("arm_z").id)
@@ -267,9 +273,9 @@ class _Engine:
     def advance_to(self, t_ns: int) -> None:
         if self.arm_move is not None:
             # The lift's speed is set per slice of ARM_RAMP_NS (5 physics steps at 2 ms).
-            while self.arm_move is not None and self.now_ns() + ARM_RAMP_NS < t_ns:
+            while self.arm_move is not None and self.steps * self.dt_ns + ARM_RAMP_NS < t_ns:
                 self._ramp_arm()
-                self._advance(self.now_ns() + ARM_RAMP_NS)
+                self._advance(self.steps * self.dt_ns + ARM_RAMP_NS)
             if self.arm_move is not None:
                 self._ramp_arm()
         self._advance(t_ns)
@@ -291,7 +297,7 @@ class _Engine:
         self.ctrl[a] = math.copysign(v, target - ref)
 
     def _advance(self, t_ns: int) -> None:
-        n = -(-(int(t_ns) - self.now_ns()) // self.dt_ns)  # ceil
+        n = -(-(int(t_ns) - self.steps * self.dt_ns) // self.dt_ns)  # ceil; now_ns()
         if n <= 0:
             return
         m, d = self.m, self.d
@@ -574,13 +580,15 @@ class SimHand:
         return self._limits
 
     def read_joints(self) -> JointState:
-        e = self._rig._eng()
+        e = self._rig._engine or self._rig._eng()  # _eng(): the error when not connected
+        q = e.q_view if e.q_view is not None else e.qpos[e.q_span]
+        effort = e.effort_view if e.effort_view is not None else e.act_force[e.act_span]
         return frozen_new(
             JointState,
             {
                 "stamp_ns": e.steps * e.dt_ns,
-                "position_rad": dict(zip(ALL_JOINTS, e.qpos[e.q_span].tolist(), strict=True)),
-                "effort_nm": dict(zip(ALL_JOINTS, e.act_force[e.act_span].tolist(), strict=True)),
+                "position_rad": dict(zip(ALL_JOINTS, q.tolist(), strict=True)),
+                "effort_nm": dict(zip(ALL_JOINTS, effort.tolist(), strict=True)),
             },
         )
 
@@ -592,7 +600,7 @@ class SimHand:
         J0 position controller does with the sum. A target outside ``joint_limits`` or an
         unknown joint raises :class:`SafetyError` and nothing of the command is applied.
         """
-        e = self._rig._eng()
+        e = self._rig._engine or self._rig._eng()
         got = cmd.targets_rad
         if e.targets is self._last_targets and got == self._last_cmd:
             # The command before again (the controller holds its targets most ticks), every
@@ -633,26 +641,26 @@ class SimArm:
         self._rig = rig
 
     def read_arm(self) -> ArmState:
-        e = self._rig._eng()
+        e = self._rig._engine or self._rig._eng()
         return frozen_new(
             ArmState,
             {
                 "stamp_ns": e.steps * e.dt_ns,
-                "height_m": float(e.qpos[e.arm_z_q]),
-                "velocity_mps": float(e.qvel[e.arm_z_v]),
+                "height_m": e.qpos.item(e.arm_z_q),  # the float, without a numpy scalar
+                "velocity_mps": e.qvel.item(e.arm_z_v),
             },
         )
 
     def command_arm(self, cmd: ArmCommand) -> None:
-        e = self._rig._eng()
+        e = self._rig._engine or self._rig._eng()
+        if cmd.mode is ArmMode.HOLD and e.arm_stopping:
+            return  # already coming to rest (the controller repeats HOLD every tick)
         a, ctrl, actrange = e.arm_z_act, e.ctrl, e.actrange
         lo, hi = e.arm_z_range
         if cmd.mode is ArmMode.STOP:
             self.stop()
             return
         ref = float(e.act_state[e.arm_z_actadr])
-        if cmd.mode is ArmMode.HOLD and e.arm_stopping:
-            return  # already coming to rest (the controller repeats HOLD every tick)
         e.arm_move, e.arm_stopping = None, False
         if cmd.mode is ArmMode.HOLD:
             v = float(ctrl[a])
