@@ -125,8 +125,9 @@ def _row_columns(
     if not k or n != k or n_frames != 5 * n or ticks.count(5) != k or _ROW_FINGERS is None:
         return []
     pac_l = list(chain.from_iterable(r.pac for r in rows))
-    try:  # (stamps, fingers, samples): one PAC length throughout, else ValueError
-        pac = np.stack(pac_l)
+    try:  # (stamps, fingers, samples): one PAC length throughout, else ValueError (np.array
+        # of equal-shape arrays is np.stack's result in C; stack expands each in Python)
+        pac = np.array(pac_l)
     except ValueError:
         return []
     if pac.ndim != 3 or pac.shape[1] != 5:

@@ -59,8 +59,6 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
-import numpy as np
-
 import graspctl
 from graspctl.errors import RecordingError
 from graspctl.frames import (
@@ -75,6 +73,7 @@ from graspctl.frames import (
 )
 from graspctl.recording import schemas as S
 from graspctl.recording.api import BioTacBlock, FsrBlock, NullRecorder
+from graspctl.recording.bulk import BulkFeeds
 from graspctl.recording.container import ChannelRecords, ContainerSink, ContainerWriter
 from graspctl.recording.encoders import BatchEncoder, NewChannel, NewSchema, Pending, dumps
 
@@ -97,7 +96,7 @@ def _media_type(path: Path) -> str:
     }.get(path.suffix.lower(), "application/octet-stream")
 
 
-class TrialRecorder:
+class TrialRecorder(BulkFeeds):
     """Writes one trial's log. Construct (no I/O), ``open()``, feed frames, ``close()``.
 
     Parameters beyond the trial loop's contract: ``flush_interval_s`` (trial time between
@@ -367,6 +366,19 @@ class TrialRecorder:
             for k, f in enumerate(frames):
                 self.fsr(f, forces if k == n - 1 else None)
             return
+        if (
+            n
+            and self._pending + n <= self._max_pending
+            and (n == 1 or max(stamps[:-1]) < self._flush_at)
+        ):
+            # the common case, what the loop below does when no reading but the last reaches
+            # the boundary: one run, the block's own lists (handed over, as frames are)
+            self._p.fsr_blocks.append((stamps, counts, block.pads, forces))
+            self._pending += n
+            s = stamps[-1]
+            if s >= self._flush_at or self._pending >= self._max_pending:
+                self._boundary(s)
+            return
         i = 0
         while i < n:
             # readings i..j go in as one run: j is the first that reaches the chunk boundary
@@ -424,65 +436,6 @@ class TrialRecorder:
         self._pending += 3
         if t.stamp_ns >= self._flush_at or self._pending >= self._max_pending:
             self._boundary(t.stamp_ns)
-
-    def biotac_arrays(
-        self,
-        finger: str,
-        stamp_ns: np.ndarray,
-        pdc: np.ndarray,
-        tdc: np.ndarray,
-        tac: np.ndarray,
-        electrodes: np.ndarray,
-        pac: np.ndarray,
-        pac_start_ns: np.ndarray,
-        pac_rate_hz: float | np.ndarray,
-    ) -> None:
-        """N frames of one finger: electrodes (N, E), pac (N, P) with a fixed P."""
-        n = int(np.asarray(stamp_ns).shape[0])
-        if n == 0:
-            return
-        cols = {
-            "stamp": np.asarray(stamp_ns, np.int64),
-            "pdc": np.asarray(pdc),
-            "tdc": np.asarray(tdc),
-            "tac": np.asarray(tac),
-            "electrodes": np.asarray(electrodes).reshape(n, -1),
-            "pac": np.asarray(pac).reshape(n, -1),
-            "pac_start": np.asarray(pac_start_ns, np.int64),
-            "rate": np.broadcast_to(np.asarray(pac_rate_hz, np.float64), (n,)),
-        }
-        self._p.bulk.append(("biotac", finger, cols))
-        self._bulk_count(S.biotac_topic(finger), n, int(cols["stamp"].max()))
-
-    def fsr_arrays(
-        self,
-        stamp_ns: np.ndarray,
-        fingers: Sequence[str],
-        counts: np.ndarray,
-        force_n: np.ndarray | None,
-    ) -> None:
-        """N FSR readings: counts (N, F), force_n (N, F) or None, pads named by ``fingers``."""
-        st = np.asarray(stamp_ns, np.int64)
-        if st.shape[0] == 0:
-            return
-        self._p.bulk.append(("fsr", tuple(fingers), (st, np.asarray(counts), force_n)))
-        self._bulk_count(S.TOPIC_FSR, st.shape[0], int(st.max()))
-
-    def arm_arrays(
-        self, stamp_ns: np.ndarray, height_m: np.ndarray, velocity_mps: np.ndarray
-    ) -> None:
-        st = np.asarray(stamp_ns, np.int64)
-        if st.shape[0] == 0:
-            return
-        self._p.bulk.append(("arm", None, (st, np.asarray(height_m), np.asarray(velocity_mps))))
-        self._bulk_count(S.TOPIC_ARM_STATE, st.shape[0], int(st.max()))
-
-    def _bulk_count(self, topic: str, n: int, last: int) -> None:
-        self._bulk_pending[topic] = self._bulk_pending.get(topic, 0) + n
-        self._bulk_last = max(self._bulk_last, last)
-        self._pending += n
-        if last >= self._flush_at or self._pending >= self._max_pending:
-            self._boundary(last)
 
     def controller_state(self, stamp_ns: int, state: ControllerState | Mapping[str, Any]) -> None:
         """Record the controller's state.

@@ -16,9 +16,19 @@ import numpy as np
 import pytest
 
 from graspctl.control.state import FingerStatus
-from graspctl.frames import FINGERS, ArmCommand, ArmMode, ArmState, JointState, SimTruth
+from graspctl.frames import (
+    FINGERS,
+    ArmCommand,
+    ArmMode,
+    ArmState,
+    FsrForces,
+    FsrFrame,
+    JointState,
+    SimTruth,
+)
 from graspctl.recording import arm_truth, control_state, tactile, tf
 from graspctl.recording import schemas as S
+from graspctl.recording.api import FsrBlock
 from graspctl.recording.cdr import Slot, flatten
 from graspctl.recording.reader import open_log
 from graspctl.recording.writer import TrialRecorder
@@ -216,3 +226,39 @@ def test_tf_slots_are_the_flattened_transforms() -> None:
     for k in range(3):
         want += flatten(S.TRANSFORM_STAMPED, S.DEFINITIONS, prefix=f"transforms[{k}].")
     assert [astuple(s) for s in tf.tf_slots(3)] == [astuple(s) for s in want]
+
+
+@pytest.mark.parametrize(("flush_s", "max_pending"), [(0.25, 20_000), (1.0, 37), (0.05, 3)])
+def test_fsr_blocks_write_the_bytes_of_their_readings_as_frames(
+    tmp_path: Path, fixed_start: None, flush_s: float, max_pending: int
+) -> None:
+    """fsr_block's one-run case and its reading-by-reading cuts (a boundary or the pending
+    count reached inside a block) against fsr() of each reading."""
+    rng = np.random.default_rng(9)
+    blocks, t = [], 0
+    for _k in range(400):
+        n = int(rng.integers(0, 7))
+        stamps = [t + 2_000_000 * i + 1 for i in range(n)]
+        t += 2_000_000 * max(n, 1)
+        counts = [[int(c) for c in rng.integers(0, 4096, 5)] for _ in range(n)]
+        last = FsrFrame(stamps[-1], dict(zip(FINGERS, counts[-1], strict=True))) if n else None
+        blocks.append(FsrBlock(stamps, counts, tuple(FINGERS), last))
+
+    def forces(f: FsrFrame | None) -> FsrForces | None:
+        return (
+            None if f is None else FsrForces(f.stamp_ns, {p: 0.1 * c for p, c in f.counts.items()})
+        )
+
+    def by_block(rec: TrialRecorder) -> None:
+        for b in blocks:
+            rec.fsr_block(b, forces(b.last))
+
+    def by_frame(rec: TrialRecorder) -> None:
+        for b in blocks:
+            fs = b.frames()
+            for k, f in enumerate(fs):
+                rec.fsr(f, forces(f) if k == len(fs) - 1 else None)
+
+    kw = {"flush_interval_s": flush_s, "max_pending": max_pending}
+    got = _write(tmp_path / "blocks.mcap", by_block, **kw)
+    assert got == _write(tmp_path / "frames.mcap", by_frame, **kw)
