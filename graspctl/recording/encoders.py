@@ -358,7 +358,14 @@ class BatchEncoder:
         stamps_all = list(map(_STAMP_NS, items))
         poss = list(map(attrgetter(pos_attr), items))
         effs = list(map(attrgetter(eff_attr), items)) if eff_attr else [{}] * len(items)
-        keys = list(zip(map(tuple, poss), map(bool, effs), strict=True))
+        ids = list(map(id, poss))
+        repeats = len(set(ids)) * 2 <= len(ids)  # a command while the targets hold
+        if repeats:  # each mapping's names once
+            name_of = {k: tuple(d) for k, d in dict(zip(ids, poss, strict=True)).items()}
+            names_each = list(map(name_of.__getitem__, ids))
+        else:
+            names_each = list(map(tuple, poss))
+        keys = list(zip(names_each, map(bool, effs), strict=True))
         groups: dict[tuple[tuple[str, ...], bool], list[int]] = {}
         if keys.count(keys[0]) == len(keys):  # compared in C, no hash of each name tuple
             groups[keys[0]] = list(range(len(keys)))
@@ -377,7 +384,9 @@ class BatchEncoder:
             def fill(a: np.ndarray, ps: Any = ps, es: Any = es, names: Any = names,
                      ne: int = ne) -> None:  # fmt: skip
                 m, nn = len(ps), len(names)
-                if names:  # the group's key is tuple(position): values() are in name order
+                if names and repeats:  # the key is tuple(position): values() in name order
+                    a["position"] = _value_rows(ps, m, nn)
+                elif names:
                     a["position"] = np.fromiter(
                         chain.from_iterable(map(_VALUES, ps)), np.float64, m * nn
                     ).reshape(m, nn)
@@ -445,6 +454,19 @@ class BatchEncoder:
             enc.parts.append(b"".join(ps))
             enc.times.append(np.array(times[ch], dtype=np.int64))
             enc.sizes.append(np.array(sizes[ch], dtype=np.int64))
+
+
+def _value_rows(ps: Sequence[Mapping[str, float]], m: int, nn: int) -> np.ndarray:
+    """(m, nn) of each mapping's values, in order; a mapping repeated (the same object: a
+    controller hands over its targets' dict again while they hold, 1,501 of a bottle trial's
+    1,621 hand commands) is read once and its row repeated."""
+    ids = list(map(id, ps))
+    once = dict(zip(ids, ps, strict=True))
+    k = len(once)
+    rows = np.fromiter(chain.from_iterable(map(_VALUES, once.values())), np.float64, k * nn)
+    at = dict(zip(once, range(k), strict=True))
+    out: np.ndarray = rows.reshape(k, nn)[np.fromiter(map(at.__getitem__, ids), np.intp, m)]
+    return out
 
 
 def _doc_field(obj: Any, key: str) -> bytes:

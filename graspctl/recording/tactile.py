@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from graspctl.errors import RecordingError
-from graspctl.frames import FINGERS, BioTacFrame, FsrForces, FsrFrame
+from graspctl.frames import FINGERS, BioTacFrame, FsrForces, FsrFrame, frozen_new
 from graspctl.recording import schemas as S
 from graspctl.recording.container import ChannelRecords
 
@@ -391,7 +391,9 @@ class _BlockFrames(Sequence[FsrFrame]):
     def __getitem__(self, i: Any) -> Any:
         if isinstance(i, slice):
             return [self[k] for k in range(*i.indices(len(self)))]
-        return FsrFrame(self._stamps[i], dict(zip(self._pads, self._rows[i], strict=True)))
+        # frozen_new: the frame without its __init__ (one per distinct reading of a trial)
+        counts = dict(zip(self._pads, self._rows[i], strict=True))
+        return frozen_new(FsrFrame, {"stamp_ns": self._stamps[i], "counts": counts})
 
 
 def encode_fsr_blocks(
@@ -449,11 +451,11 @@ def _deferred(
     if len(memo) > 100_000:  # bounded: a noisy real rig seldom repeats a reading
         memo.clear()
     done = []
+    pick = itemgetter(*names) if len(names) > 1 else lambda f: (f[names[0]],)
     for key, i in zip(uniq.tolist(), first.tolist(), strict=True):
         row = memo.get((names, form, key))
         if row is None:
-            force = convert(frames[i]).force_n
-            row = memo[(names, form, key)] = tuple(force[k] for k in names)
+            row = memo[(names, form, key)] = pick(convert(frames[i]).force_n)
         done.append(row)
     forces: np.ndarray = np.array(done, np.float64).reshape(-1, len(names))[inv.reshape(-1)]
     have = np.flatnonzero(np.fromiter(map(is_not, given, repeat(None)), bool, len(given)))

@@ -262,3 +262,34 @@ def test_fsr_blocks_write_the_bytes_of_their_readings_as_frames(
     kw = {"flush_interval_s": flush_s, "max_pending": max_pending}
     got = _write(tmp_path / "blocks.mcap", by_block, **kw)
     assert got == _write(tmp_path / "frames.mcap", by_frame, **kw)
+
+
+def test_repeated_target_mappings_write_the_bytes_of_each_read(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fixed_start: None
+) -> None:
+    """Hand commands handing over one targets dict while the targets hold (read once, its
+    row repeated) against each command's values read in turn; a name set changing midway."""
+    from graspctl.frames import HandCommand
+    from graspctl.recording import encoders
+
+    held: dict[str, float] = {}
+    cmds = []
+    for k in range(300):
+        if k % 40 == 0:  # new targets; a joint more from tick 150
+            names = ["rh_FFJ3", "rh_MFJ3"] + (["rh_THJ5"] if k >= 150 else [])
+            held = {j: 0.01 * k + i for i, j in enumerate(names)}
+        cmds.append(HandCommand(k * 10_000_000 + 5, held))
+
+    def feed(rec: TrialRecorder) -> None:
+        for c in cmds:
+            rec.hand_command(c)
+
+    rows = _counting(monkeypatch, encoders, "_value_rows")
+    fast = _write(tmp_path / "fast.mcap", feed, flush_interval_s=0.7)
+    assert rows
+
+    def each(ps: Any, m: int, nn: int) -> np.ndarray:
+        return np.array([list(p.values()) for p in ps], np.float64).reshape(m, nn)
+
+    monkeypatch.setattr(encoders, "_value_rows", each)
+    assert fast == _write(tmp_path / "slow.mcap", feed, flush_interval_s=0.7)
