@@ -77,18 +77,20 @@ class Finger:
     limit_no_pad: bool = False  # contact joint ended at its limit without pad contact
     tip_j0_fraction: float | None = None  # J0 (fraction of its range) when the tip touched
     joints: tuple[str, ...] = ()  # contact joint, then the wrap's: checked present every tick
-    # The wrap joint's names and range, read every tick (the WrapJoint is frozen): J2 and J1
-    # of a coupled finger (the thumb's one joint: both), and whether split_j0 may be written
+    # The wrap joint's names, read every tick (the WrapJoint is frozen): J2 and J1 of a
+    # coupled finger (a single joint, the thumb's: both), and whether split_j0 may be written
     # out (coupled, both maxima >= 0: split_j0 raises otherwise, and still does).
     j2_name: str = ""
     j1_name: str = ""
     coupled: bool = False
+    single: bool = False
     split_inline: bool = False
 
     def __post_init__(self) -> None:
         w = self.wrap
         self.joints = (self.contact_joint, *w.names)
         self.coupled = w.coupled
+        self.single = len(w.names) == 1
         self.j2_name = w.names[0]
         self.j1_name = w.names[-1]
         self.split_inline = w.coupled and w.j2_max_rad >= 0 and w.j1_max_rad >= 0
@@ -122,8 +124,11 @@ def sense(
             for j in fi.joints:
                 if j not in pos:
                     raise Fault(f"joint {j} missing from the joint state", fi.name)
-        if fi.coupled:  # measured(): sum()'s own order, 0 + J2 + J1
+        # measured(): sum()'s own order, 0 + J2 + J1, or 0 + J (0 + -0.0 is 0.0, as in sum)
+        if fi.coupled:
             fi.j0_measured = float(0 + pos[fi.j2_name] + pos[fi.j1_name])
+        elif fi.single:
+            fi.j0_measured = float(0 + pos[fi.j2_name])
         else:
             fi.j0_measured = fi.wrap.measured(pos)
         new = latest.get(fi.name)

@@ -315,7 +315,8 @@ class _Engine:
             n -= k
             if self.nbuf == _BUF_ROWS:
                 self.process()
-        if not math.isfinite(self.qacc[0]) or not math.isfinite(self.qpos[self.arm_z_q]):
+        # .item: the floats, without numpy scalars (the first reads after the physics: cold)
+        if not math.isfinite(self.qacc.item(0)) or not math.isfinite(self.qpos.item(self.arm_z_q)):
             raise RigError("simulator became unstable (non-finite state)")
         self.process()
 
