@@ -26,7 +26,12 @@ both (at 9e68d20's profiles). Third pass (BioTac frames with their rows, ``biota
 captured and replayed too), alternated with the code before it at load 1.3-2.2: BioTac encode
 0.73-0.84x the container's time before against 0.38-0.50x after, feed + close 4.4-4.8x
 against 4.1-4.6x; sha256 530b36649dfd860a both (5b6e8e31953c23b0 both with ea4d63c's sim
-profile, whose slip cue changes the trial).
+profile, whose slip cue changes the trial). Fourth pass (controller state, arm and truth
+grouped by whole-list passes, repeated target dicts read once, FSR keys packed, /tf in two
+byte copies a chunk, fsr_block in one run): sha256 5b6e8e31953c23b0 before and after; at load
+6-7 this replay could not resolve it (feed + close 448, 372 ms before against 433, 431), the
+captured chunks encoded old/new alternated in one process could (pair ratio median 0.93,
+docs/log-format.md).
 
     .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
         [--sim-trial bottle] [--only-sim-trial]
