@@ -10,7 +10,8 @@ the whole trial for comparison. Columns:
   retries' releases included, which no detector is asked to see);
 - ``FA/hold``: alarms matching no slide, per lift-and-hold span; ``no-motion``: those of them
   with no slip at all within 0.2 s (the rest are at slips shorter than 2 mm); ``FA/stable``:
-  alarms in holds without any true slide, per such hold;
+  alarms in holds without any true slide, per such hold; ``ms``: the median time from a found
+  slide's start to its first alarm (negative: an alarm up to the 0.2 s tolerance before it);
 - ``drops``: drops while lifted or held, ``warned``: alarmed >= 200 ms before, ``lead``: the
   first alarm's lead (s) per drop.
 
@@ -81,6 +82,15 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
         out[f"slope f+c, ringing {dose:.0e}"] = r(slope_fc, ringing_dose=dose, ringing_floor=100.0)
     out["pattern_shift 2, ringing 3e4"] = r(out["pattern_shift 2"], ringing_dose=3e4,
                                             ringing_floor=100.0)  # fmt: skip
+    # The lift-start cues (docs/slip.md, "Slides at the lift start"), beside the sim profile's
+    # slope rule and ringing at 2e4.
+    ring = r(slope_fc, ringing_dose=2e4, ringing_floor=100.0)
+    out["slope f+c, ring 2e4, from_rest"] = r(ring, from_rest=True)
+    for dose in (5e2, 1e3, 2e3):
+        out[f"slope f+c, ring 2e4, onset {dose:.0e}"] = r(ring, onset_dose=dose,
+                                                           onset_confirm_slope=2.0)  # fmt: skip
+    out["slope f+c, ring 2e4 now"] = r(ring, ringing_immediate=True)
+    out["slope f+c, ring 2e4 now, onset 2e3"] = r(ring, ringing_immediate=True, onset_dose=2e3)
     out["profile (as logged)"] = base_logged
     return out
 
@@ -120,7 +130,7 @@ def load(dirs: list[Path]) -> tuple[list[Loaded], SlipParams, TareParams]:
 
 def evaluate(logs: list[Loaded], sp: SlipParams, tare: TareParams) -> dict[str, Any]:
     tot: dict[str, Any] = dict(eps=0, det=0, eps_all=0, det_all=0, fa=0, minor=0, spans=0,
-                               stable=0, fa_stable=0, leads=[])  # fmt: skip
+                               stable=0, fa_stable=0, leads=[], delays=[])  # fmt: skip
     for lg in logs:
         dets = [e.stamp_ns for e in lg.trial.detect(sp, tare)]
         sc = score(dets, lg.truth, lg.arm, remit=lg.remit)
@@ -133,6 +143,8 @@ def evaluate(logs: list[Loaded], sp: SlipParams, tare: TareParams) -> dict[str, 
         tot["spans"] += len(sc.remit or ())
         tot["stable"] += sc.stable_holds
         tot["fa_stable"] += sc.false_alarms_in_stable_holds
+        tot["delays"] += [(fd - ep.start_ns) / 1e9 for ep, fd in
+                          zip(sc.episodes, sc.first_detection_ns, strict=True) if fd is not None]  # fmt: skip
         if sc.drop_ns is not None:
             tot["leads"].append(sc.lead_time_s)
     return tot
@@ -148,17 +160,18 @@ def row(name: str, t: dict[str, Any]) -> str:
     warned = sum(1 for x in leads if x is not None and x >= LEAD_TARGET_S)
     lead_s = ",".join("-" if x is None else f"{x:.2f}" for x in leads) or "-"
     fa_st = f"{t['fa_stable'] / t['stable']:.2f}" if t["stable"] else "-"
+    delay = f"{1e3 * float(np.median(t['delays'])):.0f}" if t["delays"] else "-"
     return (
         f"{name:24s} {_r(t['det'], t['eps']):>15s} {_r(t['det_all'], t['eps_all']):>16s} "
         f"{t['fa'] / spans:8.2f} {(t['fa'] - t['minor']) / spans:9.2f} {fa_st:>9s} "
-        f"{len(leads):5d} {warned:6d}  {lead_s}"
+        f"{delay:>6s} {len(leads):5d} {warned:6d}  {lead_s}"
     )
 
 
 def header() -> str:
     return (
         f"{'variant':24s} {'recall (remit)':>15s} {'recall (trial)':>16s} {'FA/hold':>8s} "
-        f"{'no-motion':>9s} {'FA/stable':>9s} {'drops':>5s} {'warned':>6s}  lead s"
+        f"{'no-motion':>9s} {'FA/stable':>9s} {'ms':>6s} {'drops':>5s} {'warned':>6s}  lead s"
     )
 
 
@@ -199,7 +212,8 @@ def dos_alarms(e: np.ndarray, sp: SlipParams, tare: TareParams, rate_hz: float =
         tt, x = channel_signal(s, b, sp.channel, tare, sp.clip_signal, pdc_means_sensor=False)
         w = window_slopes(tt, x, sp.window_s, sp.min_samples, 0)
         ev = slip_events(w, sp.threshold, "ff", sp.channel, sp.window_s, sp.direction,
-                         sp.confirm_windows, sp.confirm_slope)  # fmt: skip
+                         sp.confirm_windows, sp.confirm_slope,
+                         rest_origin_ns=0 if sp.from_rest else None)  # fmt: skip
         return sum(1 for v in ev if v.stamp_ns <= int(tt[-1]))
     tt, x, p, v = cue_inputs(s, b, sp, tare, pdc_means_sensor=False)
     return len(cue_events(tt, x, p, v, finger="ff", params=sp, origin_ns=0))

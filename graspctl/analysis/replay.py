@@ -31,8 +31,14 @@ from graspctl.analysis.slopes import channel_signal
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import SlipEvent, slip_events, window_slopes
 from graspctl.control.slip_cues import FingerSlip
-from graspctl.control.slip_ringing import RingingDetector, merge_events, pac_ringing
-from graspctl.control.tare import HandBaseline
+from graspctl.control.slip_onset import OnsetDetector
+from graspctl.control.slip_ringing import (
+    RingingDetector,
+    first_per_window,
+    frame_ringing,
+    pac_ringing,
+)
+from graspctl.control.tare import HandBaseline, TareBaseline, channel_sample
 from graspctl.recording.reader import BioTacSeries, GraspctlLog, LoggedEvent
 
 
@@ -174,11 +180,14 @@ def _detect_watch(
         if w.end_ns is not None:
             keep &= t <= w.end_ns
         own = _detect(t[keep], x[keep], f, sp, w.origin_ns)
-        if sp.ringing_dose <= 0:
-            return own
-        # The ringing cue beside the slope rule, as FingerSlip runs it (every frame, in order,
-        # those the slope rule drops too: live, the controller feeds it every frame).
-        return merge_events(own, _ringing(s, np.flatnonzero(use), sp, w.origin_ns))
+        # The ringing and onset cues beside the slope rule, as FingerSlip runs them (every
+        # frame, in order, those the slope rule drops too: live, the controller feeds it every
+        # frame), one event per window.
+        rung = _ringing(s, np.flatnonzero(use), sp, w.origin_ns) if sp.ringing_dose > 0 else []
+        onset = (
+            _onset(s, np.flatnonzero(use), sp, tare, baseline[f], w) if sp.onset_dose > 0 else []
+        )
+        return first_per_window(own, rung, onset) if rung or onset else own
     idx = np.flatnonzero(use)
     if idx.size == 0:
         return []
@@ -190,12 +199,34 @@ def _detect_watch(
 def _ringing(s: BioTacSeries, idx: np.ndarray, sp: SlipParams, origin: int) -> list[SlipEvent]:
     """The ringing cue's events on frames ``idx`` of a series (:func:`pac_ringing` per frame,
     the function the live frames go through)."""
-    det = RingingDetector(s.finger, sp.window_s, sp.ringing_floor, sp.ringing_dose, origin)
+    det = RingingDetector(
+        s.finger, sp.window_s, sp.ringing_floor, sp.ringing_dose, origin, sp.ringing_immediate
+    )
     off, rate, pac = s.pac_offsets, s.pac_rate_hz, s.pac
     out: list[SlipEvent] = []
     for i in idx.tolist():
         e, span = pac_ringing(pac[int(off[i]) : int(off[i + 1])], float(rate[i]))
         out.extend(det.push_one(int(s.stamp_ns[i]), e, span))
+    return out
+
+
+def _onset(
+    s: BioTacSeries, idx: np.ndarray, sp: SlipParams, tare: TareParams, b: TareBaseline, w: Watch
+) -> list[SlipEvent]:
+    """The lift-onset cue's event on frames ``idx`` of a series, fed as FingerSlip feeds it
+    (each frame's channel sample and PAC ringing) until it has judged its two windows."""
+    det = OnsetDetector(
+        s.finger, sp.window_s, sp.onset_threshold, sp.onset_confirm_slope, sp.onset_dose,
+        sp.ringing_floor, sp.min_samples, w.origin_ns,
+    )  # fmt: skip
+    out: list[SlipEvent] = []
+    if idx.size == 0:
+        return out
+    for fr in s.frames(int(idx[0]), int(idx[-1]) + 1):
+        val = channel_sample(fr, b, sp.channel, tare, sp.clip_signal)
+        out.extend(det.push_one(int(fr.stamp_ns), val, *frame_ringing(fr)))
+        if det.done:
+            break
     return out
 
 
@@ -234,6 +265,7 @@ def _detect(t: np.ndarray, x: np.ndarray, f: str, sp: Any, origin: int) -> list[
     evs = slip_events(
         w, sp.threshold, f, sp.channel, sp.window_s, sp.direction,
         sp.confirm_windows, sp.confirm_slope, sp.strong_factor,
+        origin if sp.from_rest else None,
     )  # fmt: skip
     last = int(t[-1])
     return [e for e in evs if e.stamp_ns <= last]

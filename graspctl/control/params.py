@@ -121,6 +121,12 @@ class SlipParams:
     at the lift onset kinks by a few thresholds and levels off, which the confirmation rejects;
     an object that slides several mm within one window releases the finger by ten or more, then
     rests, and the confirmation missed it (docs/slip.md)."""
+    from_rest: bool = False
+    """``slope`` method: the watch's first window is compared with a grip at rest (slope 0)
+    instead of being skipped for want of a window before it. The watch starts at the lift, on
+    a grip the wrap has just set; a slide that begins with the lift releases a finger in the
+    first window, and without this only the second window's change could show it (which a
+    slide over by then does not give: docs/slip.md, "Slides at the lift start")."""
     method: SlipMethod = "slope"
     """``slope``: the paper's change of slope on ``channel`` (with ``direction`` and the
     confirmation below); ``load_compensated``: the same rule on slope / max(level,
@@ -146,6 +152,21 @@ class SlipParams:
     frame's energy times its PAC span reaches this, counts^2 s; 0: off. A fingertip sliding
     millimetres rings for tens of ms at up to 1e6 counts^2, a grip's micro-slip of a few tenths
     of a mm (the arm stopping) for about as long at 1e3-1e4 (docs/slip.md)."""
+    ringing_immediate: bool = False
+    """The ringing cue alarms at the frame whose ringing reached the dose, instead of when that
+    frame's window closes (up to ``window_s`` later): the alarm comes as soon as it is known.
+    The window keeps one event (the first), so the method's event of that window is dropped."""
+    onset_dose: float = field(default=0.0, metadata=rng(0, 1e12))
+    """The lift-onset cue beside any method (graspctl.control.slip_onset), 0: off. The watch's
+    first window is compared with a grip at rest: a finger whose channel falls faster than
+    ``onset_threshold`` there and faster than ``onset_confirm_slope`` in the second window, and
+    whose PAC rang (above ``ringing_floor``) for a run of at least this dose (counts^2 s) within
+    those two windows, is slipping. Catches the short slides as the load comes on, which leave
+    the paper's rule nothing to compare (docs/slip.md, "Slides at the lift start")."""
+    onset_threshold: float = field(default=1.0, metadata=rng(0, 1e9))
+    """The lift-onset cue's fall in the first window, S/s (the channel's units per second)."""
+    onset_confirm_slope: float = field(default=2.0, metadata=rng(0, 1e9))
+    """The lift-onset cue's fall in the second window, S/s."""
     ringing_floor: float = field(default=100.0, metadata=rng(0, 1e12))
     """A frame rings when the mean squared first difference of its PAC samples is above this,
     counts^2 (the simulated sensor's noise alone gives about 8, p99 12 in still windows)."""

@@ -192,10 +192,14 @@ def slip_events(
     confirm_windows: int = 0,
     confirm_slope: float = 0.0,
     strong_factor: float = 0.0,
+    rest_origin_ns: int | None = None,
 ) -> list[SlipEvent]:
     """Slip wherever consecutive windows k-1, k (both present, finite slopes) differ by more
     than ``threshold`` in slope (in ``direction``, see :data:`SlipDirection`). A gap (an empty
     window) breaks the chain: no comparison.
+
+    ``rest_origin_ns``: the watch's origin when its first window is compared with a grip at rest
+    (slope 0; SlipParams.from_rest): a window starting there gets a virtual predecessor.
 
     ``confirm_windows`` > 0: the change counts only if each of the next that many consecutive
     windows confirms it (:func:`_confirms`); the event then belongs to the last of them. A grip
@@ -203,6 +207,8 @@ def slip_events(
     the fingertip (SlipParams.confirm_windows). A change of at least ``strong_factor`` x
     ``threshold`` (> 0) needs no confirmation: the event belongs to its own window."""
     w = window_ns(window_s)
+    if rest_origin_ns is not None and len(windows) and int(windows.start_ns[0]) == rest_origin_ns:
+        windows = _with_rest(windows, w)
     if len(windows) < 2:
         return []
     s0, s1 = windows.slope[:-1], windows.slope[1:]
@@ -243,6 +249,16 @@ def slip_events(
             )
         )
     return out
+
+
+def _with_rest(windows: SlopeWindows, w: int) -> SlopeWindows:
+    """``windows`` after a virtual window of slope 0 just before the first (the grip at rest)."""
+    return SlopeWindows(
+        np.r_[windows.start_ns[:1] - w, windows.start_ns].astype(np.int64),
+        np.r_[np.zeros(1, np.int64), windows.n].astype(np.int64),
+        np.r_[0.0, windows.slope],
+        w,
+    )
 
 
 def _strong(delta: float, threshold: float, strong_factor: float) -> bool:
@@ -309,6 +325,7 @@ class SlipDetector:
         confirm_windows: int = 0,
         confirm_slope: float = 0.0,
         strong_factor: float = 0.0,
+        from_rest: bool = False,
     ) -> None:
         if min_samples < 2:
             raise ValueError("min_samples must be at least 2 (a slope needs two points)")
@@ -322,12 +339,14 @@ class SlipDetector:
         self.confirm_windows = int(confirm_windows)
         self.confirm_slope = float(confirm_slope)
         self.strong_factor = float(strong_factor)
+        self.from_rest = bool(from_rest)
         self._pending: list[tuple[SlipEvent, int]] = []
         """Slope changes waiting for confirmation: (the change as an event, windows still due)."""
         self._w = window_ns(window_s)
         self._open: _Window | None = None
-        self._prev_k: int | None = None
-        self._prev_slope = math.nan
+        # from_rest: window 0 follows a virtual window -1 of slope 0 (the grip at rest).
+        self._prev_k: int | None = -1 if self.from_rest else None
+        self._prev_slope = 0.0 if self.from_rest else math.nan
         self._last_slope: float | None = None
         self._last_delta: float | None = None
 

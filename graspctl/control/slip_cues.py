@@ -52,7 +52,8 @@ from graspctl.control.slip import (
     window_runs,
     window_slopes,
 )
-from graspctl.control.slip_ringing import RingingDetector, merge_events
+from graspctl.control.slip_onset import OnsetDetector
+from graspctl.control.slip_ringing import RingingDetector, first_per_window, frame_ringing
 from graspctl.control.tare import (
     ELECTRODE_SIGN,
     TareBaseline,
@@ -392,18 +393,40 @@ class FingerSlip:
             self.detector = SlipDetector(
                 finger, params.channel, params.window_s, params.threshold, params.min_samples,
                 origin_ns, params.direction, params.confirm_windows, params.confirm_slope,
-                params.strong_factor,
+                params.strong_factor, params.from_rest,
             )  # fmt: skip
         else:
             self.detector = CueDetector(finger, params, origin_ns)
         self.ringing = (
             RingingDetector(
-                finger, params.window_s, params.ringing_floor, params.ringing_dose, origin_ns
+                finger,
+                params.window_s,
+                params.ringing_floor,
+                params.ringing_dose,
+                origin_ns,
+                params.ringing_immediate,
             )
             if params.ringing_dose > 0
             else None
         )
         """The PAC ringing cue beside the method (``ringing_dose`` > 0), or None."""
+        self.onset = (
+            OnsetDetector(
+                finger,
+                params.window_s,
+                params.onset_threshold,
+                params.onset_confirm_slope,
+                params.onset_dose,
+                params.ringing_floor,
+                params.min_samples,
+                origin_ns,
+            )
+            if params.onset_dose > 0
+            else None
+        )
+        """The lift-onset cue beside the method (``onset_dose`` > 0), or None."""
+        self._alarmed: set[int] = set()
+        """Windows an event was reported for (``ringing_immediate``: one event per window)."""
 
     @property
     def channel(self) -> str:
@@ -419,13 +442,31 @@ class FingerSlip:
 
     def push_frames(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
         """Feed frames (time-ordered); the slip events of every window they closed (with the
-        ringing cue, one per window: :func:`~graspctl.control.slip_ringing.merge_events`)."""
-        if self.ringing is None:
+        ringing or onset cue, one per window: :func:`~graspctl.control.slip_ringing.
+        first_per_window`; an immediate ringing event as its frame comes)."""
+        if self.ringing is None and (self.onset is None or self.onset.done):
             return self._push_method(frames)
         seq = [frames] if isinstance(frames, BioTacFrame) else list(frames)
         own = self._push_method(seq[0] if len(seq) == 1 else seq)
-        rung = self.ringing.push_frames(seq)
-        return merge_events(own, rung) if rung else own
+        rung = self.ringing.push_frames(seq) if self.ringing is not None else []
+        fired: list[SlipEvent] = []
+        if self.onset is not None and not self.onset.done:
+            sp = self.params
+            for fr in seq:
+                val = channel_sample(fr, self.baseline, sp.channel, self.tare, sp.clip_signal)
+                fired.extend(self.onset.push_one(int(fr.stamp_ns), val, *frame_ringing(fr)))
+        if not (rung or fired):
+            return self._fresh(own)
+        return self._fresh(first_per_window(own, rung, fired))
+
+    def _fresh(self, events: list[SlipEvent]) -> list[SlipEvent]:
+        """The events of windows that had none yet: an immediate ringing event comes while its
+        window is open, the method's for that window when it closes, in a later call."""
+        if not self.params.ringing_immediate:
+            return events
+        out = [e for e in events if e.window_start_ns not in self._alarmed]
+        self._alarmed.update(e.window_start_ns for e in out)
+        return out
 
     def _push_method(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
         sp = self.params

@@ -75,7 +75,13 @@ class RingingDetector:
     """
 
     def __init__(
-        self, finger: str, window_s: float, floor: float, dose: float, origin_ns: int
+        self,
+        finger: str,
+        window_s: float,
+        floor: float,
+        dose: float,
+        origin_ns: int,
+        immediate: bool = False,
     ) -> None:
         if dose <= 0:
             raise ValueError("ringing dose must be positive")
@@ -83,6 +89,9 @@ class RingingDetector:
         self.floor = float(floor)
         self.dose = float(dose)
         self.origin_ns = int(origin_ns)
+        self.immediate = bool(immediate)
+        """Report the event at the frame whose ringing reached the dose, not when its window
+        closes (SlipParams.ringing_immediate)."""
         self._w = window_ns(window_s)
         self._k: int | None = None
         """The open window (None before the first sample)."""
@@ -114,7 +123,10 @@ class RingingDetector:
             self._acc += energy * span_s
             if not self._fired and self._acc >= self.dose:
                 self._fired = True
-                self._hit = self._acc
+                if self.immediate:
+                    out.append(self._event(t_ns, self.origin_ns + kk * self._w, self._acc))
+                else:
+                    self._hit = self._acc
         else:
             self._acc = 0.0
             self._fired = False
@@ -149,18 +161,19 @@ class RingingDetector:
         if hit is None or self._k is None:
             return []
         start = self.origin_ns + self._k * self._w
-        return [
-            SlipEvent(
-                finger=self.finger,
-                channel=CHANNEL,
-                stamp_ns=start + self._w,
-                window_start_ns=start,
-                slope_prev=math.nan,
-                slope=math.nan,
-                delta=hit,
-                strength=max(1.0, hit / self.dose),
-            )
-        ]
+        return [self._event(start + self._w, start, hit)]
+
+    def _event(self, stamp_ns: int, start_ns: int, dose: float) -> SlipEvent:
+        return SlipEvent(
+            finger=self.finger,
+            channel=CHANNEL,
+            stamp_ns=stamp_ns,
+            window_start_ns=start_ns,
+            slope_prev=math.nan,
+            slope=math.nan,
+            delta=dose,
+            strength=max(1.0, dose / self.dose),
+        )
 
 
 def merge_events(primary: Sequence[SlipEvent], extra: Sequence[SlipEvent]) -> list[SlipEvent]:
@@ -172,4 +185,29 @@ def merge_events(primary: Sequence[SlipEvent], extra: Sequence[SlipEvent]) -> li
     return out
 
 
-__all__ = ["CHANNEL", "RingingDetector", "frame_ringing", "merge_events", "pac_ringing"]
+def first_per_window(*streams: Sequence[SlipEvent]) -> list[SlipEvent]:
+    """One finger's events of several cues, one per window: in each window the earliest event,
+    and of events stamped alike the one of the earlier stream (the method's, then the cues' in
+    the order given), in stamp order. Without an immediate cue every event of a window carries
+    its end as its stamp, and this is :func:`merge_events` applied stream after stream."""
+    tagged = sorted(
+        ((e.stamp_ns, i, n, e) for i, st in enumerate(streams) for n, e in enumerate(st)),
+        key=lambda x: (x[0], x[1], x[2]),
+    )
+    seen: set[int] = set()
+    out: list[SlipEvent] = []
+    for _stamp, _i, _n, e in tagged:
+        if e.window_start_ns not in seen:
+            seen.add(e.window_start_ns)
+            out.append(e)
+    return out
+
+
+__all__ = [
+    "CHANNEL",
+    "RingingDetector",
+    "first_per_window",
+    "frame_ringing",
+    "merge_events",
+    "pac_ringing",
+]

@@ -18,6 +18,7 @@ from graspctl.control.slip_cues import FingerSlip
 from graspctl.control.slip_ringing import (
     CHANNEL,
     RingingDetector,
+    first_per_window,
     frame_ringing,
     merge_events,
     pac_ringing,
@@ -188,3 +189,56 @@ def test_profile_fields() -> None:
         from_data(SlipParams, {"ringing_dose": -1.0}, "x.yaml")
     sp = from_data(SlipParams, {"ringing_dose": 1e4, "ringing_floor": 50.0}, "x.yaml")
     assert (sp.ringing_dose, sp.ringing_floor) == (1e4, 50.0)
+
+
+def test_first_per_window_keeps_the_earliest_then_the_earlier_stream() -> None:
+    a = SlipEvent("ff", "pdc", 200, 100, -0.1, -1.5, -1.4, 1.4)
+    b = SlipEvent("ff", CHANNEL, 200, 100, float("nan"), float("nan"), 2e4, 2.0)
+    early = SlipEvent("ff", CHANNEL, 150, 100, float("nan"), float("nan"), 2e4, 2.0)
+    c = SlipEvent("ff", CHANNEL, 400, 300, float("nan"), float("nan"), 2e4, 2.0)
+    assert first_per_window([a], [b, c]) == merge_events([a], [b, c]) == [a, c]
+    assert first_per_window([a], [early, c]) == [early, c]  # an immediate event comes first
+
+
+def test_immediate_ringing_alarms_at_the_frame_that_reached_the_dose() -> None:
+    frames = _pac_frames(_burst(_still(200), 1.01, 0.08, 300.0))
+    late = _events(frames)
+    det = RingingDetector("ff", 0.1, FLOOR, DOSE, 0, immediate=True)
+    now = det.push_frames(frames) + det.flush()
+    assert [e.window_start_ns for e in now] == [e.window_start_ns for e in late] == [1000 * MS]
+    # the frame whose ringing crossed the dose, inside the window, not its end
+    assert 1010 * MS < now[0].stamp_ns < late[0].stamp_ns == 1100 * MS
+    assert now[0].delta == late[0].delta
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 1000), chunk=st.integers(1, 37))
+def test_immediate_ringing_one_event_a_window_in_any_chunks_and_in_the_replay(
+    seed: int, chunk: int
+) -> None:
+    """With the ringing cue immediate, FingerSlip reports one event per window however the
+    frames come (the method's event of a window the ringing already alarmed in is dropped),
+    and the log replay's slope path the same events."""
+    frames = _slide_frames(seed)
+    sp = dataclasses.replace(SlipParams(), method="slope", direction="falling",
+                             confirm_windows=0, threshold=0.5, ringing_dose=3e3,
+                             ringing_immediate=True)  # fmt: skip
+    tare, b = TareParams(), _baseline()
+    origin = 5 * MS
+    one = FingerSlip("ff", sp, tare, b, origin)
+    want = [e for fr in frames for e in one.push_frames(fr)]
+    assert any(e.channel == CHANNEL and e.stamp_ns % (100 * MS) != origin for e in want)
+    assert len({e.window_start_ns for e in want}) == len(want)
+    many = FingerSlip("ff", sp, tare, b, origin)
+    got = [e for i in range(0, len(frames), chunk) for e in many.push_frames(frames[i : i + chunk])]
+    assert [_key(e) for e in got] == [_key(e) for e in want]
+    n = len(frames)
+    t = np.array([f.stamp_ns for f in frames], np.int64)
+    pac = np.concatenate([f.pac for f in frames]).astype(np.int32)
+    off = np.r_[0, np.cumsum([f.pac.shape[0] for f in frames])].astype(np.int64)
+    s = BioTacSeries("ff", t, np.array([f.pdc for f in frames], np.int32),
+                     np.full(n, 2500, np.int32), np.full(n, 2000, np.int32),
+                     np.stack([f.electrodes for f in frames]), t - 10 * MS, np.full(n, RATE),
+                     pac, off)  # fmt: skip
+    rep = _detect_watch(s, HandBaseline({"ff": b}), Watch(origin, None, ("ff",)), sp, tare)
+    assert [_key(e) for e in rep] == [_key(e) for e in want]
