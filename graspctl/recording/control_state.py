@@ -4,12 +4,12 @@ Split out of :mod:`graspctl.recording.encoders` (its channel table and ``_batch`
 records); the functions take the chunk's :class:`~graspctl.recording.encoders.BatchEncoder`.
 
 A chunk's states go in batches of one shape: phase, outcome, reason, the fingers and their
-statuses (they change a few times a trial). Grouping them state by state hashes six enums a
-state, each through ``Enum.__hash__`` in Python (~3 ms a bottle trial of 1,624 states), so
+statuses (they change a few times a trial). Grouping them state by state builds and hashes a
+ten-field key a state in Python (~2-3 ms a bottle trial of 1,624 states), so
 :func:`_one_group` first asks, in whole-list C passes, whether every state of the chunk has
-the first one's key and no new baseline (12 of the bottle trial's 17 chunks); only a chunk
-where something changes is grouped state by state (:func:`_groups`), and its bytes are the
-same either way (tests/recording/test_fast_paths.py).
+the first one's key objects and no new baseline (12 of the bottle trial's 17 chunks); only a
+chunk where something changes is grouped state by state (:func:`_groups`), and its bytes are
+the same either way (tests/recording/test_fast_paths_batches.py).
 """
 
 from __future__ import annotations
