@@ -80,7 +80,18 @@ def biotac_frames(
     start = 0
     segs: list[npt.NDArray[np.int32]] = []
     starts: list[int] = []
-    for stamp, sc, el5 in zip(stamps, scal.tolist(), elec, strict=True):
+    # The zips below are not strict: at its end a strict zip asks each iterator for one more
+    # item, and an array's iterator answers with an IndexError (an exception made, message
+    # and all, then dropped), three a tick here, ~20 us of the trial's ~75 us in this function
+    # (alternated calls in one trial). The lengths are checked here instead, once.
+    if not len(stamps) == scal.shape[0] == elec.shape[0] or not (
+        _NF == scal.shape[1] == elec.shape[1] == pac.shape[0]
+    ):
+        raise ValueError(
+            f"biotac_frames: {len(stamps)} stamps, counts {scal.shape} and {elec.shape}, "
+            f"PAC {pac.shape}: not one row of {_NF} fingers a stamp"
+        )
+    for stamp, sc, el5 in zip(stamps, scal.tolist(), elec, strict=False):
         # last PAC sample with round(j * period) <= stamp
         if p_int:
             j = stamp // p_int
@@ -96,7 +107,7 @@ def biotac_frames(
         seg = pac if start == 0 and end == npend else pac[:, start:end]
         segs.append(seg)
         starts.append(p0)
-        for finger, (pdc, tdc, tac), el, sg in zip(FINGERS, sc, el5, seg, strict=True):
+        for finger, (pdc, tdc, tac), el, sg in zip(FINGERS, sc, el5, seg, strict=False):
             fr = _new(BioTacFrame)
             _put(
                 fr,
