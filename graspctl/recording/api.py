@@ -61,7 +61,9 @@ class FsrBlock(NamedTuple):
     last reading as the frame ``read_fsr`` would have made (the one the controller reads).
     :meth:`frames` makes the others (equal to ``read_fsr``'s): a recorder that keeps rows
     needs no frame for them, and a trial without a log builds none (4 of 5 at 500 Hz). A
-    named tuple: made once a tick, in about a fifth of a frozen dataclass's time."""
+    named tuple: made once a tick, in about a fifth of a frozen dataclass's time. Like the
+    frames, its lists are handed over: a recorder may keep them until its chunk is written
+    (the simulator gives new ones at each read)."""
 
     stamps: list[int]
     counts: list[list[int]]
