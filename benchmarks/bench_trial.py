@@ -28,6 +28,22 @@
    the frames cost less than the per-tick calls around them, whose cost is mostly the caches
    the physics left cold. The ratio itself swung 1.09-1.40x across these runs (physics 0.87-
    1.10 of bare): it cannot resolve changes of this size.
+   Issue 14's fifth pass (the controller's per-finger loops one call for the hand each,
+   control/finger.py; fewer calls in the rig's reads and commands; emit.biotac_frames' zips
+   not strict), alternated with f336e10, two rounds each time, load 5-7: the overhead over its
+   own physics 0.333, 0.365 against 0.309, 0.331 (at 26d2395), then 0.347, 0.346 against
+   0.287, 0.327 (ac06897); the ratio 1.51, 1.51 -> 1.38, 1.33, then 1.54, 1.55 -> 1.42, 1.29
+   (runs 1.18-1.73); controller 0.13-0.14 -> 0.10-0.11, sensors 0.16-0.18 -> 0.14-0.16, loop
+   0.07-0.08 -> 0.06-0.07. Where the rest goes (in the trial; perf counters, py-spy): a Python
+   call costs ~1-2 us there against ~0.1 us warm (the controller 372-390 us a tick in the trial
+   against 160 us replaying the same observations back to back; 250-318 against 94-101 after);
+   the physics' first step of a tick ~100 us dearer than its later ones; each compiled stage's
+   call costs as much before its loops run as they do: a no-op njit with stage a's 25
+   arguments takes 37-45 us in the trial (8 us warm; numba's type dispatch ~14 us of it, the
+   arguments' unboxing the rest), with b's 17 ~9 us, with c's 31 ~19 us (fast_pipeline.py
+   passes them: fewer, larger arguments would cut this); the slip detectors (control/slip*.py)
+   a third of the controller's time in the lift and hold; the step loop's row copy ~8 us a
+   step (memory-bound: three ways of copying measured alike).
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x). Process CPU on/off at b4bc3ff 1.122x. After issue 14's second pass (/tf
