@@ -138,6 +138,23 @@ def test_top_placement_puts_the_palm_face_down_above_the_object() -> None:
         assert cleared.palm_pos_m[2] >= p.palm_pos_m[2] - 1e-9  # never lowered
 
 
+def test_palm_down_a_narrow_object_sits_with_its_edge_under_the_middle_finger() -> None:
+    can = load_object(str(DEV / "dev_small_cyl.yaml"))  # 54 mm across
+    x = ap.top_grasp_x_m(can)
+    assert x == pytest.approx(ap.TOP_INNER_EDGE_X_PALM_M + 0.027, abs=1e-12)
+    assert x < ap.TOP_GRASP_X_PALM_M
+    # wide ones (the tuna can, a lying tube shown long side across) stay at the outer place
+    for obj in (load_object("tuna_can"), load_object(str(DEV / "dev_tube_lying.yaml"))):
+        assert ap.top_grasp_x_m(obj) == ap.TOP_GRASP_X_PALM_M
+    # the placement error is added to it, in the palm's own frame
+    for seed in (1, 2):
+        side = sample_placement(can, seed)
+        p = ap.top_placement(can, side)
+        centre = np.array([0.0, 0.0, 0.5 * can.shape.height_extent_m()])
+        in_palm = palm_to_world(p.palm_tilt_deg).T @ (centre - np.array(p.palm_pos_m))
+        assert in_palm[0] == pytest.approx(x + side.offset_xy_m[0], abs=1e-9)
+
+
 def test_a_tuna_can_trial_starts_palm_down_with_the_top_pregrasp(tmp_path: Path) -> None:
     setup = TrialSetup(
         object_name="tuna_can", seed=11, calibration_dir=tmp_path, max_duration_s=0.6

@@ -11,8 +11,8 @@ else about the object, picks the approach (:func:`default_approach`).
 
 Top approach (``top``): the wrist rolled -90 deg so the palm faces the table, the palm face
 ``TOP_PALM_CLEARANCE_M`` above the object's top, the object's axis under the palm at
-``TOP_GRASP_X_PALM_M`` across the palm (towards the thumb) and ``TOP_GRASP_Z_PALM_M`` along the
-fingers. Geometry (palm frame, mm; scene.py's kinematics): the fingers flexed to J3 = 90 point
+``TOP_GRASP_X_PALM_M`` across the palm (towards the thumb; a narrow one nearer the middle
+finger) and ``TOP_GRASP_Z_PALM_M`` along the fingers. Geometry (palm frame, mm; scene.py's kinematics): the fingers flexed to J3 = 90 point
 straight down from the knuckles (z 95-99), so the first finger's distal phalanx meets the far
 side of an object whose far edge lies near z = 95; the proximal and middle phalanges stay above
 its top. The thumb (rig profile ``hand.top_pregrasp_deg``: THJ4 70, THJ5 -60) starts pointing
@@ -70,7 +70,19 @@ TOP_TILT_DEG = (-90.0, 0.0)
 """Wrist roll -90 deg from the upright side-on pose: the palm faces the table."""
 TOP_GRASP_X_PALM_M = 0.045
 """Object axis across the palm, towards the thumb: under the first and middle fingers and
-in the thumb sweep's path."""
+in the thumb sweep's path. The most it is put across; a narrower object goes nearer the
+middle finger (:data:`TOP_INNER_EDGE_X_PALM_M`)."""
+TOP_INNER_EDGE_X_PALM_M = 0.011
+"""A narrow object's edge towards the little finger lies under the middle finger's axis (its
+knuckle is 11 mm across the palm): its axis at this plus half its width, never beyond
+``TOP_GRASP_X_PALM_M``. With every object's axis at 45 mm, small objects palm down failed
+("0 finger(s) in contact after the wrap") mostly where the placement error put them 7-19 mm
+further towards the thumb (13 of 17 failed draws on `profiles/dev`), where the rendered
+fingers came down beside them. At 11 mm: the small can and the 55 mm cube 54 of 56 against 46 of
+56 on seeds 418713-418728 and 200276-200287 (the second set fresh for the comparison); the
+puck and the cup are wide enough to stay at 45 mm. An inner edge at 2.5 mm was worse: the can
+9 of 16 against 14 of 16 on the first seeds (one finger in contact: the thumb's sweep missed
+it)."""
 TOP_GRASP_Z_PALM_M = 0.088
 """Object axis along the fingers (the knuckles are at 87-99 mm): the far side of an 85 mm disc
 then lies in the fingertips' sweep 20-30 mm under its top. 80 mm held the tuna can 50/72 and
@@ -138,6 +150,13 @@ def top_yaw(obj: ObjectProfile, presented_yaw_rad: float) -> float:
     return quarter_turn_residual(presented_yaw_rad) + (0.0 if fx >= fy else math.pi / 2)
 
 
+def top_grasp_x_m(obj: ObjectProfile) -> float:
+    """Palm down, the object's axis across the palm before the placement error: a narrow
+    object's edge under the middle finger, a wider one at ``TOP_GRASP_X_PALM_M``."""
+    half_width = 0.5 * max(footprint_size_m(obj.shape))
+    return min(TOP_GRASP_X_PALM_M, TOP_INNER_EDGE_X_PALM_M + half_width)
+
+
 def top_placement(obj: ObjectProfile, side: Placement) -> Placement:
     """The top approach's pre-grasp placement, from the same draws (offset, yaw, mass,
     friction) as the side-on one; :func:`graspctl.rig.sim.scene.clear_placement` then only
@@ -147,7 +166,7 @@ def top_placement(obj: ObjectProfile, side: Placement) -> Placement:
     off_x, off_y = side.offset_xy_m
     centre_in_palm = np.array(
         [
-            TOP_GRASP_X_PALM_M + off_x,
+            top_grasp_x_m(obj) + off_x,
             -(PALM_FACE_M + top_clearance_m(obj) + 0.5 * h),
             TOP_GRASP_Z_PALM_M - off_y,
         ]
