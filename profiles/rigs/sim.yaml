@@ -40,10 +40,19 @@ control:
   # the dev set; docs/slip.md) recall 91/98 -> 93/98, false alarms in stable holds 0 -> 3/81;
   # lower doses found more (96/98 at 4e3) at up to 0.2 per stable hold. Closed loop (bench_quality,
   # 84 trials, seeds 635561, 962898, 657735) the same as without it: 48/57 vs 48/58, 0/35.
+  # ringing_immediate: the ringing cue alarms at the frame that reached its dose, not when its
+  # window closes: offline on 127 fresh-seed logs of the ten and the dev set (seeds 461881,
+  # 92386, 129768, 888047, 382938) the same 90/94 slides and 0.05 false alarms per stable hold,
+  # the median first alarm 60 ms after a slide's start instead of 110; closed loop (bench_quality,
+  # 84 trials, seeds 375433, 283787, 926178) 45/50 slides and 2/41 stable-hold alarms both, the
+  # delay 150 -> 70 ms (docs/slip.md, "Slides at the lift start"). onset_dose (the lift-onset cue)
+  # stays off: +1 slide for +2 false alarms there, and the same closed loop as without it (dev
+  # set, seeds 399648, 527345).
   slip: {window_s: 0.1, method: slope, channel: pdc, threshold: 1.0, min_samples: 3,
          clip_signal: false, direction: falling, confirm_windows: 1, confirm_slope: 1.0,
          pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2,
-         ringing_dose: 2.0e+4, ringing_floor: 100.0}
+         ringing_dose: 2.0e+4, ringing_floor: 100.0, ringing_immediate: true,
+         from_rest: false, onset_dose: 0.0}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}
