@@ -31,7 +31,10 @@ grouped by whole-list passes, repeated target dicts read once, FSR keys packed, 
 byte copies a chunk, fsr_block in one run): sha256 5b6e8e31953c23b0 before and after; at load
 6-7 this replay could not resolve it (feed + close 448, 372 ms before against 433, 431), the
 captured chunks encoded old/new alternated in one process could (pair ratio median 0.93,
-docs/log-format.md).
+docs/log-format.md). The sha256 is 4728e9380987a975 at ac06897 (the slip settings that commit's
+tree added to the profile the log carries) and bf1e163a5b3da6f4 at 9520e65 (the sim profile's
+``ringing_immediate``); the stages then, one replay at load ~4: feed + close 288 ms, container
+68, controller state 39, /tf 38, FSR 37, BioTac 26, joints 25, truth 21.
 
     .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
         [--sim-trial bottle] [--only-sim-trial]
