@@ -14,7 +14,6 @@ others are grouped message by message, with the same bytes either way
 from __future__ import annotations
 
 from collections.abc import Sequence
-from enum import Enum
 from itertools import chain
 from operator import attrgetter, methodcaller
 from typing import TYPE_CHECKING, Any
@@ -46,10 +45,6 @@ _FSR = attrgetter("fsr_force_n")
 _VALUES = methodcaller("values")
 
 
-def mode_str(mode: Any) -> str:
-    return str(mode.value if isinstance(mode, Enum) else mode)
-
-
 def _all_same(xs: Sequence[Any]) -> bool:
     """Every element is the first (equal, not identical, gives False: the caller's general
     path then compares values)."""
@@ -66,10 +61,10 @@ def encode_arm_cmd(enc: BatchEncoder, out: _Out, items: list[ArmCommand]) -> Non
     """/arm/command, one batch per mode (by its text) in order of first appearance."""
     groups: dict[str, list[ArmCommand]] = {}
     if _all_same(list(map(_MODE, items))):
-        groups[mode_str(items[0].mode)] = items
+        groups[S.enum_text(items[0].mode)] = items
     else:
         for c in items:
-            groups.setdefault(mode_str(c.mode), []).append(c)
+            groups.setdefault(S.enum_text(c.mode), []).append(c)
     for mode, cs in groups.items():
         stamps = np.fromiter(map(_STAMP, cs), np.int64, len(cs))
         m = mode.encode()

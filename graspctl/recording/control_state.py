@@ -14,7 +14,6 @@ the same either way (tests/recording/test_fast_paths_batches.py).
 
 from __future__ import annotations
 
-from enum import Enum
 from itertools import chain
 from operator import attrgetter, itemgetter, methodcaller
 from typing import TYPE_CHECKING, Any
@@ -47,10 +46,6 @@ _ARM_TARGET = attrgetter("arm_target_m")
 _PHASE_STARTED = attrgetter("phase_started_ns")
 _LIFT_STARTED = attrgetter("lift_started_ns")
 _VALUES = methodcaller("values")
-
-
-def _text(v: Any) -> str:
-    return str(v.value if isinstance(v, Enum) else v)
 
 
 def _key(st: Any) -> tuple[Any, ...]:
@@ -126,11 +121,11 @@ def _batch(
     n, nf = len(sts), len(fingers)
     states = list(map(_STATE, sts))
     stamps = np.fromiter(map(_STAMP, sts), np.int64, n)
-    e_phase = _text(phase).encode()
-    e_outcome = b"" if outcome is None else _text(outcome).encode()
+    e_phase = S.enum_text(phase).encode()
+    e_outcome = b"" if outcome is None else S.enum_text(outcome).encode()
     e_reason = (reason or "").encode()
     e_fingers = [f.encode() for f in fingers]
-    e_status = [_text(x).encode() for x in status]
+    e_status = [S.enum_text(x).encode() for x in status]
 
     def fill(a: np.ndarray) -> None:
         a["arm_target_m"] = np.fromiter(map(_ARM_TARGET, states), np.float64, n)

@@ -476,7 +476,7 @@ def _doc_field(obj: Any, key: str) -> bytes:
     v = obj.get(key) if isinstance(obj, Mapping) else None
     if key in S.JSON_KEYS:
         return dumps({} if v is None else v)
-    return b"" if v is None else _enum_str(v).encode()
+    return b"" if v is None else S.enum_text(v).encode()
 
 
 _FRAME_BYTES = {t: f.encode() for t, f in S.FRAME_OF_TOPIC.items()}
@@ -490,10 +490,6 @@ def _frame_slot(msg: str) -> int:
 
 
 _FRAME_SLOT: dict[str, int] = {}
-
-
-def _enum_str(v: Any) -> str:
-    return str(v.value if isinstance(v, Enum) else v)
 
 
 _STAMP_NS = attrgetter("stamp_ns")

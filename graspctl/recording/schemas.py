@@ -49,7 +49,9 @@ object's true pose, computed off the control loop at chunk time.
 
 from __future__ import annotations
 
+from enum import Enum
 from functools import cache, lru_cache
+from typing import Any
 
 from graspctl.recording.cdr import PRIMITIVES, Slot, flatten, parse_msg, resolve_type
 
@@ -368,3 +370,9 @@ def slots_from_schema(name: str, text: str) -> tuple[Slot, ...]:
     if current:
         defs[current] = "\n".join(lines)
     return tuple(flatten(name, defs))
+
+
+def enum_text(v: Any) -> str:
+    """The text a log writes for a field that may be an enum (a phase, a status, an arm mode):
+    its value, else the value's own text."""
+    return str(v.value if isinstance(v, Enum) else v)
