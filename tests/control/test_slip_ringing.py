@@ -159,18 +159,24 @@ def test_finger_slip_with_ringing_in_any_chunks_equals_one_frame_at_a_time(
     assert [_key(e) for e in got] == [_key(e) for e in want]
 
 
-def test_replay_of_a_series_equals_the_live_detector() -> None:
-    """The log replay's slope path (vectorised slope rule + ringing over the series) reports
-    what the controller's FingerSlip reported on the same frames."""
-    frames = _slide_frames(7)
+def _series(frames: list[BioTacFrame]) -> BioTacSeries:
+    """The frames as the log reader's series of finger ff (TAC and TDC held constant)."""
     n = len(frames)
     t = np.array([f.stamp_ns for f in frames], np.int64)
     pac = np.concatenate([f.pac for f in frames]).astype(np.int32)
     off = np.r_[0, np.cumsum([f.pac.shape[0] for f in frames])].astype(np.int64)
-    s = BioTacSeries("ff", t, np.array([f.pdc for f in frames], np.int32),
-                     np.full(n, 2500, np.int32), np.full(n, 2000, np.int32),
-                     np.stack([f.electrodes for f in frames]), t - 10 * MS, np.full(n, RATE),
-                     pac, off)  # fmt: skip
+    return BioTacSeries("ff", t, np.array([f.pdc for f in frames], np.int32),
+                        np.full(n, 2500, np.int32), np.full(n, 2000, np.int32),
+                        np.stack([f.electrodes for f in frames]), t - 10 * MS, np.full(n, RATE),
+                        pac, off)  # fmt: skip
+
+
+def test_replay_of_a_series_equals_the_live_detector() -> None:
+    """The log replay's slope path (vectorised slope rule + ringing over the series) reports
+    what the controller's FingerSlip reported on the same frames."""
+    frames = _slide_frames(7)
+    s = _series(frames)
+    t = s.stamp_ns
     tare = TareParams()
     sp = dataclasses.replace(SlipParams(), method="slope", direction="falling",
                              confirm_windows=1, confirm_slope=1.0, ringing_dose=3e3)  # fmt: skip
@@ -232,13 +238,6 @@ def test_immediate_ringing_one_event_a_window_in_any_chunks_and_in_the_replay(
     many = FingerSlip("ff", sp, tare, b, origin)
     got = [e for i in range(0, len(frames), chunk) for e in many.push_frames(frames[i : i + chunk])]
     assert [_key(e) for e in got] == [_key(e) for e in want]
-    n = len(frames)
-    t = np.array([f.stamp_ns for f in frames], np.int64)
-    pac = np.concatenate([f.pac for f in frames]).astype(np.int32)
-    off = np.r_[0, np.cumsum([f.pac.shape[0] for f in frames])].astype(np.int64)
-    s = BioTacSeries("ff", t, np.array([f.pdc for f in frames], np.int32),
-                     np.full(n, 2500, np.int32), np.full(n, 2000, np.int32),
-                     np.stack([f.electrodes for f in frames]), t - 10 * MS, np.full(n, RATE),
-                     pac, off)  # fmt: skip
+    s = _series(frames)
     rep = _detect_watch(s, HandBaseline({"ff": b}), Watch(origin, None, ("ff",)), sp, tare)
     assert [_key(e) for e in rep] == [_key(e) for e in want]
