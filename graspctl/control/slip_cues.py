@@ -462,8 +462,8 @@ class FingerSlip:
     def _fresh(self, events: list[SlipEvent]) -> list[SlipEvent]:
         """The events of windows that had none yet: an immediate ringing event comes while its
         window is open, the method's for that window when it closes, in a later call."""
-        if not self.params.ringing_immediate:
-            return events
+        if not events or not self.params.ringing_immediate:
+            return events  # most ticks: nothing to filter (this runs per finger, every tick)
         out = [e for e in events if e.window_start_ns not in self._alarmed]
         self._alarmed.update(e.window_start_ns for e in out)
         return out
