@@ -54,21 +54,20 @@ def pipeline(eng: _Engine) -> FastPipeline | None:
 class _Plan:
     """What one batch samples (:meth:`FastPipeline._plan`) and the buffer views it works in,
     taken once: a batch that repeats (the control tick's) reuses them, so the tick slices no
-    array and allocates only the counts its frames keep."""
+    array and allocates only the counts its frames keep. ``pi`` and ``pf`` are its counts and
+    rows as the loops read them (``kernels.P_*``, ``kernels.PF_*``)."""
 
     __slots__ = (
-        "npac", "nbt", "nfsr", "rel_b", "sel", "rel_f", "fsel", "w", "npac_c", "h_full",
-        "h_last", "pdc_off", "nel", "nslow", "ebuf", "lg", "aug_log", "g", "q", "fcounts",
-        "truth", "felt_last", "walk_scale", "a_cool", "carry_to", "carry_from", "interp_f",
-        "interp_s", "felt_w", "slip_w", "pdc_in", "carry_in_a", "fsr_rows",
+        "npac", "nbt", "nfsr", "rel_b", "rel_f", "fsel", "w", "npac_c", "h_full", "h_last",
+        "pdc_off", "nel", "nslow", "ebuf", "lg", "aug_log", "g", "fcounts", "truth",
+        "carry_to", "carry_from", "interp_f", "interp_s", "felt_w", "slip_w", "pdc_in",
+        "carry_in_a", "fsr_rows", "nq", "pi", "pf",
     )  # fmt: skip
 
     def __init__(self, fp: FastPipeline, k: int, npac: int, nbt: int, nfsr: int) -> None:
-        e = fp.e
-        nsf = e._nsf
+        nsf = fp.nsf
         self.npac, self.nbt, self.nfsr = npac, nbt, nfsr
         self.rel_b: list[int] = []
-        self.sel: I64 = fp.sel
         self.rel_f: list[int] = []
         self.fsel: slice | list[int] = slice(0, 0)
         self.w: F64 = fp.no_w
@@ -77,18 +76,15 @@ class _Plan:
         self.h_last: F64 = fp.no_w
         self.pdc_off = npac * _NF
         self.nel = nbt * _NF * _NE
-        # q: [electrodes | PDC, TDC, TAC | PAC (finger-major)], scratch of this plan's size
+        # q (the workspace's): [electrodes | PDC, TDC, TAC | PAC (finger-major)], this long
         self.nslow = self.nel + nbt * _NF * 3
-        self.q = np.empty(self.nslow + npac * _NF)
+        self.nq = self.nslow + npac * _NF
         self.ebuf = fp.ebuf[: self.pdc_off + nbt * _NF]
         self.lg = fp.lg[:nbt]
         self.aug_log = fp.aug[:nbt, :, 5]
         self.g = fp.g[:nbt]
         self.fcounts = np.empty((nfsr, _NF), dtype=np.int32)  # scratch: only its tolist() leaves
         self.truth = fp.truth[:nbt]
-        self.felt_last = fp.hp_z  # placeholder where no BioTac sample is due
-        self.walk_scale = math.sqrt(nbt * fp.dt_bt)
-        self.a_cool = min(1.0, nbt * fp.dt_bt / 8.0)
         self.carry_to = nsf[:, 0]
         self.carry_from = nsf[:, k]
         self.interp_f = fp.interp[:npac, :_NF]
@@ -98,6 +94,8 @@ class _Plan:
         self.pdc_in = fp.ebuf[: self.pdc_off].reshape(-1, 5)
         self.carry_in_a = True
         self.fsr_rows: F64 | None = None  # fp.fsr_f's rows of the FSR samples, a slice of them
+        self.pi: I64 = np.zeros(kernels.P_SEL, dtype=np.int64)  # set by FastPipeline._plan
+        self.pf = np.array([math.sqrt(nbt * fp.dt_bt), min(1.0, nbt * fp.dt_bt / 8.0)])
 
 
 class FastPipeline:
@@ -117,48 +115,86 @@ class FastPipeline:
         self._pac_ns, self._bt_ns, self._fsr_ns = (int(p) for p in periods)
         m = eng.m
         bt = eng.bt
-
-        def idx(cols: slice | npt.NDArray[np.intp]) -> I64:
-            if isinstance(cols, slice):
-                return np.arange(cols.start, cols.stop, dtype=np.int64)
-            return np.asarray(cols, dtype=np.int64)
-
-        self.tip_c = idx(eng.tip_cols)
-        self.net_c = idx(eng.net_cols)
-        self.fsr_c = idx(eng.fsr_cols)
-        self.obj_c = idx(eng.obj_cols)
-        self.distal = np.asarray(eng.distal_ids, dtype=np.int64)
+        table = eng.fsr_table
         rows = eng.buf.shape[0]
         max_bt = int(rows * eng.dt_ns / eng.bt_period) + 2
         self.max_pac = int(rows * eng.dt_ns / eng.pac_period) + 2
-        self.fsr_f = np.zeros((rows, _NF))
-        self.lg = np.ones((max_bt, _NF))
-        self.tl = np.zeros((max_bt, _NF, 2))
-        self.aug = np.ones((max_bt, _NF, 6))
-        self.g = np.zeros((max_bt, _NF, _NE))
-        self.truth = np.zeros((max_bt, 20 + self.obj_c.shape[0]))
-        self.ebuf = np.zeros((self.max_pac + max_bt) * _NF)
-        self.interp = np.zeros((self.max_pac, 2 * _NF))
-        self.no_w = np.zeros((1, 1))
-        self.sel = np.zeros(0, dtype=np.int64)
-        # The bank's Python-float state as arrays (this engine only ever runs this path).
-        self.skin_z = np.array(bt._skin_z, dtype=np.float64)
-        self.cool = np.array(bt._cool, dtype=np.float64)
-        self.last_tdc = np.array(bt._last_tdc_l, dtype=np.float64)
-        self.hp_z = np.zeros(_NF)
-        self.hp_first = True
+        nobj = len(_idx(eng.obj_cols))
+        # The workspace's regions (kernels.R_*, in that order) and their shapes.
+        shapes: list[tuple[int, ...]] = [
+            (kernels.N_SC,),
+            (kernels.N_FIN, _NF),
+            eng._nsf.shape,
+            bt._state.shape,
+            bt._drift_gain.shape,
+            bt.elec_depth.shape,
+            bt._elec_aug.shape,
+            bt._elec_shear.shape,
+            (max_bt, _NF, 6),  # aug
+            (max_bt, _NF),  # lg
+            (max_bt, _NF, 2),  # tl
+            (max_bt, _NF, _NE),  # g
+            (max_bt, 20 + nobj),  # truth
+            ((self.max_pac + max_bt) * _NF,),  # ebuf
+            (self.max_pac, 2 * _NF),  # interp
+            (rows, _NF),  # fsr_f
+            (max_bt * _NF * (_NE + 3) + self.max_pac * _NF,),  # q
+            table._fp.shape,
+        ]
+        assert len(shapes) == kernels.N_REGIONS
+        head = [int(bool(bt.noise)), int(eng._fsr_noise is not None), nobj, 0, 0, 0, 0, 0]
+        cols = [_idx(c) for c in (eng.tip_cols, eng.net_cols, eng.fsr_cols, eng.distal_ids)]
+        self.ix = np.concatenate(
+            (np.array(head + [0] * (4 * len(shapes)), dtype=np.int64), *cols, _idx(eng.obj_cols))
+        )
+        sizes = [math.prod(sh) for sh in shapes]
+        self.ws = np.zeros(sum(sizes))
+        views: list[F64] = []
+        o = 0
+        for r, (sh, n) in enumerate(zip(shapes, sizes, strict=True)):
+            self.ix[kernels._REG + 4 * r : kernels._REG + 4 * r + 1 + len(sh)] = (o, *sh)
+            views.append(self.ws[o : o + n].reshape(sh))
+            o += n
+        (
+            sc, self.fin, self.nsf, st, gain, depth, mx, shear, self.aug, self.lg, _tl, self.g,
+            self.truth, self.ebuf, self.interp, self.fsr_f, _q, fp_table,
+        ) = views  # fmt: skip
+        self.aug[...] = 1.0  # its column 4, the augmented contact's 1, is never written
+        self.lg[...] = 1.0
+        # The engine's and the bank's state and constants, moved into the workspace (this
+        # engine only ever runs this path): the arrays become its views, the floats its rows.
+        self.nsf[...] = eng._nsf
+        eng._nsf = self.nsf
+        eng._normal, eng._slip, eng._felt = self.nsf
+        st[...] = bt._state
+        bt._state = st
+        gain[...] = bt._drift_gain
+        depth[...] = bt.elec_depth
+        mx[...] = bt._elec_aug
+        shear[...] = bt._elec_shear
+        fp_table[...] = table._fp
+        fin = self.fin
+        fin[kernels.FIN_SKIN] = bt._skin_z
+        fin[kernels.FIN_COOL] = bt._cool
+        fin[kernels.FIN_LAST_TDC] = bt._last_tdc_l
+        fin[kernels.FIN_P_SCALE] = bt._p_scale
+        fin[kernels.FIN_PDC_SAT] = bt._pdc_sat
+        fin[kernels.FIN_TAC_IDLE] = bt.tac_idle
+        fin[kernels.FIN_U_OFF] = table._offset
+        self._fsr_u = eng._fsr_u
+        fin[kernels.FIN_FSR_U] = self._fsr_u
         dt = float(m.opt.timestep)
-        self.skin_a = 1.0 - math.exp(-dt / SKIN_TAU_S)
-        self.skin_r = -(self.skin_a - 1.0)
+        skin_a = 1.0 - math.exp(-dt / SKIN_TAU_S)
+        sc[kernels.SC_SKIN_A] = skin_a
+        sc[kernels.SC_SKIN_R] = -(skin_a - 1.0)
+        sc[kernels.SC_ZI0] = bt._hp_zi0
+        sc[kernels.SC_U_MAX] = float(table.n - 1)
+        sc[kernels.SC_HP_FIRST] = 1.0
         self.dt_bt = eng.bt_period / 1e9
-        table = eng.fsr_table
-        self.u_max = float(table.n - 1)
-        self.u_off = np.ascontiguousarray(table._offset)
-        self.fp = np.ascontiguousarray(table._fp)
+        self.no_w = np.zeros((1, 1))
         self.no_fsr_noise = np.zeros((1, _NF))  # placeholders of the right dimensions
         self.no_walk = np.zeros((_NF, _NE + 2))
         self.no_snoise = np.zeros((1, _NF, 3))
-        self.pdc_sat = np.ascontiguousarray(bt._pdc_sat)
 
     def _interp_checked(self, m: int, n: int) -> bool:
         """Whether the loop's (m x n) @ (n x 5) equals numpy's here (checked once per shape)."""
@@ -197,11 +233,11 @@ class FastPipeline:
         f0, f1 = e._due(e.next_fsr, e.fsr_period, t_end)
         npac = max(0, p1 - p0 + 1)
         plan = _Plan(self, k, npac, max(0, b1 - b0 + 1), max(0, f1 - f0 + 1))
+        sel: list[int] = []
         if plan.nbt:
             stamps = e._stamps(b0, b1, e.bt_period)
-            plan.sel = _as_idx(e._rows(stamps, step0, k))
+            sel = _idx(e._rows(stamps, step0, k)).tolist()
             plan.rel_b = [t - base for t in stamps]
-            plan.felt_last = e._nsf[2, int(plan.sel[-1]) + 1]
         if plan.nfsr:
             stamps = e._stamps(f0, f1, e.fsr_period)
             plan.fsel = e._rows(stamps, step0, k)
@@ -218,6 +254,12 @@ class FastPipeline:
         last = npac - (npac - 1) // HP_BLOCK * HP_BLOCK if npac else 1
         plan.h_full = e.bt._hp_matrix(HP_BLOCK)
         plan.h_last = e.bt._hp_matrix(last)
+        felt_row = sel[-1] + 1 if sel else 0  # the last BioTac sample's felt force
+        plan.pi = np.array(
+            [k, npac, plan.npac_c, plan.nbt, plan.nfsr, plan.pdc_off, plan.nslow, plan.nq,
+             int(plan.carry_in_a), felt_row, *sel],
+            dtype=np.int64,
+        )  # fmt: skip
         if key is not None:
             if len(self._plans) > 256:
                 self._plans.clear()
@@ -235,15 +277,10 @@ class FastPipeline:
         t_end = e.steps * e.dt_ns
         base = step0 * e.dt_ns
         pl = self._plan(k, step0, t_end)
-        npac, nbt, nfsr, pdc_off = pl.npac, pl.nbt, pl.nfsr, pl.pdc_off
+        npac, nbt, nfsr = pl.npac, pl.nbt, pl.nfsr
         p0 = e.next_pac
-        nsf = e._nsf
-        self.a(
-            e.buf, k, self.tip_c, self.net_c, self.fsr_c, self.obj_c, nsf, self.skin_z,
-            self.skin_a, self.skin_r, pl.sel, e.xmat, e.xpos, self.distal, self.aug,
-            self.lg, self.tl, self.ebuf, pdc_off, self.truth, self.fsr_f, pl.w, pl.npac_c,
-            self.interp, pl.carry_in_a,
-        )  # fmt: skip
+        ws, ix, pi = self.ws, self.ix, pl.pi
+        self.a(e.buf, ix, ws, e.xmat, e.xpos, pi, pl.w)
         if npac and not pl.npac_c:  # numpy's product where the loop's is not checked (gemv, long)
             pl.interp_f[...] = pl.w @ pl.felt_w  # into a strided view: @, then a copy
             pl.interp_s[...] = pl.w @ pl.slip_w
@@ -263,21 +300,17 @@ class FastPipeline:
                 if fvals.base is not None:
                     fvals = fvals.copy()
             e._fsr_hysteresis(fvals, t_end)
+            if e._fsr_u is not self._fsr_u:  # the hysteresis' new gains (every ~0.1 s)
+                self._fsr_u = e._fsr_u
+                self.fin[kernels.FIN_FSR_U] = self._fsr_u
             if e._fsr_noise is not None:
                 fnoise = e._fsr_noise.take(nfsr)
-        q = pl.q
         vib = noise_idle = self.no_fsr_noise
         if npac:
             e.next_pac += npac
             vib = bt._vib.take(npac)
             noise_idle = bt._pac_noise.take(npac)
-        self.b(
-            npac, self.ebuf, bt._p_scale, self.hp_z, self.hp_first, bt._hp_zi0, pl.h_full,
-            pl.h_last, self.interp, vib, noise_idle, q, pl.nslow, nbt, self.aug, bt._elec_aug,
-            self.g,
-        )  # fmt: skip
-        if npac:
-            self.hp_first = False
+        self.b(ws, ix, pi, pl.h_full, pl.h_last, vib, noise_idle)
         walk, enoise, snoise = self.no_walk, self.g, self.no_snoise
         if nbt:
             e.next_bt += nbt
@@ -289,15 +322,9 @@ class FastPipeline:
                 walk = bt._walk.take(1)[0]
             enoise = bt._elec_noise.take(nbt)
             snoise = bt._slow_noise.take(nbt)
-        counts = np.empty(q.shape[0], dtype=np.int32)  # the frames keep views of it
+        counts = np.empty(pl.nq, dtype=np.int32)  # the frames keep views of it
         fcounts = pl.fcounts
-        self.c(
-            nbt, self.g, bt.elec_depth, bt._state, self.tl, bt._elec_shear, enoise, walk,
-            pl.walk_scale, bt._drift_gain, bool(bt.noise), pl.felt_last, pl.a_cool, self.cool,
-            self.last_tdc, bt.tac_idle, snoise, self.ebuf, pdc_off, self.pdc_sat, q, counts,
-            nfsr, fvals, e._fsr_u, self.u_max, self.u_off, self.fp, fnoise,
-            e._fsr_noise is not None, fcounts,
-        )  # fmt: skip
+        self.c(ws, ix, pi, pl.pf, enoise, walk, snoise, counts, fvals, fnoise, fcounts)
         if nfsr:
             e.fsr_stamps += [base + t for t in pl.rel_f]
             e.fsr_rows += fcounts.tolist()
@@ -318,7 +345,8 @@ class FastPipeline:
             pl.carry_to[...] = pl.carry_from
 
 
-def _as_idx(sel: slice | list[int]) -> I64:
-    if isinstance(sel, slice):
-        return np.arange(sel.start, sel.stop, dtype=np.int64)
-    return np.asarray(sel, dtype=np.int64)
+def _idx(cols: slice | list[int] | npt.NDArray[np.intp]) -> I64:
+    """Indices (a slice's, a list's or an index array's) as int64."""
+    if isinstance(cols, slice):
+        return np.arange(cols.start, cols.stop, dtype=np.int64)
+    return np.asarray(cols, dtype=np.int64)

@@ -55,81 +55,124 @@ def _fma(a: float, b: float, c: float) -> float:
     return a * b + c  # pragma: no cover - only the compiled version is ever called
 
 
+# -------------------------------------------------------------------------- workspace ---
+# The loops' buffers, state and constants live in one float workspace ``ws``, located by one int
+# index ``ix`` (fast_pipeline.FastPipeline builds both): a compiled call's cost inside the trial
+# was mostly its arguments', each array type-checked and unboxed with the caches cold after the
+# physics (a no-op with stage a's 25 arguments 37-45 us a call there, 8 us warm). Region ``r``
+# of ``ws`` is ``ix[_REG + 4 r :]``: its offset and up to three dimensions (the shapes are the
+# pipeline's, given once in FastPipeline; the loops know only each region's number of axes).
+
+IX_DRIFT, IX_FSR_NOISY, IX_NOBJ = 0, 1, 2  # header: the bank's drift on, FSR noise on, obj cols
+_REG = 8
+(
+    R_SC, R_FIN, R_NSF, R_ST, R_DRIFT_GAIN, R_DEPTH, R_MX, R_SHEAR, R_AUG, R_LG, R_TL, R_G,
+    R_TRUTH, R_EBUF, R_INTERP, R_FSR_F, R_Q, R_FP,
+) = range(18)  # fmt: skip
+N_REGIONS = 18
+IX_TIP = _REG + 4 * N_REGIONS  # then the sensor columns: tip contacts, net, FSR, distal, object
+IX_NET = IX_TIP + _NF * 2 * 16
+IX_FSR = IX_NET + _NF * 3
+IX_DISTAL = IX_FSR + _NF * 3
+IX_OBJ = IX_DISTAL + _NF
+
+SC_SKIN_A, SC_SKIN_R, SC_ZI0, SC_U_MAX, SC_HP_FIRST = range(5)  # scalars (R_SC)
+N_SC = 5
+# per-finger rows (R_FIN): the skin lag's, the cooling's, the last TDC's and the high-pass's
+# state, then constants of the bank and the FSR table
+FIN_SKIN, FIN_COOL, FIN_LAST_TDC, FIN_HP_Z, FIN_P_SCALE, FIN_PDC_SAT, FIN_TAC_IDLE = range(7)
+FIN_U_OFF, FIN_FSR_U = 7, 8
+N_FIN = 9
+
+# the plan's ints (a batch's counts, cached with its plan; fast_pipeline._Plan), then its rows
+P_K, P_NPAC, P_NPAC_C, P_NBT, P_NFSR, P_PDC_OFF, P_NSLOW, P_NQ, P_CARRY, P_FELT_ROW = range(10)
+P_SEL = 10
+# the plan's floats
+PF_WALK_SCALE, PF_A_COOL = 0, 1
+
+
+def _v1(ws: F64, ix: I64, r: int) -> F64:
+    b = _REG + 4 * r
+    o = ix[b]
+    return ws[o : o + ix[b + 1]]
+
+
+def _v2(ws: F64, ix: I64, r: int) -> F64:
+    b = _REG + 4 * r
+    o, d0, d1 = ix[b], ix[b + 1], ix[b + 2]
+    return ws[o : o + d0 * d1].reshape((d0, d1))
+
+
+def _v3(ws: F64, ix: I64, r: int) -> F64:
+    b = _REG + 4 * r
+    o, d0, d1, d2 = ix[b], ix[b + 1], ix[b + 2], ix[b + 3]
+    return ws[o : o + d0 * d1 * d2].reshape((d0, d1, d2))
+
+
 # ------------------------------------------------------------------------------ loops ---
 # Plain Python, compiled by load(). Each mirrors the numpy code in rig.py / biotac.py named in
 # its docstring, operation by operation.
 
 
-def _stage_a(
-    rows: F64,
-    k: int,
-    tip_c: I64,
-    net_c: I64,
-    fsr_c: I64,
-    obj_c: I64,
-    nsf: F64,
-    skin_z: F64,
-    a: float,
-    r: float,
-    sel: I64,
-    xmat: F64,
-    xpos: F64,
-    distal: I64,
-    aug: F64,
-    lg: F64,
-    tl: F64,
-    ebuf: F64,
-    pdc_off: int,
-    truth: F64,
-    fsr_f: F64,
-    w: F64,
-    npac: int,
-    interp: F64,
-    carry: bool,
-) -> None:
+def _stage_a(rows: F64, ix: I64, ws: F64, xmat: F64, xpos: F64, pi: I64, w: F64) -> None:
     """Per-step normal force, slip, skin lag, FSR force (``process``), the BioTac rows' contact
     geometry up to the log and exp inputs (``_slow``), the PAC interpolation ``w @ felt``,
     ``w @ slip`` when ``npac > 0``, and with ``carry`` the last step's row to row 0 (the end of
     ``process``)."""
+    sc = _v1(ws, ix, R_SC)
+    fin = _v2(ws, ix, R_FIN)
+    nsf = _v3(ws, ix, R_NSF)
+    aug = _v3(ws, ix, R_AUG)
+    lg = _v2(ws, ix, R_LG)
+    tl = _v3(ws, ix, R_TL)
+    ebuf = _v1(ws, ix, R_EBUF)
+    truth = _v2(ws, ix, R_TRUTH)
+    fsr_f = _v2(ws, ix, R_FSR_F)
+    interp = _v2(ws, ix, R_INTERP)
+    k = pi[P_K]
+    pdc_off = pi[P_PDC_OFF]
+    a = sc[SC_SKIN_A]
+    r = sc[SC_SKIN_R]
     for i in range(k):
         for f in range(5):
-            b0 = (f * 2) * 16
+            b0 = IX_TIP + (f * 2) * 16
             b1 = b0 + 16
-            fn0 = rows[i, tip_c[b0 + 1]]
-            fn1 = rows[i, tip_c[b1 + 1]]
+            fn0 = rows[i, ix[b0 + 1]]
+            fn1 = rows[i, ix[b1 + 1]]
             normal = fn0 + fn1
-            sp0 = math.hypot(rows[i, tip_c[b0 + 14]], rows[i, tip_c[b0 + 15]]) * fn0
-            sp1 = math.hypot(rows[i, tip_c[b1 + 14]], rows[i, tip_c[b1 + 15]]) * fn1
+            sp0 = math.hypot(rows[i, ix[b0 + 14]], rows[i, ix[b0 + 15]]) * fn0
+            sp1 = math.hypot(rows[i, ix[b1 + 14]], rows[i, ix[b1 + 15]]) * fn1
             nsf[0, i + 1, f] = normal
             nsf[1, i + 1, f] = (sp0 + sp1) / (normal + 1e-12)
-            y = skin_z[f] + a * normal
-            skin_z[f] = r * y
+            y = fin[FIN_SKIN, f] + a * normal
+            fin[FIN_SKIN, f] = r * y
             nsf[2, i + 1, f] = y
-            c3 = f * 3
+            c3 = IX_FSR + f * 3
             fsr_f[i, f] = math.hypot(
-                math.hypot(rows[i, fsr_c[c3]], rows[i, fsr_c[c3 + 1]]), rows[i, fsr_c[c3 + 2]]
+                math.hypot(rows[i, ix[c3]], rows[i, ix[c3 + 1]]), rows[i, ix[c3 + 2]]
             )
     x = np.empty((2, 3))
     loc = np.empty((2, 3))
-    for s in range(sel.shape[0]):
-        i = sel[s]
+    for s in range(pi[P_NBT]):
+        i = pi[P_SEL + s]
         for f in range(5):
-            b0 = (f * 2) * 16
+            b0 = IX_TIP + (f * 2) * 16
             b1 = b0 + 16
-            fn0 = rows[i, tip_c[b0 + 1]]
-            fn1 = rows[i, tip_c[b1 + 1]]
+            fn0 = rows[i, ix[b0 + 1]]
+            fn1 = rows[i, ix[b1 + 1]]
             nrm = nsf[0, i + 1, f]
-            d = distal[f]
+            d = ix[IX_DISTAL + f]
             for j in range(3):
-                pw = fn0 * rows[i, tip_c[b0 + 4 + j]] + fn1 * rows[i, tip_c[b1 + 4 + j]]
+                pw = fn0 * rows[i, ix[b0 + 4 + j]] + fn1 * rows[i, ix[b1 + 4 + j]]
                 pw /= nrm + 1e-12
                 x[0, j] = pw - xpos[d, j]
-            f0 = rows[i, net_c[f * 3]]
-            f1 = rows[i, net_c[f * 3 + 1]]
-            f2 = rows[i, net_c[f * 3 + 2]]
-            n0 = rows[i, tip_c[b0 + 7]]
-            n1 = rows[i, tip_c[b0 + 8]]
-            n2 = rows[i, tip_c[b0 + 9]]
+            c3 = IX_NET + f * 3
+            f0 = rows[i, ix[c3]]
+            f1 = rows[i, ix[c3 + 1]]
+            f2 = rows[i, ix[c3 + 2]]
+            n0 = rows[i, ix[b0 + 7]]
+            n1 = rows[i, ix[b0 + 8]]
+            n2 = rows[i, ix[b0 + 9]]
             dot = (f0 * n0 + f1 * n1) + f2 * n2
             x[1, 0] = f0 - dot * n0
             x[1, 1] = f1 - dot * n1
@@ -157,9 +200,9 @@ def _stage_a(
             truth[s, 5 + f] = tang
             truth[s, 10 + f] = nsf[1, i + 1, f]
             truth[s, 15 + f] = fsr_f[i, f]
-        for j in range(obj_c.shape[0]):
-            truth[s, 20 + j] = rows[i, obj_c[j]]
-    for m in range(npac):  # w @ felt, w @ slip over rows 0..k (row 0: the previous batch's last)
+        for j in range(ix[IX_NOBJ]):
+            truth[s, 20 + j] = rows[i, ix[IX_OBJ + j]]
+    for m in range(pi[P_NPAC_C]):  # w @ felt, w @ slip over rows 0..k (row 0: the last batch's)
         for f in range(5):
             af = 0.0
             asl = 0.0
@@ -169,33 +212,28 @@ def _stage_a(
             interp[m, f] = af
             interp[m, 5 + f] = asl
             ebuf[m * 5 + f] = af * (-1.0 / PDC_F0_N)
-    if carry:
+    if pi[P_CARRY]:
         for c in range(3):
             for f in range(5):
                 nsf[c, 0, f] = nsf[c, k, f]
 
 
 def _stage_b(
-    npac: int,
-    ebuf: F64,
-    p_scale: F64,
-    hp_z: F64,
-    first: bool,
-    zi0: float,
-    h_full: F64,
-    h_last: F64,
-    interp: F64,
-    vib: F64,
-    noise_idle: F64,
-    q: F64,
-    nslow: int,
-    nbt: int,
-    aug: F64,
-    mx: F64,
-    g: F64,
+    ws: F64, ix: I64, pi: I64, h_full: F64, h_last: F64, vib: F64, noise_idle: F64
 ) -> None:
     """PAC float counts into ``q`` (``BioTacBank.pac_into``, finger-major after ``nslow``) and
     the electrodes' exponent ``aug @ mx`` into ``g`` (``slow_into``)."""
+    sc = _v1(ws, ix, R_SC)
+    fin = _v2(ws, ix, R_FIN)
+    ebuf = _v1(ws, ix, R_EBUF)
+    interp = _v2(ws, ix, R_INTERP)
+    q = _v1(ws, ix, R_Q)
+    aug = _v3(ws, ix, R_AUG)
+    mx = _v2(ws, ix, R_MX)
+    g = _v3(ws, ix, R_G)
+    npac = pi[P_NPAC]
+    nslow = pi[P_NSLOW]
+    zi0 = sc[SC_ZI0]
     v0sq = VIB_V0_MPS**2
     p = np.empty((HP_BLOCK + 1, 5))
     hz = np.empty((HP_BLOCK + 1, 5))
@@ -205,12 +243,12 @@ def _stage_b(
         h = h_full if mm == HP_BLOCK else h_last
         for i in range(mm):
             for f in range(5):
-                p[i, f] = (1.0 - ebuf[(s + i) * 5 + f]) * p_scale[f]
-        if first and s == 0:
+                p[i, f] = (1.0 - ebuf[(s + i) * 5 + f]) * fin[FIN_P_SCALE, f]
+        if sc[SC_HP_FIRST] != 0.0 and s == 0:
             for f in range(5):
-                hp_z[f] = zi0 * p[0, f]
+                fin[FIN_HP_Z, f] = zi0 * p[0, f]
         for f in range(5):
-            p[mm, f] = hp_z[f]
+            p[mm, f] = fin[FIN_HP_Z, f]
         for i in range(mm + 1):
             for f in range(5):
                 acc = 0.0
@@ -218,7 +256,7 @@ def _stage_b(
                     acc = _fma(h[i, c], p[c, f], acc)
                 hz[i, f] = acc
         for f in range(5):
-            hp_z[f] = hz[mm, f]
+            fin[FIN_HP_Z, f] = hz[mm, f]
         for i in range(mm):
             t = s + i
             for f in range(5):
@@ -229,7 +267,9 @@ def _stage_b(
                 amp /= qq
                 amp *= vib[t, f]
                 q[nslow + f * npac + t] = (amp + hz[i, f]) + noise_idle[t, f]
-    for s in range(nbt):
+    if npac > 0:
+        sc[SC_HP_FIRST] = 0.0
+    for s in range(pi[P_NBT]):
         for f in range(5):
             for j in range(_NE):
                 acc = 0.0
@@ -239,43 +279,38 @@ def _stage_b(
 
 
 def _stage_c(
-    nbt: int,
-    g: F64,
-    depth: F64,
-    st: F64,
-    tl: F64,
-    shear: F64,
+    ws: F64,
+    ix: I64,
+    pi: I64,
+    pf: F64,
     enoise: F64,
     walk: F64,
-    walk_scale: float,
-    drift_gain: F64,
-    drift: bool,
-    felt_last: F64,
-    a_cool: float,
-    cool: F64,
-    last: F64,
-    tac_idle: F64,
     snoise: F64,
-    ebuf: F64,
-    pdc_off: int,
-    pdc_sat: F64,
-    q: F64,
     out: I32,
-    nfsr: int,
     fsr_f: F64,
-    fsr_u: F64,
-    u_max: float,
-    u_off: F64,
-    fp: F64,
     fsr_noise: F64,
-    fsr_noisy: bool,
     fsr_out: I32,
 ) -> None:
     """Electrodes, PDC, TDC, TAC (``slow_into``), all BioTac counts quantised (``quantise``),
     and the FSR counts (``FsrCountsTable.ideal_counts`` + noise + ``quantise_counts``)."""
+    sc = _v1(ws, ix, R_SC)
+    fin = _v2(ws, ix, R_FIN)
+    nsf = _v3(ws, ix, R_NSF)
+    g = _v3(ws, ix, R_G)
+    depth = _v2(ws, ix, R_DEPTH)
+    st = _v2(ws, ix, R_ST)
+    tl = _v3(ws, ix, R_TL)
+    shear = _v2(ws, ix, R_SHEAR)
+    drift_gain = _v1(ws, ix, R_DRIFT_GAIN)
+    ebuf = _v1(ws, ix, R_EBUF)
+    q = _v1(ws, ix, R_Q)
+    fp = _v1(ws, ix, R_FP)
+    nbt = pi[P_NBT]
+    pdc_off = pi[P_PDC_OFF]
     nel = nbt * 5 * _NE
     if nbt > 0:
-        if drift:
+        if ix[IX_DRIFT]:
+            walk_scale = pf[PF_WALK_SCALE]
             for f in range(5):
                 for c in range(_NE + 2):
                     st[f, c] += (walk[f, c] * walk_scale) * drift_gain[c]
@@ -290,21 +325,23 @@ def _stage_c(
                     v += st[f, 2 + j]
                     v -= sh
                     q[base + j] = v + enoise[s, f, j]
+        a_cool = pf[PF_A_COOL]
+        felt_row = pi[P_FELT_ROW]
         for f in range(5):
-            fn = felt_last[f]
+            fn = nsf[2, felt_row, f]
             target = 60.0 * (1.0 - math.exp(-fn)) if fn > 0.05 else 0.0
-            cool[f] += (target - cool[f]) * a_cool
-            tdc = st[f, 1] - cool[f]
-            tac = tac_idle[f] - 40.0 * (tdc - last[f])
-            last[f] = tdc
+            fin[FIN_COOL, f] += (target - fin[FIN_COOL, f]) * a_cool
+            tdc = st[f, 1] - fin[FIN_COOL, f]
+            tac = fin[FIN_TAC_IDLE, f] - 40.0 * (tdc - fin[FIN_LAST_TDC, f])
+            fin[FIN_LAST_TDC, f] = tdc
             for s in range(nbt):
                 b = nel + (s * 5 + f) * 3
-                e = ebuf[pdc_off + s * 5 + f] * -pdc_sat[f]
+                e = ebuf[pdc_off + s * 5 + f] * -fin[FIN_PDC_SAT, f]
                 e += st[f, 0]
                 q[b] = (snoise[s, f, 0] + 0.0) + e
                 q[b + 1] = snoise[s, f, 1] + tdc
                 q[b + 2] = snoise[s, f, 2] + tac
-    for i in range(q.shape[0]):
+    for i in range(pi[P_NQ]):
         v = np.rint(q[i])
         if v < 0.0:
             v = 0.0
@@ -312,12 +349,14 @@ def _stage_c(
             v = 4095.0
         out[i] = np.int32(v)
     n = fp.shape[0]
-    for i in range(nfsr):
+    u_max = sc[SC_U_MAX]
+    fsr_noisy = ix[IX_FSR_NOISY] != 0
+    for i in range(pi[P_NFSR]):
         for f in range(5):
-            u = math.sqrt(fsr_f[i, f] * fsr_u[f])
+            u = math.sqrt(fsr_f[i, f] * fin[FIN_FSR_U, f])
             if u > u_max:
                 u = u_max
-            u += u_off[f]
+            u += fin[FIN_U_OFF, f]
             j = int(math.floor(u))  # np.interp on xp = 0, 1, ..., n - 1
             if j >= n - 1 or u == float(j):
                 v = fp[min(j, n - 1)]
@@ -367,6 +406,8 @@ def _compile() -> dict[str, Any]:
 
     # The loops below call the module-level _fma: numba resolves it when it compiles them.
     globals()["_fma"] = intrinsic(fma_typing)
+    for n in ("_v1", "_v2", "_v3"):  # the workspace's views, inlined into the loops
+        globals()[n] = numba.njit(inline="always")(globals()[n])
     jit: Callable[[Any], Any] = numba.njit(cache=True, nogil=True)
     return {n: jit(globals()[n]) for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")}
 
