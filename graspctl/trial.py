@@ -30,7 +30,7 @@ from graspctl.control.grasp import (
 )
 from graspctl.errors import GraspctlError, RecordingError, RigError
 from graspctl.frames import ArmCommand, ArmMode, FsrForces, FsrFrame, SimTruth, frozen_new
-from graspctl.recording.api import BioTacBlock, FsrBlock, NullRecorder, Recorder
+from graspctl.recording.api import BioTacBlock, FsrBlock, NullRecorder, Recorder, TruthBlock
 from graspctl.rig.base import Rig
 
 # Exit codes of `graspctl grasp`, one per outcome (documented in its --help).
@@ -170,6 +170,13 @@ def run_trial(
     no_reader = display is None and getattr(type(recorder), "truth", None) is NullRecorder.truth
     if rig.truth is not None and no_reader:
         skip_truth = getattr(rig.truth, "skip_truth", None)
+    # A log and no display: a rig that hands its truth over as rows, to a recorder that takes
+    # them so (api.TruthBlock), makes no frame for it (the last one only, after the loop).
+    read_truth_block: Callable[[], TruthBlock] | None = None
+    rec_truth_block: Callable[[TruthBlock], None] | None = getattr(recorder, "truth_block", None)
+    if rig.truth is not None and display is None and skip_truth is None and rec_truth_block:
+        read_truth_block = getattr(rig.truth, "read_truth_block", None)
+    last_truth_block: TruthBlock | None = None
 
     def now_or_last() -> int:
         # After a transport fault the rig's clock may be gone too; the log keeps its last time.
@@ -238,6 +245,11 @@ def run_trial(
             rec_arm(arm)
             if skip_truth is not None:
                 skip_truth()
+            elif read_truth_block is not None and rec_truth_block is not None:
+                tb = read_truth_block()
+                if tb.stamps:
+                    rec_truth_block(tb)
+                    last_truth_block = tb
             elif truth is not None:
                 for t in truth.read_truth():
                     rec_truth(t)
@@ -303,9 +315,17 @@ def run_trial(
     assert out is not None
     if rig.truth is not None:
         with contextlib.suppress(GraspctlError):
-            for t in rig.truth.read_truth():
-                recorder.truth(t)
-                last_truth = t
+            if read_truth_block is not None and rec_truth_block is not None:
+                tb = read_truth_block()
+                if tb.stamps:
+                    rec_truth_block(tb)
+                    last_truth_block = tb
+                if last_truth_block is not None:
+                    last_truth = last_truth_block.last()
+            else:
+                for t in rig.truth.read_truth():
+                    recorder.truth(t)
+                    last_truth = t
     ctrl_outcome = out.state.outcome
     outcome, source, why = _verdict(ctrl_outcome, last_truth, verdict)
     why = why or out.state.reason or ""

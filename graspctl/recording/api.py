@@ -11,7 +11,7 @@ callers hand over frozen frames, ControllerState and a fresh ``detail`` mapping 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
@@ -82,6 +82,35 @@ class FsrBlock(NamedTuple):
         return out
 
 
+class TruthBlock(NamedTuple):
+    """The simulator's truth since the last read as rows (the simulator's
+    ``read_truth_block``, a recorder's ``truth_block``): what ``read_truth`` would give as
+    frames, with no frame made. With k = ``len(fingers)``, a row holds the fingertips' normal
+    forces [0, k), tangential forces [k, 2k), slip speeds [2k, 3k) and the pads' true FSR
+    forces [3k, 4k) (pads are ``fingers``, in their order), the object's position x y z
+    [4k, 4k + 3) and quaternion w x y z [4k + 3, 4k + 7), whether the hand touches it
+    (4k + 7, > 0) and whether it touches the table (4k + 8, > 0); its height is z - ``z_rest``.
+    ``to_frames(stamps, rows)`` makes the frames ``read_truth`` gives (:meth:`frames`). Like
+    the FSR rows, its lists are handed over: a recorder may keep them until its chunk is
+    written."""
+
+    stamps: list[int]
+    rows: list[list[float]]
+    fingers: tuple[str, ...]
+    z_rest: float
+    to_frames: Callable[[list[int], list[list[float]]], list[SimTruth]]
+
+    def frames(self) -> list[SimTruth]:
+        """Every row as the frame ``read_truth`` would have made."""
+        return self.to_frames(self.stamps, self.rows)
+
+    def last(self) -> SimTruth | None:
+        """The last row's frame (None when there is none)."""
+        if not self.stamps:
+            return None
+        return self.to_frames(self.stamps[-1:], self.rows[-1:])[0]
+
+
 class Recorder(Protocol):
     """What the trial loop calls, per tick; each call must return within microseconds."""
 
@@ -116,7 +145,11 @@ class Recorder(Protocol):
     ) -> None: ...
 
     def truth(self, t: SimTruth) -> None:
-        """The simulator's ground truth (never a real rig's)."""
+        """The simulator's ground truth (never a real rig's).
+
+        A recorder may also take it as rows, ``truth_block(block)`` (:class:`TruthBlock`):
+        the trial loop uses it where the rig has ``read_truth_block``, for the log ``truth``
+        of each of ``block.frames()`` writes."""
 
 
 class NullRecorder:

@@ -60,7 +60,7 @@ from graspctl.recording.container import MESSAGE_HEADER, ChannelRecords
 from graspctl.recording.tactile import table
 
 if TYPE_CHECKING:
-    from graspctl.recording.api import BioTacRows
+    from graspctl.recording.api import BioTacRows, TruthBlock
     from graspctl.recording.tf import TfTrack
 
 _NS = 1_000_000_000
@@ -134,6 +134,8 @@ class Pending:
     arm_cmd: list[ArmCommand] = field(default_factory=list)
     arm: list[ArmState] = field(default_factory=list)
     truth: list[SimTruth] = field(default_factory=list)
+    # or the same as rows (TrialRecorder.truth_block), never both in a chunk
+    truth_blocks: list[TruthBlock] = field(default_factory=list)
     json: list[tuple[str, int, Any]] = field(default_factory=list)  # topic, stamp, JSON-able
     bulk: list[tuple[str, Any, Any]] = field(default_factory=list)  # whole-array batches
     ctrl: list[tuple[int, Any]] = field(default_factory=list)  # stamp, ControllerState
@@ -201,8 +203,11 @@ class BatchEncoder:
             self._encode_arm_cmd(out, p.arm_cmd)
         if p.arm:
             self._encode_arm(out, p.arm)
+        poses = None  # the chunk's object poses, for /tf
         if p.truth:
-            self._encode_truth(out, p.truth)
+            poses = self._encode_truth(out, p.truth)
+        elif p.truth_blocks:
+            poses = arm_truth.encode_truth_rows(self, out, p.truth_blocks)
         if p.ctrl:
             self._encode_controller(out, p.ctrl)
         if p.json:
@@ -210,7 +215,7 @@ class BatchEncoder:
         if p.bulk:
             self._encode_bulk(out, p.bulk)
         if self.tf is not None:
-            self.tf.encode(self, out, p)
+            self.tf.encode(self, out, p, poses)
         new, self._new = self._new, []
         return new, out
 
@@ -407,8 +412,10 @@ class BatchEncoder:
     def _encode_arm(self, out: dict[int, _Encoded], items: list[ArmState]) -> None:
         arm_truth.encode_arm(self, out, items)
 
-    def _encode_truth(self, out: dict[int, _Encoded], items: list[SimTruth]) -> None:
-        arm_truth.encode_truth(self, out, items)
+    def _encode_truth(
+        self, out: dict[int, _Encoded], items: list[SimTruth]
+    ) -> arm_truth.TruthPoses:
+        return arm_truth.encode_truth(self, out, items)
 
     def _encode_controller(self, out: dict[int, _Encoded], items: list[tuple[int, Any]]) -> None:
         control_state.encode_controller(self, out, items)

@@ -21,12 +21,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from graspctl.frames import ArmState, JointState, SimTruth
+from graspctl.frames import ArmState, JointState
 from graspctl.recording import schemas as S
 from graspctl.recording.cdr import Slot
 from graspctl.recording.tactile import table
 
 if TYPE_CHECKING:
+    from graspctl.recording.arm_truth import TruthPoses
     from graspctl.recording.container import ChannelRecords
     from graspctl.recording.encoders import BatchEncoder, Pending
 
@@ -117,7 +118,8 @@ class TfTrack:
         self._next_ns: int | None = None
         self._due: list[JointState] = []  # chosen joint states waiting for their arm/truth
         self._arm: list[ArmState] = []  # recent arm states (the last one used, and newer)
-        self._truth: list[SimTruth] = []
+        # recent truth stamps and object poses (the last one used, and newer): arm_truth's
+        self._truth: TruthPoses | None = None
         self._names: list[str] | None = None
         self._described = False
         n = len(self.frames)
@@ -140,7 +142,15 @@ class TfTrack:
         self._shape = tuple(shape)
         self._consts = tuple(consts)
 
-    def encode(self, enc: BatchEncoder, out: dict[int, ChannelRecords], p: Pending) -> None:
+    def encode(
+        self,
+        enc: BatchEncoder,
+        out: dict[int, ChannelRecords],
+        p: Pending,
+        poses: TruthPoses | None = None,
+    ) -> None:
+        """The chunk's /tf (and /robot_description at the first); ``poses``: its truth's
+        stamps and object poses, as the truth's encoder returned them (None: no truth)."""
         if not self._described:
             self._described = True
             urdf = self.model.urdf().encode()
@@ -160,15 +170,21 @@ class TfTrack:
                 nxt += per * (1 + (j.stamp_ns - nxt) // per)
         self._next_ns = nxt
         self._arm.extend(p.arm)
-        self._truth.extend(p.truth)
+        if poses is not None and poses[0].shape[0]:
+            if self._truth is None:
+                self._truth = poses
+            else:
+                st, pq = self._truth
+                self._truth = (np.concatenate([st, poses[0]]), np.concatenate([pq, poses[1]]))
         if not self._due:
             return
         if p.final:
             ready, self._due = self._due, []
         else:
-            horizon = min(
-                [x[-1].stamp_ns for x in (self._arm, self._truth) if x] or [self._due[-1].stamp_ns]
-            )
+            lasts = [int(self._truth[0][-1])] if self._truth is not None else []
+            if self._arm:
+                lasts.append(self._arm[-1].stamp_ns)
+            horizon = min(lasts or [self._due[-1].stamp_ns])
             k = sum(1 for j in self._due if j.stamp_ns <= horizon)
             ready, self._due = self._due[:k], self._due[k:]
         if ready:
@@ -193,12 +209,13 @@ class TfTrack:
             height = np.array([self._arm[i].height_m for i in ai.tolist()], float)
             self._arm = self._arm[int(ai[-1]) :]  # keep the last used, for the next rows
         opos = oquat = None
-        if self._truth:
-            t_st = np.fromiter((t.stamp_ns for t in self._truth), np.int64, len(self._truth))
-            ti = np.maximum(np.searchsorted(t_st, stamps, side="right") - 1, 0).tolist()
-            opos = np.array([self._truth[i].object_pos_m for i in ti], float).reshape(n, 3)
-            oquat = np.array([self._truth[i].object_quat for i in ti], float).reshape(n, 4)
-            self._truth = self._truth[ti[-1] :]
+        if self._truth is not None:
+            t_st, t_pq = self._truth
+            ti = np.maximum(np.searchsorted(t_st, stamps, side="right") - 1, 0)
+            pq = t_pq[ti]
+            opos, oquat = np.ascontiguousarray(pq[:, :3]), np.ascontiguousarray(pq[:, 3:])
+            last = int(ti[-1])
+            self._truth = (t_st[last:], t_pq[last:])
         trans, rot = self.model.transforms_batch(names, pos, height, opos, oquat)
         # [sec, nanosec] as uint32: the int32 sec field gets the same low 32 bits
         stamp2 = np.stack([stamps // _NS, stamps % _NS], axis=1).astype(np.uint32)

@@ -69,10 +69,10 @@ from graspctl.frames import (
     FsrFrame,
     HandCommand,
     JointState,
-    SimTruth,
 )
 from graspctl.recording import schemas as S
-from graspctl.recording.api import BioTacBlock, FsrBlock, NullRecorder
+from graspctl.recording.api import NullRecorder
+from graspctl.recording.blocks import BlockFeeds
 from graspctl.recording.bulk import BulkFeeds
 from graspctl.recording.container import ChannelRecords, ContainerSink, ContainerWriter
 from graspctl.recording.encoders import BatchEncoder, NewChannel, NewSchema, Pending, dumps
@@ -96,7 +96,7 @@ def _media_type(path: Path) -> str:
     }.get(path.suffix.lower(), "application/octet-stream")
 
 
-class TrialRecorder(BulkFeeds):
+class TrialRecorder(BulkFeeds, BlockFeeds):
     """Writes one trial's log. Construct (no I/O), ``open()``, feed frames, ``close()``.
 
     Parameters beyond the trial loop's contract: ``flush_interval_s`` (trial time between
@@ -244,6 +244,8 @@ class TrialRecorder(BulkFeeds):
             last = max(last, max(fr.stamp_ns for fr, _ in p.fsr))
         if p.fsr_blocks:
             last = max(last, max(max(b[0]) for b in p.fsr_blocks))
+        if p.truth_blocks:
+            last = max(last, max(max(b.stamps) for b in p.truth_blocks))
         if p.json:
             last = max(last, max(t for _, t, _ in p.json))
         if p.ctrl:
@@ -284,6 +286,10 @@ class TrialRecorder(BulkFeeds):
             out[S.TOPIC_TACTILE] = out.get(S.TOPIC_TACTILE, 0) + len(p.biotac_ticks)
         if p.fsr_blocks:  # where the frames' count goes (one of the two is empty)
             out[S.TOPIC_FSR] = out.get(S.TOPIC_FSR, 0) + sum(len(b[0]) for b in p.fsr_blocks)
+        n_rows = sum(len(b.stamps) for b in p.truth_blocks)
+        for topic in (S.TOPIC_TRUTH_CONTACTS, S.TOPIC_TRUTH_POSE, S.TOPIC_TRUTH_OBJECT):
+            if n_rows:
+                out[topic] = out.get(topic, 0) + n_rows
         for topic, items in (
             (S.TOPIC_FSR, p.fsr),
             (S.TOPIC_JOINTS, p.joints),
@@ -316,26 +322,6 @@ class TrialRecorder(BulkFeeds):
         if s >= self._flush_at or self._pending >= self._max_pending:
             self._boundary(max(f.stamp_ns for f in frames))
 
-    def biotac_block(self, block: BioTacBlock) -> None:
-        """A tick's BioTac frames with their rows (the trial loop's, from a rig with
-        ``read_biotac_block``): the log ``biotac(block.frames)`` writes, its columns taken
-        from the rows (encode_biotac) rather than from each frame's fields."""
-        frames, rows = block.frames, block.rows
-        if not frames:
-            return
-        p = self._p
-        if rows is None or (p.biotac and p.biotac_rate != block.pac_rate_hz):
-            self.biotac(frames)
-            return
-        p.biotac_rows += rows
-        p.biotac_rate = block.pac_rate_hz
-        p.biotac.extend(frames)
-        p.biotac_ticks.append(len(frames))
-        self._pending += len(frames)
-        s = frames[-1].stamp_ns
-        if s >= self._flush_at or self._pending >= self._max_pending:
-            self._boundary(max(f.stamp_ns for f in frames))
-
     def defer_fsr_forces(self, convert: Callable[[FsrFrame], FsrForces]) -> bool:
         """From now on an FSR frame given without forces gets ``convert(frame)``'s, computed
         when its chunk is encoded (on the worker) rather than on the control loop: the trial
@@ -353,59 +339,6 @@ class TrialRecorder(BulkFeeds):
         self._pending += 1
         if frame.stamp_ns >= self._flush_at or self._pending >= self._max_pending:
             self._boundary(frame.stamp_ns)
-
-    def fsr_block(self, block: FsrBlock, forces: FsrForces | None) -> None:
-        """A tick's FSR readings as rows (the trial loop's, from a rig with
-        ``read_fsr_block``), ``forces`` its last reading's: the log ``fsr()`` of each would
-        write (the others without forces; the chunks cut at the same reading), with no frame
-        made for them."""
-        stamps, counts = block.stamps, block.counts
-        n = len(stamps)
-        if self._p.fsr:  # this chunk has frames already: these go as frames too
-            frames = block.frames()
-            for k, f in enumerate(frames):
-                self.fsr(f, forces if k == n - 1 else None)
-            return
-        if (
-            n
-            and self._pending + n <= self._max_pending
-            and (n == 1 or max(stamps[:-1]) < self._flush_at)
-        ):
-            # the common case, what the loop below does when no reading but the last reaches
-            # the boundary: one run, the block's own lists (handed over, as frames are)
-            self._p.fsr_blocks.append((stamps, counts, block.pads, forces))
-            self._pending += n
-            s = stamps[-1]
-            if s >= self._flush_at or self._pending >= self._max_pending:
-                self._boundary(s)
-            return
-        i = 0
-        while i < n:
-            # readings i..j go in as one run: j is the first that reaches the chunk boundary
-            # (its stamp, or the pending count, as fsr() checks each), else the last
-            room = self._max_pending - self._pending
-            lim = min(n - 1, i + max(room - 1, 0))
-            fa = self._flush_at
-            j = i
-            while j < lim and stamps[j] < fa:
-                j += 1
-            self._p.fsr_blocks.append(
-                (stamps[i : j + 1], counts[i : j + 1], block.pads, forces if j == n - 1 else None)
-            )
-            self._pending += j + 1 - i
-            s = stamps[j]
-            if s >= self._flush_at or self._pending >= self._max_pending:
-                self._boundary(s)
-            i = j + 1
-
-    def _unblock(self) -> None:
-        """The chunk's rows as frames, before a frame joins them (one form a chunk)."""
-        p = self._p
-        runs, p.fsr_blocks = p.fsr_blocks, []
-        for stamps, counts, pads, fo in runs:
-            for k, (s, c) in enumerate(zip(stamps, counts, strict=True)):
-                f = FsrFrame(s, dict(zip(pads, c, strict=True)))
-                p.fsr.append((f, fo if k == len(stamps) - 1 else None))
 
     def joints(self, state: JointState) -> None:
         self._p.joints.append(state)
@@ -430,12 +363,6 @@ class TrialRecorder(BulkFeeds):
         self._pending += 1
         if state.stamp_ns >= self._flush_at or self._pending >= self._max_pending:
             self._boundary(state.stamp_ns)
-
-    def truth(self, t: SimTruth) -> None:
-        self._p.truth.append(t)
-        self._pending += 3
-        if t.stamp_ns >= self._flush_at or self._pending >= self._max_pending:
-            self._boundary(t.stamp_ns)
 
     def controller_state(self, stamp_ns: int, state: ControllerState | Mapping[str, Any]) -> None:
         """Record the controller's state.

@@ -6,7 +6,10 @@ The FSR readings and the truth wait in the engine as rows (stamps and values), n
 hands the rows over as an :class:`~graspctl.recording.api.FsrBlock`, for a recorder that keeps
 rows, or none (the trial loop without a log: four frames fewer a tick at 500 Hz);
 ``skip_truth`` drops the truth rows a trial without a log or a display never reads (it keeps
-the last). The frames are the same either way (tests/sim/test_fsr_block.py).
+the last), and ``read_truth_block`` hands them over as a
+:class:`~graspctl.recording.api.TruthBlock` to a recorder that keeps rows (the trial loop with
+a log and no display: one frame a tick fewer). The frames are the same either way
+(tests/sim/test_fsr_block.py, tests/recording/test_truth_block.py).
 
 The BioTac frames are all made (the controller reads every one), but the engine also keeps
 the rows they view (``emit.biotac_frames``: the PDC/TDC/TAC and electrode arrays, the PAC
@@ -17,12 +20,13 @@ its columns from the rows instead of ~20 attribute reads a frame
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 from typing import TYPE_CHECKING
 
 from graspctl.errors import SensorAbsentError
 from graspctl.frames import FINGERS, BioTacFrame, FsrFrame, SimTruth
-from graspctl.recording.api import BioTacBlock, FsrBlock
+from graspctl.recording.api import BioTacBlock, FsrBlock, TruthBlock
 from graspctl.rig.sim import emit
 
 if TYPE_CHECKING:
@@ -31,6 +35,12 @@ if TYPE_CHECKING:
 _PADS = tuple(FINGERS)
 # The readers take the engine as ``rig._engine or rig._eng()``: the attribute, one Python call
 # fewer a read (a few reads a tick); ``_eng()`` only for its error when the rig is not connected.
+
+
+def _truth_frames(z_rest: float, stamps: list[int], rows: list[list[float]]) -> list[SimTruth]:
+    out: list[SimTruth] = []
+    emit.truth_frames(out, z_rest, stamps, rows)
+    return out
 
 
 class SimClock:
@@ -104,6 +114,8 @@ class SimFsr:
 class SimTruthSource:
     def __init__(self, rig: SimRig) -> None:
         self._rig = rig
+        self._make: Callable[[list[int], list[list[float]]], list[SimTruth]] | None = None
+        self._z_rest = 0.0
 
     def read_truth(self) -> list[SimTruth]:
         e = self._rig._eng()
@@ -112,6 +124,18 @@ class SimTruthSource:
         out: list[SimTruth] = []
         emit.truth_frames(out, e.z_rest, stamps, rows)
         return out
+
+    def read_truth_block(self) -> TruthBlock:
+        """The truth rows since the last read, as they wait (no frame made): ``read_truth``'s
+        frames are ``block.frames()``."""
+        e = self._rig._engine or self._rig._eng()
+        stamps, rows = e.truth_stamps, e.truth_rows
+        e.truth_stamps, e.truth_rows = [], []
+        make = self._make
+        if make is None or self._z_rest != e.z_rest:
+            make = self._make = partial(_truth_frames, e.z_rest)
+            self._z_rest = e.z_rest
+        return TruthBlock(stamps, rows, _PADS, e.z_rest, make)
 
     def skip_truth(self) -> None:
         """Drop every truth row not yet read but the latest: for a reader that only wants
