@@ -218,13 +218,13 @@ def sim_trial(obj: str, repeat: int, d: Path) -> None:
     from collections.abc import Callable
 
     from graspctl import session
-    from graspctl.recording import encoders, tactile, tf, writer
+    from graspctl.recording import arm_truth, encoders, tactile, tf, writer
     from graspctl.session import TrialSetup, open_trial
 
     calls: list[tuple[str, tuple[Any, ...]]] = []
     kept: dict[str, Any] = {}
     feeds = ("biotac", "biotac_block", "fsr", "fsr_block", "joints", "hand_command",
-             "arm_command", "arm", "controller_state", "event", "truth")  # fmt: skip
+             "arm_command", "arm", "controller_state", "event", "truth", "truth_block")  # fmt: skip
 
     class Capture:  # the trial's recorder, every per-tick call noted on the way
         def __init__(self, real: Any) -> None:
@@ -285,6 +285,7 @@ def sim_trial(obj: str, repeat: int, d: Path) -> None:
             timed(tactile, "encode_fsr", "FSR (+ deferred forces)"),
             timed(tactile, "encode_fsr_blocks", "FSR (+ deferred forces)"),
             timed(tf.TfTrack, "encode", "/tf"),
+            timed(arm_truth, "encode_truth_rows", "truth"),
             timed(writer.TrialRecorder, "_write_job", "container (zstd, write)")]  # fmt: skip
     for name, label in (("_encode_controller", "controller state"),
                         ("_encode_joint_like", "joints + hand command"),
