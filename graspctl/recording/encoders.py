@@ -175,8 +175,9 @@ class BatchEncoder:
         self._channel_ids: dict[str, int] = {}
         self._new: list[NewSchema | NewChannel] = []
         self._seq: dict[int, int] = {}
-        # (channel, shape, consts) -> the template record, whether it has header.stamp
-        self._templates: dict[tuple[Any, ...], tuple[np.ndarray, bool]] = {}
+        # (channel, shape, consts) -> the template record, whether it has header.stamp, and
+        # its bytes (uint8)
+        self._templates: dict[tuple[Any, ...], tuple[np.ndarray, bool, np.ndarray]] = {}
         self._size_cols: dict[tuple[int, int], np.ndarray] = {}
         self._last_baseline: Any = None  # last baseline dict written (JSON states)
         self._last_baseline_obj: Any = None  # last HandBaseline written (CDR states)
@@ -308,8 +309,9 @@ class BatchEncoder:
             for name, value in consts:
                 tmpl[name] = value
             # dtype.fields builds a new mapping of every field at each access (~300 for /tf)
-            got = self._templates[key] = (tmpl, "header.stamp.sec" in dt.fields)  # type: ignore[operator]
-        tmpl, stamped = got
+            got = self._templates[key] = (tmpl, "header.stamp.sec" in dt.fields,  # type: ignore[operator]
+                                          tmpl.view(np.uint8).reshape(dt.itemsize))  # fmt: skip
+        tmpl, stamped, row = got
         dt = tmpl.dtype
         n = stamps.shape[0]
         self.counted[topic] = self.counted.get(topic, 0) + n
@@ -318,9 +320,13 @@ class BatchEncoder:
             raise RecordingError(f"{self.path}: {topic}: negative timestamp {lo} ns")
         self.last_ns = max(self.last_ns, hi)
         # n copies of the template record, byte for byte: np.repeat copies a structured
-        # dtype field by field (0.7 ms for 29 /tf records of 24 links; a broadcast is a memcpy)
-        arr = np.empty(n, dtype=dt)
-        arr.view(np.uint8).reshape(n, dt.itemsize)[:] = tmpl.view(np.uint8)
+        # dtype field by field (0.7 ms for 29 /tf records of 24 links; a broadcast is a memcpy).
+        # The bytes are made first and the records viewed on them: np.empty of a structured
+        # dtype, and each .view() between it and uint8, cost ~10-20 us here (numpy checks the
+        # dtype's fields), ~290 batches a bottle trial
+        buf = np.empty(n * dt.itemsize, np.uint8)
+        buf.reshape(n, dt.itemsize)[:] = row
+        arr = np.frombuffer(buf, dt)
         seq0 = self._seq[ch]
         arr["_seq"] = np.arange(seq0, seq0 + n, dtype=np.uint32)
         self._seq[ch] = seq0 + n
@@ -332,7 +338,7 @@ class BatchEncoder:
         fill(arr)
         enc = out.setdefault(ch, _Encoded())
         # the records' own buffer (the container joins a chunk's parts: no tobytes() copy)
-        enc.parts.append(arr.view(np.uint8).data)
+        enc.parts.append(buf.data)
         enc.times.append(log_times)
         enc.sizes.append(self._sizes(n, dt.itemsize))
         if self._yield_between:
