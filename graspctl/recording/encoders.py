@@ -184,7 +184,8 @@ class BatchEncoder:
         self.tf: TfTrack | None = None  # /robot_description and /tf (simulated trials)
         # the forces of FSR frames given without them (TrialRecorder.defer_fsr_forces)
         self.fsr_converter: Callable[[FsrFrame], FsrForces] | None = None
-        self.fsr_memo: dict[tuple[Any, ...], tuple[float, ...]] = {}  # tactile._deferred
+        # tactile._deferred's conversions: (pads, key form) -> reading key -> newtons
+        self.fsr_memo: dict[tuple[Any, ...], dict[Any, tuple[float, ...]]] = {}
 
     def encode(self, p: Pending) -> tuple[list[NewSchema | NewChannel], dict[int, ChannelRecords]]:
         """One chunk's worth: the definitions first seen in it, and the records per channel."""

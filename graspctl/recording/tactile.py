@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from itertools import chain, repeat
-from operator import attrgetter, is_not, itemgetter
+from operator import attrgetter, is_, is_not, itemgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -49,6 +49,12 @@ def i16(name: str, a: np.ndarray) -> np.ndarray:
     if a.size and (a.min() < _I16[0] or a.max() > _I16[1]):
         raise RecordingError(f"BioTac {name} value outside the int16 range of the log format")
     return a
+
+
+def _nones(xs: Sequence[Any]) -> int:
+    """How many of ``xs`` are None, by identity: ``list.count(None)`` asks each element's
+    ``__eq__`` (FsrForces': a dataclass's, in Python, ~1 us a reading)."""
+    return sum(map(is_, xs, repeat(None)))
 
 
 def table(rows: Sequence[Mapping[str, Any]], names: tuple[str, ...], dtype: Any) -> np.ndarray:
@@ -345,7 +351,7 @@ def encode_fsr(
     names = tuple(items[0][0].counts)
     n, m = len(names), len(items)
     frs, fos = zip(*items, strict=True)
-    n_f = m - fos.count(None)
+    n_f = m - _nones(fos)
     try:
         rows = list(map(_COUNTS, frs))
         if not n or set(map(len, rows)) != {n}:
@@ -424,7 +430,7 @@ def encode_fsr_blocks(
     m, n = len(counts_l), len(pads)
     # the rows' ints pulled in C (np.array of a nested list takes ~4x as long)
     counts = np.fromiter(chain.from_iterable(counts_l), np.int64, m * n).reshape(m, n)
-    if given.count(None) == 0:  # every reading came with its forces: encode_fsr's other branch
+    if not _nones(given):  # every reading came with its forces: encode_fsr's other branch
         forces = table([fo.force_n for fo in given], pads, np.float64)  # type: ignore[union-attr]
     else:
         frames = _BlockFrames(stamps, counts_l, pads)
@@ -438,25 +444,27 @@ def _deferred(
     given: Sequence[FsrForces | None],
     names: tuple[str, ...],
     counts: np.ndarray,
-    memo: dict[tuple[Any, ...], tuple[float, ...]],
+    memo: dict[tuple[Any, ...], dict[Any, tuple[float, ...]]],
 ) -> np.ndarray:
     """(m, pads) newtons: the given forces where given, else ``convert``'s, called once per
     distinct reading of the log (``counts``, int64 or float64, compared exactly: see
-    :func:`reading_keys`; ``memo`` keeps the log's conversions). A trial repeats its readings
-    (a bottle trial: 624 distinct in 8115 frames) and a calibration is a pure function of the
-    counts (defer_fsr_forces' contract): ~4 us a frame saved. KeyError (the general path) if
-    a conversion lacks a pad."""
+    :func:`reading_keys`; ``memo`` keeps the log's conversions, per pad names and key form). A
+    trial repeats its readings (a bottle trial: 624 distinct in 8115 frames) and a calibration
+    is a pure function of the counts (defer_fsr_forces' contract): ~4 us a frame saved. The
+    chunk's distinct readings are looked up in one map() (~3,000 a bottle trial), only the
+    new ones one by one. KeyError (the general path) if a conversion lacks a pad."""
     keys, form = reading_keys(counts)
     uniq, first, inv = np.unique(keys, return_index=True, return_inverse=True)
-    if len(memo) > 100_000:  # bounded: a noisy real rig seldom repeats a reading
-        memo.clear()
-    done = []
-    pick = itemgetter(*names) if len(names) > 1 else lambda f: (f[names[0]],)
-    for key, i in zip(uniq.tolist(), first.tolist(), strict=True):
-        row = memo.get((names, form, key))
-        if row is None:
-            row = memo[(names, form, key)] = pick(convert(frames[i]).force_n)
-        done.append(row)
+    known = memo.get((names, form))
+    if known is None or len(known) > 100_000:  # bounded: a noisy real rig seldom repeats
+        known = memo[(names, form)] = {}
+    ukeys = uniq.tolist()
+    done = list(map(known.get, ukeys))
+    if None in done:
+        pick = itemgetter(*names) if len(names) > 1 else lambda f: (f[names[0]],)
+        for j, i in enumerate(first.tolist()):
+            if done[j] is None:
+                done[j] = known[ukeys[j]] = pick(convert(frames[i]).force_n)
     forces: np.ndarray = np.array(done, np.float64).reshape(-1, len(names))[inv.reshape(-1)]
     have = np.flatnonzero(np.fromiter(map(is_not, given, repeat(None)), bool, len(given)))
     if have.shape[0]:
