@@ -223,6 +223,8 @@ class FsrPadStream:
         n = len(model.pads)
         self._peak = np.zeros(n)
         self._creep = np.zeros(n)
+        self._loaded_at: list[float] = model.actuation_n.tolist()
+        self._gains: dict[float, tuple[float, float]] = {}
 
     def reset(self) -> None:
         self._peak[:] = 0.0
@@ -242,6 +244,36 @@ class FsrPadStream:
             self._creep += (target - self._creep) * k_c
             rel = np.where(self._peak > 1e-9, 1.0 - fi / np.maximum(self._peak, 1e-9), 0.0)
             out[i] = fi * (1.0 + HYSTERESIS_FRAC * rel) * (1.0 + self._creep)
+        return out
+
+    def effective_force_one(self, force_n: Sequence[float], dt_s: float) -> list[float]:
+        """:meth:`effective_force_n` of one sample (one force a pad) in Python floats: the same
+        operations in the same order, so the same floats (tests/sim/test_fsr_stream.py). The
+        rig advances the state this way at ~10 Hz, where numpy's ~20 calls a sample cost ~0.3
+        ms inside the trial (the caches cold after the physics) for five pads' arithmetic."""
+        gains = self._gains.get(dt_s)
+        if gains is None:  # numpy's exp, as effective_force_n takes it
+            gains = (
+                float(1.0 - np.exp(-dt_s / HYSTERESIS_TAU_S)),
+                float(1.0 - np.exp(-dt_s / CREEP_TAU_S)),
+            )
+            self._gains[dt_s] = gains
+        k_h, k_c = gains
+        peak, creep = self._peak.tolist(), self._creep.tolist()
+        out: list[float] = []
+        for i, (fi, loaded_at) in enumerate(zip(force_n, self._loaded_at, strict=True)):
+            p = peak[i]
+            x = p + (fi - p) * k_h
+            # np.maximum(fi, x): NaN if either is (fi != fi: fi is NaN)
+            p = fi if fi >= x or fi != fi else x
+            peak[i] = p
+            c = creep[i]
+            c += ((CREEP_FRAC if fi > loaded_at else 0.0) - c) * k_c
+            creep[i] = c
+            rel = 1.0 - fi / p if p > 1e-9 else 0.0  # max(p, 1e-9) is p there
+            out.append(fi * (1.0 + HYSTERESIS_FRAC * rel) * (1.0 + c))
+        self._peak[...] = peak
+        self._creep[...] = creep
         return out
 
     def counts(self, force_n: npt.ArrayLike, dt_s: float, rng: np.random.Generator) -> IntArray:

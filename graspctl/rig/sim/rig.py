@@ -460,12 +460,13 @@ class _Engine:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
         (``f``: this batch's FSR samples, kept until then)."""
         self._fsr_acc.append(f)
-        if self._fsr_update_due(t_end):
+        if t_end - self._fsr_acc_t >= 100_000_000:  # _fsr_update_due
             acc = np.concatenate(self._fsr_acc)
-            mean_f = _sum(acc, 0) / acc.shape[0]
-            eff = self.fsr_stream.effective_force_n(mean_f[None], (t_end - self._fsr_acc_t) / 1e9)
-            ratio = np.where(mean_f > 1e-6, eff[0] / np.maximum(mean_f, 1e-9), 1.0)
-            self._fsr_u = self.fsr_table.u_scale(ratio)
+            mean_f = (_sum(acc, 0) / acc.shape[0]).tolist()
+            eff = self.fsr_stream.effective_force_one(mean_f, (t_end - self._fsr_acc_t) / 1e9)
+            # np.where(mean > 1e-6, eff / np.maximum(mean, 1e-9), 1.0), in floats
+            ratio = [e / m if m > 1e-6 else 1.0 for e, m in zip(eff, mean_f, strict=True)]
+            self._fsr_u = self.fsr_table.u_scale(np.array(ratio))
             self._fsr_acc = []
             self._fsr_acc_t = t_end
 
