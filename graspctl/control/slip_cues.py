@@ -53,7 +53,12 @@ from graspctl.control.slip import (
     window_slopes,
 )
 from graspctl.control.slip_onset import OnsetDetector
-from graspctl.control.slip_ringing import RingingDetector, first_per_window, frame_ringing
+from graspctl.control.slip_ringing import (
+    RingingDetector,
+    first_per_window,
+    frame_ringing,
+    pac_ringing,
+)
 from graspctl.control.tare import (
     ELECTRODE_SIGN,
     TareBaseline,
@@ -444,8 +449,18 @@ class FingerSlip:
         """Feed frames (time-ordered); the slip events of every window they closed (with the
         ringing or onset cue, one per window: :func:`~graspctl.control.slip_ringing.
         first_per_window`; an immediate ringing event as its frame comes)."""
-        if self.ringing is None and (self.onset is None or self.onset.done):
-            return self._push_method(frames)
+        ringing = self.ringing
+        if self.onset is None or self.onset.done:
+            if ringing is None:
+                return self._push_method(frames)
+            if isinstance(frames, BioTacFrame):
+                # The controller's usual tick (one frame a finger, the ringing cue beside the
+                # method): the path below without its lists and the calls between.
+                own = self._push_method(frames)
+                rung = ringing.push_one(
+                    int(frames.stamp_ns), *pac_ringing(frames.pac, frames.pac_rate_hz)
+                )
+                return self._fresh(first_per_window(own, rung) if rung else own)
         seq = [frames] if isinstance(frames, BioTacFrame) else list(frames)
         own = self._push_method(seq[0] if len(seq) == 1 else seq)
         rung = self.ringing.push_frames(seq) if self.ringing is not None else []
