@@ -16,6 +16,10 @@ Usage::
 
     nice -n 10 .venv/bin/python benchmarks/bench_quality.py --per-object 2
     .venv/bin/python benchmarks/bench_quality.py --set unseen --seeds 4411,907
+    .venv/bin/python benchmarks/bench_quality.py --set dev --per-object 3 --workers 2
+
+``--set dev`` runs the tuning objects (``profiles/dev``), the place to try a change before it
+meets the held-out set. Trials run in ``--workers`` processes (default: the cores here).
 
 The baseline for ratios is the paper's rig (73.5 % on its ten objects).
 """
@@ -23,9 +27,11 @@ The baseline for ratios is the paper's rig (73.5 % on its ten objects).
 from __future__ import annotations
 
 import argparse
+import os
 import random
 import tempfile
 from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -33,10 +39,37 @@ PAPER_RATE = 0.735
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _objects(which: str) -> list[str]:
-    paper = sorted(str(p) for p in (ROOT / "profiles" / "objects").glob("*.yaml"))
-    unseen = sorted(str(p) for p in (ROOT / "profiles" / "unseen").glob("*.yaml"))
-    return {"paper": paper, "unseen": unseen, "all": paper + unseen}[which]
+SET_FOLDERS = {"paper": "objects", "unseen": "unseen", "dev": "dev"}
+"""Each set's profile folder: the paper's ten, the held-out set (never tuned on), and the
+tuning objects (``profiles/dev``: tune there or on the ten, then measure on the held-out set)."""
+
+
+def _objects(which: str) -> list[tuple[str, str]]:
+    """(set, profile path) of every object in ``which`` ("all": the ten and the held-out set)."""
+    sets = ("paper", "unseen") if which == "all" else (which,)
+    return [
+        (st, str(p))
+        for st in sets
+        for p in sorted((ROOT / "profiles" / SET_FOLDERS[st]).glob("*.yaml"))
+    ]
+
+
+def _trial(job: tuple[str, str, int, str, Any, str]) -> dict[str, Any]:
+    """One logged trial and its summary with the slip figures (in a worker process)."""
+    from graspctl.session import TrialSetup, open_trial
+
+    st, obj, seed, rig_name, rig, folder = job
+    log = Path(folder) / f"{Path(obj).stem}_s{seed}.mcap"
+    setup = TrialSetup(rig_name=rig_name, object_name=obj, seed=seed, log_path=log,
+                       rig_profile=rig)  # fmt: skip
+    with open_trial(setup) as trial:
+        res = trial.run()
+    s = res.summary()
+    s["slip"] = _slip_figures(log)
+    s["set"] = st
+    s["name"] = Path(obj).stem
+    s["seed"] = seed
+    return s
 
 
 def _slip_figures(log_path: Path) -> dict[str, Any] | None:
@@ -70,7 +103,11 @@ def _slip_figures(log_path: Path) -> dict[str, Any] | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--set", choices=("paper", "unseen", "all"), default="all")
+    ap.add_argument("--set", choices=("paper", "unseen", "all", "dev"), default="all",
+                    help="all: the ten and the held-out set; dev: the tuning objects")  # fmt: skip
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                    help="trials at once, in separate processes (each trial is deterministic "
+                         "for its object and seed, so the figures do not depend on it)")  # fmt: skip
     ap.add_argument("--per-object", type=int, default=2, help="random seeds per object")
     ap.add_argument("--seeds", help="comma-separated seeds instead of random ones")
     ap.add_argument("--rig", default="sim")
@@ -82,7 +119,6 @@ def main() -> None:
 
     from graspctl.batch.plan import override_profile, parse_set
     from graspctl.profiles import load_rig
-    from graspctl.session import TrialSetup, open_trial
 
     rig = None
     if args.settings:
@@ -105,20 +141,19 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as scratch:
         tmp = args.keep or scratch
         Path(tmp).mkdir(parents=True, exist_ok=True)
-        for obj in _objects(args.set):
-            name = Path(obj).stem
-            for seed in seeds:
-                log = Path(tmp) / f"{name}_s{seed}.mcap"
-                setup = TrialSetup(rig_name=args.rig, object_name=obj, seed=seed, log_path=log,
-                                   rig_profile=rig)  # fmt: skip
-                with open_trial(setup) as trial:
-                    res = trial.run()
-                s = res.summary()
-                s["slip"] = _slip_figures(log)
-                s["set"] = "unseen" if "unseen" in obj else "paper"
-                rows[name].append(s)
-                print(f"  {name:16s} s{seed}: {s['outcome']:15s} attempts {s['attempts']}  "
-                      f"{s['reason']}", flush=True)  # fmt: skip
+        jobs = [
+            (st, obj, seed, args.rig, rig, tmp) for st, obj in _objects(args.set) for seed in seeds
+        ]
+        done: dict[int, dict[str, Any]] = {}
+        with ProcessPoolExecutor(max(1, args.workers)) as pool:
+            futures = {pool.submit(_trial, job): i for i, job in enumerate(jobs)}
+            for fut in as_completed(futures):
+                s = fut.result()
+                done[futures[fut]] = s
+                print(f"  {s['name']:16s} s{s['seed']}: {s['outcome']:15s} attempts "
+                      f"{s['attempts']}  {s['reason']}  [{len(done)}/{len(jobs)}]", flush=True)  # fmt: skip
+        for i in range(len(jobs)):  # the table in the jobs' order, whatever order they ended in
+            rows[done[i]["name"]].append(done[i])
     _table(rows)
 
 
@@ -131,16 +166,21 @@ def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
         ok = sum(r["outcome"] == "success" for r in rs)
         per_set[rs[0]["set"]].extend(rs)
         print(f"{name:16s} {rs[0]['set']:7s} {n:3d} {100 * first / n:9.0f}% {100 * ok / n:10.0f}%")
-    targets = {"paper": (0.95, 0.85, "first try"), "unseen": (0.90, 0.70, "with retry")}
+    targets = {
+        "paper": (0.95, 0.85, "first try"),
+        "unseen": (0.90, 0.70, "with retry"),
+        "dev": (0.90, 0.70, "with retry"),  # no target of its own: the held-out set's
+    }
     for st, rs in per_set.items():
         n = len(rs)
         first_rate = sum(bool(r["first_try_success"]) for r in rs) / n
         ok_rate = sum(r["outcome"] == "success" for r in rs) / n
         tot, low, basis = targets[st]
-        print(f"{st:7s} overall: first try {100 * first_rate:.1f} %, with retry {100 * ok_rate:.1f} % "
-              f"(x{ok_rate / PAPER_RATE:.2f} the paper's 73.5 %); target >= {100 * tot:.0f} % "
+        vs_paper = f" (x{ok_rate / PAPER_RATE:.2f} the paper's 73.5 %)" if st == "paper" else ""
+        print(f"{st:7s} overall: first try {100 * first_rate:.1f} %, with retry {100 * ok_rate:.1f} %"
+              f"{vs_paper}; target >= {100 * tot:.0f} % "
               f"overall, every object >= {100 * low:.0f} % ({basis})")  # fmt: skip
-    for label, pick in (("all", None), ("paper", "paper"), ("unseen", "unseen")):
+    for label, pick in (("all", None), ("paper", "paper"), ("unseen", "unseen"), ("dev", "dev")):
         sl = [r["slip"] for rs in rows.values() for r in rs
               if r["slip"] and (pick is None or r["set"] == pick)]  # fmt: skip
         if sl and (pick is None or len(per_set) > 1):
