@@ -41,9 +41,30 @@
    call costs as much before its loops run as they do: a no-op njit with stage a's 25
    arguments takes 37-45 us in the trial (8 us warm; numba's type dispatch ~14 us of it, the
    arguments' unboxing the rest), with b's 17 ~9 us, with c's 31 ~19 us (fast_pipeline.py
-   passes them: fewer, larger arguments would cut this); the slip detectors (control/slip*.py)
+   passed them; the sixth pass below packs them); the slip detectors (control/slip*.py)
    a third of the controller's time in the lift and hold; the step loop's row copy ~8 us a
    step (memory-bound: three ways of copying measured alike).
+   Issue 14's sixth pass (the compiled pipeline's buffers, state and constants in one
+   workspace, rig/sim/workspace.py: 7, 7 and 11 arguments a stage instead of 25, 17 and 31; a
+   batch in one compiled call with numpy's own exp and log inner loops called inside it,
+   rig/sim/ufunc_loops.py; the FSR hysteresis update in Python floats; FingerSlip's one-frame
+   path), alternated with 522d18d in separate processes, 4 rounds of 2, load 2.1-3.6: the
+   overhead over its own physics 0.338, 0.355, 0.345, 0.353, 0.339, 0.341, 0.343, 0.334
+   (median 0.342) against 0.313, 0.319, 0.299, 0.307, 0.306, 0.295, 0.296, 0.314 (0.306);
+   sensors 0.154 -> 0.117 of its physics, controller 0.111 -> 0.110, loop 0.066 -> 0.068; the
+   ratio 1.56 (runs 1.37-1.74) -> 1.45 (1.32-1.57), the trial's physics 1.17 -> 1.12 of bare.
+   Step by step (each alternated with the commit before, 3 rounds of 2): the workspace 0.314 ->
+   0.290, the one call 0.316 -> 0.308, the hysteresis and FingerSlip 0.322 -> 0.307. Where the
+   rest goes (perf counters in the trial, bottle, load 2-4): the controller's step ~200-320 us
+   a tick, the one compiled call 86 us, emit.biotac_frames 50-83 us (41 us warm: five frames,
+   ten array views), read_joints 42 us, the plan's cache lookup 17 us, the hysteresis update
+   ~190-230 us every tenth tick (a loop over five floats 55 us of it). What a call costs there
+   is the memory it touches, code and data, cold after ~2.3 ms of mj_step over a 1 MiB L2,
+   rather than its arguments or its arithmetic: the first numba call after the physics costs
+   ~20 us whatever it takes (a no-op with 7 arguments 23.5 us, a 1-argument one right after it
+   4.5 us, a ctypes call to a compiled no-op after those 26 us), and fewer arguments bought
+   less than fewer calls. Still over the 1.2x target: the trial's physics alone ran 1.0-1.2x
+   its bare replay in these runs.
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x). Process CPU on/off at b4bc3ff 1.122x. After issue 14's second pass (/tf
