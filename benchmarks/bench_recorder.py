@@ -224,7 +224,8 @@ def sim_trial(obj: str, repeat: int, d: Path) -> None:
     calls: list[tuple[str, tuple[Any, ...]]] = []
     kept: dict[str, Any] = {}
     feeds = ("biotac", "biotac_block", "fsr", "fsr_block", "joints", "hand_command",
-             "arm_command", "arm", "controller_state", "event", "truth", "truth_block")  # fmt: skip
+             "arm_command", "arm", "controller_state", "event", "truth", "truth_block",
+             "sensors")  # fmt: skip
 
     class Capture:  # the trial's recorder, every per-tick call noted on the way
         def __init__(self, real: Any) -> None:

@@ -177,6 +177,15 @@ def run_trial(
     if rig.truth is not None and display is None and skip_truth is None and rec_truth_block:
         read_truth_block = getattr(rig.truth, "read_truth_block", None)
     last_truth_block: TruthBlock | None = None
+    # All of a tick's readings as blocks, to a recorder that takes them in one call
+    # (TrialRecorder.sensors: in the trial each call costs microseconds of cold caches).
+    rec_sensors: Callable[..., None] | None = getattr(recorder, "sensors", None)
+    if (
+        read_bt_block is None
+        or read_block is None
+        or (rig.truth is not None and read_truth_block is None)
+    ):
+        rec_sensors = None
 
     def now_or_last() -> int:
         # After a transport fault the rig's clock may be gone too; the log keeps its last time.
@@ -224,36 +233,48 @@ def run_trial(
             fsr_frames = read_fsr() if block is None else []
             joints = read_joints()
             arm = read_arm()
-            if bt_block is not None and rec_bt_block is not None:
-                rec_bt_block(bt_block)
-            else:
-                rec_biotac(frames)
-            if block is not None:
-                if block.last is not None:
-                    last_forces = convert(block.last)
-                    rec_block(block, last_forces)
-            else:
-                # Only the last frame's forces reach the controller: when the recorder keeps
-                # no forces, the others need no conversion (5 frames a tick at 500 Hz).
-                last = len(fsr_frames) - 1
-                for i, f in enumerate(fsr_frames):
-                    forces = convert(f) if keep_all_forces or i == last else None
-                    rec_fsr(f, forces)
-                    if i == last:
-                        last_forces = forces
-            rec_joints(joints)
-            rec_arm(arm)
-            if skip_truth is not None:
-                skip_truth()
-            elif read_truth_block is not None and rec_truth_block is not None:
-                tb = read_truth_block()
-                if tb.stamps:
-                    rec_truth_block(tb)
+            if (
+                rec_sensors is not None
+                and bt_block is not None
+                and block is not None
+                and block.last is not None
+            ):
+                last_forces = convert(block.last)
+                tb = read_truth_block() if read_truth_block is not None else None
+                rec_sensors(bt_block, block, last_forces, joints, arm, tb)
+                if tb is not None and tb.stamps:
                     last_truth_block = tb
-            elif truth is not None:
-                for t in truth.read_truth():
-                    rec_truth(t)
-                    last_truth = t
+            else:  # each reading apart (a recorder or rig without blocks, a display)
+                if bt_block is not None and rec_bt_block is not None:
+                    rec_bt_block(bt_block)
+                else:
+                    rec_biotac(frames)
+                if block is not None:
+                    if block.last is not None:
+                        last_forces = convert(block.last)
+                        rec_block(block, last_forces)
+                else:
+                    # Only the last frame's forces reach the controller: when the recorder keeps
+                    # no forces, the others need no conversion (5 frames a tick at 500 Hz).
+                    last = len(fsr_frames) - 1
+                    for i, f in enumerate(fsr_frames):
+                        forces = convert(f) if keep_all_forces or i == last else None
+                        rec_fsr(f, forces)
+                        if i == last:
+                            last_forces = forces
+                rec_joints(joints)
+                rec_arm(arm)
+                if skip_truth is not None:
+                    skip_truth()
+                elif read_truth_block is not None and rec_truth_block is not None:
+                    tb = read_truth_block()
+                    if tb.stamps:
+                        rec_truth_block(tb)
+                        last_truth_block = tb
+                elif truth is not None:
+                    for t in truth.read_truth():
+                        rec_truth(t)
+                        last_truth = t
             # frozen_new: the Observation's fields without its __init__ (one a tick)
             obs = frozen_new(
                 Observation,

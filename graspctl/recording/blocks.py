@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from graspctl.frames import BioTacFrame, FsrForces, FsrFrame, SimTruth
+from graspctl.frames import ArmState, BioTacFrame, FsrForces, FsrFrame, JointState, SimTruth
 from graspctl.recording.api import BioTacBlock, FsrBlock, TruthBlock
 from graspctl.recording.encoders import Pending
 
@@ -34,6 +34,65 @@ class BlockFeeds:
 
     def fsr(self, frame: FsrFrame, forces: FsrForces | None) -> None:
         raise NotImplementedError  # the recorder's
+
+    def joints(self, state: JointState) -> None:
+        raise NotImplementedError  # the recorder's
+
+    def arm(self, state: ArmState) -> None:
+        raise NotImplementedError  # the recorder's
+
+    def sensors(
+        self,
+        bt: BioTacBlock,
+        fsr: FsrBlock,
+        forces: FsrForces | None,
+        joints: JointState,
+        arm: ArmState,
+        truth: TruthBlock | None,
+    ) -> None:
+        """A tick's readings in one call (the trial loop's, with a rig that hands all of them
+        over as blocks): what ``biotac_block(bt)``, ``fsr_block(fsr, forces)``,
+        ``joints(joints)``, ``arm(arm)`` and ``truth_block(truth)`` write, in that order.
+        In a trial each call costs microseconds before its first line runs (the physics left
+        the caches cold): where none of these readings reaches the chunk boundary and each
+        would take its common path, their appends are made here; otherwise the five calls."""
+        frames, rows = bt.frames, bt.rows
+        stamps = fsr.stamps
+        t_st = truth.stamps if truth is not None else ()
+        p = self._p
+        n = len(frames) + len(stamps) + 2 + 3 * len(t_st)
+        fa = self._flush_at
+        if (
+            frames
+            and rows is not None
+            and stamps
+            and not p.fsr
+            and not p.truth
+            and not (p.biotac and p.biotac_rate != bt.pac_rate_hz)
+            and self._pending + n < self._max_pending
+            and frames[-1].stamp_ns < fa
+            and max(stamps) < fa
+            and joints.stamp_ns < fa
+            and arm.stamp_ns < fa
+            and (not t_st or max(t_st) < fa)
+        ):
+            p.biotac_rows += rows
+            p.biotac_rate = bt.pac_rate_hz
+            p.biotac.extend(frames)
+            p.biotac_ticks.append(len(frames))
+            p.fsr_blocks.append((stamps, fsr.counts, fsr.pads, forces))
+            p.joints.append(joints)
+            p.arm.append(arm)
+            if t_st:
+                p.truth_blocks.append(truth)  # type: ignore[arg-type]
+            self._pending += n
+            return
+        self.biotac_block(bt)
+        self.fsr_block(fsr, forces)
+        self.joints(joints)
+        self.arm(arm)
+        if truth is not None:
+            self.truth_block(truth)
 
     def biotac_block(self, block: BioTacBlock) -> None:
         """A tick's BioTac frames with their rows (the trial loop's, from a rig with

@@ -141,6 +141,7 @@ class TrialRecorder(BulkFeeds, BlockFeeds):
         self._out: ContainerSink | None = None
         self._p = Pending()  # this chunk's raw objects, kept by reference
         self._ctrl_form: str | None = None  # "cdr" (ControllerState objects) or "json" (dicts)
+        self._ctrl_type: type | None = None  # the type of the CDR states seen so far
         self._bulk_pending: dict[str, int] = {}
         self._bulk_last = 0
         self._pending = 0
@@ -380,6 +381,12 @@ class TrialRecorder(BulkFeeds, BlockFeeds):
         form: a log's channel has one encoding (the first form seen wins; the reader accepts
         either).
         """
+        if type(state) is self._ctrl_type:  # the ControllerState class seen before
+            self._p.ctrl.append((stamp_ns, state))
+            self._pending += 1
+            if stamp_ns >= self._flush_at or self._pending >= self._max_pending:
+                self._boundary(stamp_ns)
+            return
         if isinstance(state, Mapping):
             if self._ctrl_form == "cdr":
                 raise RecordingError(
@@ -393,6 +400,10 @@ class TrialRecorder(BulkFeeds, BlockFeeds):
             self._add_json(S.TOPIC_CONTROLLER_STATE, stamp_ns, state.to_dict())
             return
         self._ctrl_form = "cdr"
+        # isinstance(x, Mapping) asks the ABC (its registry and caches): ~10 us a call in a
+        # trial, where the caches are cold after the physics. A type seen on this path once
+        # is not a Mapping: the next state of that type goes straight in, above.
+        self._ctrl_type = type(state)
         self._p.ctrl.append((stamp_ns, state))
         self._pending += 1
         if stamp_ns >= self._flush_at or self._pending >= self._max_pending:

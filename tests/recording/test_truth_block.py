@@ -114,3 +114,46 @@ def test_a_trial_writes_the_same_log_through_truth_blocks(
     assert len(calls) == n
     assert with_rows[1] is not None
     assert with_rows == frames
+
+
+def test_sensors_writes_what_the_five_calls_write(tmp_path: Path) -> None:
+    """TrialRecorder.sensors (a tick's readings in one call) against biotac_block, fsr_block,
+    joints, arm and truth_block, with chunks cut by time and by count inside ticks."""
+    from graspctl.frames import ArmState, JointState
+    from graspctl.recording.api import FsrBlock
+    from tests.sim.block_logs import lockstep
+
+    ticks = []
+    for k, (rig, _b) in enumerate(lockstep(seed=5, repeats=2)):
+        assert rig.truth is not None
+        bt = rig.tactile.read_biotac_block()  # type: ignore[attr-defined]
+        fb = rig.fsr.read_fsr_block()  # type: ignore[attr-defined]
+        tb = rig.truth.read_truth_block()  # type: ignore[attr-defined]
+        joints = JointState(bt.frames[-1].stamp_ns if bt.frames else k, {"j": 0.1 * k}, {})
+        arm = ArmState(joints.stamp_ns, 0.01 * k, 0.0)
+        ticks.append((bt, fb, joints, arm, tb))
+
+    def write(path: Path, merged: bool, **kw: Any) -> bytes:
+        rec = TrialRecorder(path, {}, threaded=False, **kw)
+        real = time.time_ns
+        time.time_ns = lambda: PINNED_NS  # type: ignore[assignment]
+        try:
+            rec.open()
+        finally:
+            time.time_ns = real  # type: ignore[assignment]
+        for bt, fb, joints, arm, tb in ticks:
+            forces = None  # no converter: no forces
+            assert isinstance(fb, FsrBlock)
+            if merged:
+                rec.sensors(bt, fb, forces, joints, arm, tb)
+            else:
+                rec.biotac_block(bt)
+                rec.fsr_block(fb, forces)
+                rec.joints(joints)
+                rec.arm(arm)
+                rec.truth_block(tb)
+        rec.close("success", {})
+        return path.read_bytes()
+
+    for kw in ({"flush_interval_s": 0.011}, {"max_pending": 13}, {}):
+        assert write(tmp_path / "m.mcap", True, **kw) == write(tmp_path / "a.mcap", False, **kw)
