@@ -94,6 +94,8 @@ SAFE_TORQUE_FRACTION = 0.3
 """make_safe(): servos hold where they are with this fraction of their torque."""
 FSR_TABLE_MAX_N = 200.0
 """FSR lookup table range; beyond it the pad reads as at this force (long saturated by then)."""
+FSR_UPDATE_NS = 100_000_000
+"""The FSR hysteresis and creep (time constants of seconds) advance once per this long."""
 
 
 _ALL_TARGETS = operator.itemgetter(*ALL_JOINTS)
@@ -454,13 +456,13 @@ class _Engine:
 
     def _fsr_update_due(self, t_end: int) -> bool:
         """Whether :meth:`_fsr_hysteresis` at ``t_end`` advances the state (and the gains)."""
-        return t_end - self._fsr_acc_t >= 100_000_000
+        return t_end - self._fsr_acc_t >= FSR_UPDATE_NS
 
     def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
         (``f``: this batch's FSR samples, kept until then)."""
         self._fsr_acc.append(f)
-        if t_end - self._fsr_acc_t >= 100_000_000:  # _fsr_update_due
+        if t_end - self._fsr_acc_t >= FSR_UPDATE_NS:  # _fsr_update_due, without its call
             acc = np.concatenate(self._fsr_acc)
             mean_f = (_sum(acc, 0) / acc.shape[0]).tolist()
             eff = self.fsr_stream.effective_force_one(mean_f, (t_end - self._fsr_acc_t) / 1e9)
