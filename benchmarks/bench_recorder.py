@@ -34,7 +34,12 @@ captured chunks encoded old/new alternated in one process could (pair ratio medi
 docs/log-format.md). The sha256 is 4728e9380987a975 at ac06897 (the slip settings that commit's
 tree added to the profile the log carries) and bf1e163a5b3da6f4 at 9520e65 (the sim profile's
 ``ringing_immediate``); the stages then, one replay at load ~4: feed + close 288 ms, container
-68, controller state 39, /tf 38, FSR 37, BioTac 26, joints 25, truth 21.
+68, controller state 39, /tf 38, FSR 37, BioTac 26, joints 25, truth 21. Sixth pass (truth
+as rows, ``truth_block``; a tick's readings in one ``sensors`` call; both captured and
+replayed: 6,508 calls against 12,992), alternated with 522d18d at load 3.7-4.6: feed + close
+255.8, 240.7 ms against 247.1, 231.7 (min of 5), truth 20.6, 17.6 against 11.4, 10.7; sha256
+bf1e163a5b3da6f4 both. The trial loop's own savings (no truth frames, fewer calls) are not in
+this replay: docs/log-format.md has the whole-trial figures.
 
     .venv/bin/python benchmarks/bench_recorder.py [--seconds 30] [--repeat 3] [--trial-s 8]
         [--sim-trial bottle] [--only-sim-trial]

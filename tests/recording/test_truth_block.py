@@ -1,7 +1,8 @@
 """The simulator's truth as rows (issue 14): the simulated rig's ``read_truth_block`` holds the
 frames ``read_truth`` gives, and a recorder given the rows (``truth_block``) writes the log the
 frames write, byte for byte: alone, mixed with frames in one chunk, cut by chunk boundaries
-inside a block, and in a whole trial with /tf (which places the object from the truth)."""
+inside a block, and in a whole trial with /tf (which places the object from the truth). Also
+the trial loop's one-call feed, ``sensors``, against the calls it stands for."""
 
 from __future__ import annotations
 
