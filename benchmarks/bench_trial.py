@@ -63,8 +63,11 @@
    rather than its arguments or its arithmetic: the first numba call after the physics costs
    ~20 us whatever it takes (a no-op with 7 arguments 23.5 us, a 1-argument one right after it
    4.5 us, a ctypes call to a compiled no-op after those 26 us), and fewer arguments bought
-   less than fewer calls. Still over the 1.2x target: the trial's physics alone ran 1.0-1.2x
-   its bare replay in these runs.
+   less than fewer calls. This script itself (--only-physics --repeats 3), 522d18d and 67e6bfc
+   alternated twice at load 1.8-2.2: overhead 0.262, 0.267 -> 0.234, 0.235; ratio 1.41, 1.42 ->
+   1.45, 1.34; the trial's first mj_step of a tick 402-409 us against its later 285 and the
+   bare replay's 264-269 (522d18d's runs). Still over the 1.2x target: the trial's physics
+   alone ran 1.0-1.2x its bare replay in these runs.
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x). Process CPU on/off at b4bc3ff 1.122x. After issue 14's second pass (/tf
