@@ -48,7 +48,8 @@
    workspace, rig/sim/workspace.py: 7, 7 and 11 arguments a stage instead of 25, 17 and 31; a
    batch in one compiled call with numpy's own exp and log inner loops called inside it,
    rig/sim/ufunc_loops.py; the FSR hysteresis update in Python floats; FingerSlip's one-frame
-   path), alternated with 522d18d in separate processes, 4 rounds of 2, load 2.1-3.6: the
+   path), 1cb2eb7 alternated with 522d18d in separate processes (the range also holds the
+   recorder's 2bd167d-3ddd8b5, off this no-log path), 4 rounds of 2, load 2.1-3.6: the
    overhead over its own physics 0.338, 0.355, 0.345, 0.353, 0.339, 0.341, 0.343, 0.334
    (median 0.342) against 0.313, 0.319, 0.299, 0.307, 0.306, 0.295, 0.296, 0.314 (0.306);
    sensors 0.154 -> 0.117 of its physics, controller 0.111 -> 0.110, loop 0.066 -> 0.068; the
