@@ -45,9 +45,9 @@
    a third of the controller's time in the lift and hold; the step loop's row copy ~8 us a
    step (memory-bound: three ways of copying measured alike).
    Issue 14's sixth pass (the compiled pipeline's buffers, state and constants in one
-   workspace, rig/sim/workspace.py: 7, 7 and 11 arguments a stage instead of 25, 17 and 31; a
+   workspace: 7, 7 and 11 arguments a stage instead of 25, 17 and 31; a
    batch in one compiled call with numpy's own exp and log inner loops called inside it,
-   rig/sim/ufunc_loops.py; the FSR hysteresis update in Python floats; FingerSlip's one-frame
+   since reverted, below; the FSR hysteresis update in Python floats; FingerSlip's one-frame
    path), 1cb2eb7 alternated with 522d18d in separate processes (the range also holds the
    recorder's 2bd167d-3ddd8b5, off this no-log path), 4 rounds of 2, load 2.1-3.6: the
    overhead over its own physics 0.338, 0.355, 0.345, 0.353, 0.339, 0.341, 0.343, 0.334
@@ -68,7 +68,13 @@
    alternated twice at load 1.8-2.2: overhead 0.262, 0.267 -> 0.234, 0.235; ratio 1.41, 1.42 ->
    1.45, 1.34; the trial's first mj_step of a tick 402-409 us against its later 285 and the
    bare replay's 264-269 (522d18d's runs). Still over the 1.2x target: the trial's physics
-   alone ran 1.0-1.2x its bare replay in these runs.
+   alone ran 1.0-1.2x its bare replay in these runs. The one compiled call was then taken out
+   again (reverting dfcc8e6): it reached numpy's exp and log inner loops by reading the ufunc
+   objects' C struct (PyUFuncObject) through ctypes, guarded by header checks and a bit-for-bit
+   comparison, for 0.316 -> 0.308 of overhead, inside the runs' spread; a layout that a numpy
+   release may change is too much to lean on for that. The figures above with "1cb2eb7" and
+   "67e6bfc" include it; the three stages with numpy's calls between them are back, hashes the
+   same (bottle:0 f30cdc2ce8550fef, tomato:475836 2fe518b8119b6dfe, numba and numpy kernels).
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x). Process CPU on/off at b4bc3ff 1.122x. After issue 14's second pass (/tf

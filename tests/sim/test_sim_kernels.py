@@ -47,13 +47,7 @@ def _bt_key(f: BioTacFrame) -> tuple[object, ...]:
     return (f.finger, f.stamp_ns, f.pdc, f.tdc, f.tac, f.pac_start_ns, f.pac_rate_hz)
 
 
-@pytest.mark.parametrize("one_call", [True, False])
-def test_compiled_pipeline_equals_numpy(monkeypatch: pytest.MonkeyPatch, one_call: bool) -> None:
-    """Both compiled paths: a batch in one call (numpy's loops called inside it; the waits
-    longer than 63 steps still take the three loops) and every batch in the three loops with
-    numpy between them (as where numpy's loops are not found)."""
-    if not one_call:
-        monkeypatch.setattr(kernels, "numpy_loops", lambda: None)
+def test_compiled_pipeline_equals_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(SEED)
     choices = [1, 250_000, 1_999_999, 2 * MS, 3_300_000, 10 * MS, 10 * MS + 1, 37 * MS, 600 * MS]
     waits = [int(rng.choice(choices)) for _ in range(40)] + [600 * MS, 1, 500_001]

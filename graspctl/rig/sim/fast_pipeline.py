@@ -2,17 +2,15 @@
 
 :class:`FastPipeline` is :meth:`graspctl.rig.sim.rig._Engine.process` for the loops: it keeps
 the batch bookkeeping (what each batch samples, cached for repeating batches), the noise
-draws (the same tables, in the same order), the FSR hysteresis and frame building, around one
-compiled call a batch (kernels._tick, numpy's exp and log loops called inside it), or the three
-loops with numpy's exp and log between them where that call does not apply; the engine's numpy
-path stays the reference it must equal (tests/sim/test_sim_kernels.py).
+draws (the same tables, in the same order), numpy's exp and log between the loops, and frame
+building; the engine's numpy path stays the reference it must equal (tests/sim/
+test_sim_kernels.py).
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,9 +18,8 @@ import numpy.typing as npt
 
 from graspctl.frames import FINGERS, N_ELECTRODES
 from graspctl.rig.sim import emit, kernels
-from graspctl.rig.sim import workspace as W
 from graspctl.rig.sim.biotac import PDC_F0_N, SKIN_TAU_S
-from graspctl.rig.sim.kernels import F64, HP_BLOCK, I32, I64, MAX_K
+from graspctl.rig.sim.kernels import F64, HP_BLOCK, I64, MAX_K
 
 if TYPE_CHECKING:
     from graspctl.rig.sim.rig import _Engine
@@ -58,7 +55,7 @@ class _Plan:
     """What one batch samples (:meth:`FastPipeline._plan`) and the buffer views it works in,
     taken once: a batch that repeats (the control tick's) reuses them, so the tick slices no
     array and allocates only the counts its frames keep. ``pi`` and ``pf`` are its counts and
-    rows as the loops read them (``workspace.P_*``, ``PF_*``)."""
+    rows as the loops read them (``kernels.P_*``, ``kernels.PF_*``)."""
 
     __slots__ = (
         "npac", "nbt", "nfsr", "rel_b", "rel_f", "fsel", "w", "npac_c", "h_full", "h_last",
@@ -97,7 +94,7 @@ class _Plan:
         self.pdc_in = fp.ebuf[: self.pdc_off].reshape(-1, 5)
         self.carry_in_a = True
         self.fsr_rows: F64 | None = None  # fp.fsr_f's rows of the FSR samples, a slice of them
-        self.pi: I64 = np.zeros(W.P_SEL, dtype=np.int64)  # set by FastPipeline._plan
+        self.pi: I64 = np.zeros(kernels.P_SEL, dtype=np.int64)  # set by FastPipeline._plan
         self.pf = np.array([math.sqrt(nbt * fp.dt_bt), min(1.0, nbt * fp.dt_bt / 8.0)])
 
 
@@ -106,11 +103,9 @@ class FastPipeline:
 
     def __init__(self, eng: _Engine, k: dict[str, Any]) -> None:
         self.e = eng
-        self.a, self.b, self.c, self.fsr, self.mm = (
-            k[n] for n in ("_stage_a", "_stage_b", "_stage_c", "_stage_fsr", "_matmul")
+        self.a, self.b, self.c, self.mm = (
+            k[n] for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")
         )
-        loops = kernels.numpy_loops()
-        self.tick: Callable[..., None] | None = k["_tick"] if loops is not None else None
         self._checked: dict[tuple[int, int], bool] = {}
         self._plans: dict[tuple[int, int, int, int], _Plan] = {}
         periods = (eng.pac_period, eng.bt_period, eng.fsr_period)
@@ -125,10 +120,10 @@ class FastPipeline:
         max_bt = int(rows * eng.dt_ns / eng.bt_period) + 2
         self.max_pac = int(rows * eng.dt_ns / eng.pac_period) + 2
         nobj = len(_idx(eng.obj_cols))
-        # The workspace's regions (workspace.R_*, in that order) and their shapes.
+        # The workspace's regions (kernels.R_*, in that order) and their shapes.
         shapes: list[tuple[int, ...]] = [
-            (W.N_SC,),
-            (W.N_FIN, _NF),
+            (kernels.N_SC,),
+            (kernels.N_FIN, _NF),
             eng._nsf.shape,
             bt._state.shape,
             bt._drift_gain.shape,
@@ -146,10 +141,20 @@ class FastPipeline:
             (max_bt * _NF * (_NE + 3) + self.max_pac * _NF,),  # q
             table._fp.shape,
         ]
-        head = [int(bool(bt.noise)), int(eng._fsr_noise is not None), nobj]
-        head += [*loops[0], *loops[1]] if loops is not None else [0] * 4
+        assert len(shapes) == kernels.N_REGIONS
+        head = [int(bool(bt.noise)), int(eng._fsr_noise is not None), nobj, 0, 0, 0, 0, 0]
         cols = [_idx(c) for c in (eng.tip_cols, eng.net_cols, eng.fsr_cols, eng.distal_ids)]
-        self.ws, self.ix, views = W.build(shapes, head, [*cols, _idx(eng.obj_cols)])
+        self.ix = np.concatenate(
+            (np.array(head + [0] * (4 * len(shapes)), dtype=np.int64), *cols, _idx(eng.obj_cols))
+        )
+        sizes = [math.prod(sh) for sh in shapes]
+        self.ws = np.zeros(sum(sizes))
+        views: list[F64] = []
+        o = 0
+        for r, (sh, n) in enumerate(zip(shapes, sizes, strict=True)):
+            self.ix[kernels._REG + 4 * r : kernels._REG + 4 * r + 1 + len(sh)] = (o, *sh)
+            views.append(self.ws[o : o + n].reshape(sh))
+            o += n
         (
             sc, self.fin, self.nsf, st, gain, depth, mx, shear, self.aug, self.lg, _tl, self.g,
             self.truth, self.ebuf, self.interp, self.fsr_f, _q, fp_table,
@@ -169,22 +174,22 @@ class FastPipeline:
         shear[...] = bt._elec_shear
         fp_table[...] = table._fp
         fin = self.fin
-        fin[W.FIN_SKIN] = bt._skin_z
-        fin[W.FIN_COOL] = bt._cool
-        fin[W.FIN_LAST_TDC] = bt._last_tdc_l
-        fin[W.FIN_P_SCALE] = bt._p_scale
-        fin[W.FIN_PDC_SAT] = bt._pdc_sat
-        fin[W.FIN_TAC_IDLE] = bt.tac_idle
-        fin[W.FIN_U_OFF] = table._offset
+        fin[kernels.FIN_SKIN] = bt._skin_z
+        fin[kernels.FIN_COOL] = bt._cool
+        fin[kernels.FIN_LAST_TDC] = bt._last_tdc_l
+        fin[kernels.FIN_P_SCALE] = bt._p_scale
+        fin[kernels.FIN_PDC_SAT] = bt._pdc_sat
+        fin[kernels.FIN_TAC_IDLE] = bt.tac_idle
+        fin[kernels.FIN_U_OFF] = table._offset
         self._fsr_u = eng._fsr_u
-        fin[W.FIN_FSR_U] = self._fsr_u
+        fin[kernels.FIN_FSR_U] = self._fsr_u
         dt = float(m.opt.timestep)
         skin_a = 1.0 - math.exp(-dt / SKIN_TAU_S)
-        sc[W.SC_SKIN_A] = skin_a
-        sc[W.SC_SKIN_R] = -(skin_a - 1.0)
-        sc[W.SC_ZI0] = bt._hp_zi0
-        sc[W.SC_U_MAX] = float(table.n - 1)
-        sc[W.SC_HP_FIRST] = 1.0
+        sc[kernels.SC_SKIN_A] = skin_a
+        sc[kernels.SC_SKIN_R] = -(skin_a - 1.0)
+        sc[kernels.SC_ZI0] = bt._hp_zi0
+        sc[kernels.SC_U_MAX] = float(table.n - 1)
+        sc[kernels.SC_HP_FIRST] = 1.0
         self.dt_bt = eng.bt_period / 1e9
         self.no_w = np.zeros((1, 1))
         self.no_fsr_noise = np.zeros((1, _NF))  # placeholders of the right dimensions
@@ -229,7 +234,6 @@ class FastPipeline:
         npac = max(0, p1 - p0 + 1)
         plan = _Plan(self, k, npac, max(0, b1 - b0 + 1), max(0, f1 - f0 + 1))
         sel: list[int] = []
-        fsel: list[int] = []
         if plan.nbt:
             stamps = e._stamps(b0, b1, e.bt_period)
             sel = _idx(e._rows(stamps, step0, k)).tolist()
@@ -237,7 +241,6 @@ class FastPipeline:
         if plan.nfsr:
             stamps = e._stamps(f0, f1, e.fsr_period)
             plan.fsel = e._rows(stamps, step0, k)
-            fsel = _idx(plan.fsel).tolist()
             if isinstance(plan.fsel, slice):
                 plan.fsr_rows = self.fsr_f[plan.fsel]
             plan.rel_f = [t - base for t in stamps]
@@ -254,7 +257,7 @@ class FastPipeline:
         felt_row = sel[-1] + 1 if sel else 0  # the last BioTac sample's felt force
         plan.pi = np.array(
             [k, npac, plan.npac_c, plan.nbt, plan.nfsr, plan.pdc_off, plan.nslow, plan.nq,
-             int(plan.carry_in_a), felt_row, *sel, *fsel],
+             int(plan.carry_in_a), felt_row, *sel],
             dtype=np.int64,
         )  # fmt: skip
         if key is not None:
@@ -269,67 +272,13 @@ class FastPipeline:
         if k == 0:
             return
         e.nbuf = 0
+        bt = e.bt
         step0 = e.steps - k
         t_end = e.steps * e.dt_ns
+        base = step0 * e.dt_ns
         pl = self._plan(k, step0, t_end)
+        npac, nbt, nfsr = pl.npac, pl.nbt, pl.nfsr
         p0 = e.next_pac
-        if e._fsr_u is not self._fsr_u:  # the hysteresis' new gains (every ~0.1 s)
-            self._fsr_u = e._fsr_u
-            self.fin[W.FIN_FSR_U] = self._fsr_u
-        if self.tick is not None and not (pl.npac and not pl.npac_c):
-            counts = self._one_call(pl, t_end)
-        else:
-            counts = self._stages(pl, t_end)
-        self._emit(pl, counts, step0 * e.dt_ns, p0)
-
-    def _one_call(self, pl: _Plan, t_end: int) -> I32:
-        """The batch in one compiled call (kernels._tick) and the FSR hysteresis after it; the
-        FSR counts in a second call where the hysteresis moved the pads' gains."""
-        e = self.e
-        bt = e.bt
-        npac, nbt, nfsr = pl.npac, pl.nbt, pl.nfsr
-        # The bank's noise in the order _stages takes it (its tables share one generator).
-        vib = noise_idle = self.no_fsr_noise
-        if npac:
-            e.next_pac += npac
-            vib = bt._vib.take(npac)
-            noise_idle = bt._pac_noise.take(npac)
-        walk, enoise, snoise = self.no_walk, self.g, self.no_snoise
-        if nbt:
-            e.next_bt += nbt
-            if bt.noise:
-                walk = bt._walk.take(1)[0]
-            enoise = bt._elec_noise.take(nbt)
-            snoise = bt._slow_noise.take(nbt)
-        fvals = fnoise = self.no_fsr_noise
-        now = 0
-        if nfsr:
-            e.next_fsr += nfsr
-            fvals = np.empty((nfsr, _NF))  # the forces, copied in by the loop: kept
-            now = 0 if e._fsr_update_due(t_end) else nfsr
-            if e._fsr_noise is not None:
-                fnoise = e._fsr_noise.take(nfsr)
-        counts = np.empty(pl.nq, dtype=np.int32)  # the frames keep views of it
-        tick = self.tick
-        assert tick is not None
-        tick(
-            e.buf, self.ix, self.ws, e.xmat, e.xpos, pl.pi, pl.pf, pl.w, pl.h_full, pl.h_last,
-            vib, noise_idle, enoise, walk, snoise, counts, now, fvals, fnoise, pl.fcounts,
-        )  # fmt: skip
-        if nfsr:
-            e._fsr_hysteresis(fvals, t_end)
-            if not now:
-                self._fsr_u = e._fsr_u
-                self.fin[W.FIN_FSR_U] = self._fsr_u
-                self.fsr(self.ws, self.ix, nfsr, fvals, fnoise, pl.fcounts)
-        return counts
-
-    def _stages(self, pl: _Plan, t_end: int) -> I32:
-        """The batch in the three loops with numpy between them: where numpy's own PAC
-        interpolation is needed, or numpy's loops are not reachable from the compiled code."""
-        e = self.e
-        bt = e.bt
-        npac, nbt, nfsr = pl.npac, pl.nbt, pl.nfsr
         ws, ix, pi = self.ws, self.ix, pl.pi
         self.a(e.buf, ix, ws, e.xmat, e.xpos, pi, pl.w)
         if npac and not pl.npac_c:  # numpy's product where the loop's is not checked (gemv, long)
@@ -351,9 +300,9 @@ class FastPipeline:
                 if fvals.base is not None:
                     fvals = fvals.copy()
             e._fsr_hysteresis(fvals, t_end)
-            if e._fsr_u is not self._fsr_u:
+            if e._fsr_u is not self._fsr_u:  # the hysteresis' new gains (every ~0.1 s)
                 self._fsr_u = e._fsr_u
-                self.fin[W.FIN_FSR_U] = self._fsr_u
+                self.fin[kernels.FIN_FSR_U] = self._fsr_u
             if e._fsr_noise is not None:
                 fnoise = e._fsr_noise.take(nfsr)
         vib = noise_idle = self.no_fsr_noise
@@ -374,18 +323,11 @@ class FastPipeline:
             enoise = bt._elec_noise.take(nbt)
             snoise = bt._slow_noise.take(nbt)
         counts = np.empty(pl.nq, dtype=np.int32)  # the frames keep views of it
-        self.c(ws, ix, pi, pl.pf, enoise, walk, snoise, counts, nfsr, fvals, fnoise, pl.fcounts)
-        if not pl.carry_in_a:
-            pl.carry_to[...] = pl.carry_from
-        return counts
-
-    def _emit(self, pl: _Plan, counts: I32, base: int, p0: int) -> None:
-        """The batch's readings onto the engine's lists and into frames (emit)."""
-        e = self.e
-        npac, nbt = pl.npac, pl.nbt
-        if pl.nfsr:
+        fcounts = pl.fcounts
+        self.c(ws, ix, pi, pl.pf, enoise, walk, snoise, counts, fvals, fnoise, fcounts)
+        if nfsr:
             e.fsr_stamps += [base + t for t in pl.rel_f]
-            e.fsr_rows += pl.fcounts.tolist()
+            e.fsr_rows += fcounts.tolist()
         if npac:
             emit.queue_pac(e, counts[pl.nslow :].reshape(_NF, npac), p0)
         if nbt:
@@ -399,6 +341,8 @@ class FastPipeline:
             )
             e.truth_stamps += bstamps
             e.truth_rows += pl.truth.tolist()
+        if not pl.carry_in_a:
+            pl.carry_to[...] = pl.carry_from
 
 
 def _idx(cols: slice | list[int] | npt.NDArray[np.intp]) -> I64:

@@ -2,17 +2,14 @@
 
 :meth:`graspctl.rig.sim.rig._Engine.process` in numpy costs ~130 numpy calls a control tick, and
 their call overhead (1-10 us each here) was most of the trial's time beside the physics. This
-module computes the same numbers in three compiled loops (run by :mod:`.fast_pipeline`, their
-buffers laid out by :mod:`.workspace`), with numpy kept for exactly the operations whose bits a
-loop would not reproduce:
+module computes the same numbers in three compiled loops (run by :mod:`.fast_pipeline`), with
+numpy kept for exactly the operations whose bits a loop would not reproduce:
 
 - ``exp`` and ``log``: numpy's own SIMD versions (AVX-512 with Intel's SVML here; neither the C
   library's nor numpy's portable Tang table code, both measured) differ from the C library's in
-  the last bit for ~5 % (exp) and ~0.01 % (log) of inputs, so they stay numpy's: its own inner
-  loops, called from inside the compiled code on the same buffers with the same strides
-  (:func:`_tick`, the whole batch in one call; :mod:`.ufunc_loops` finds the loops and
-  :func:`numpy_loops` compares them with numpy's results), or else numpy calls between the
-  three loops (an element's result does not depend on its neighbours: checked at load);
+  the last bit for ~5 % (exp) and ~0.01 % (log) of inputs, so they stay numpy calls on
+  contiguous buffers between the loops (an element's result does not depend on its neighbours:
+  checked at load);
 - matrix products: OpenBLAS computes each element of a small ``dgemm`` as one fused
   multiply-add chain over k in order, which the loops do with LLVM's ``fma``; :func:`load`
   checks that against numpy's ``@`` for every shape used before the compiled path is taken, and
@@ -39,9 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from graspctl.frames import FINGERS, N_ELECTRODES
-from graspctl.rig.sim import workspace as W
 from graspctl.rig.sim.biotac import ELEC_F0_N, PDC_F0_N, VIB_V0_MPS
-from graspctl.rig.sim.ufunc_loops import Loop, unary_loop, unary_loop_matches
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -60,20 +55,56 @@ def _fma(a: float, b: float, c: float) -> float:
     return a * b + c  # pragma: no cover - only the compiled version is ever called
 
 
+# -------------------------------------------------------------------------- workspace ---
+# The loops' buffers, state and constants live in one float workspace ``ws``, located by one int
+# index ``ix`` (fast_pipeline.FastPipeline builds both): a compiled call's cost inside the trial
+# was mostly its arguments', each array type-checked and unboxed with the caches cold after the
+# physics (a no-op with stage a's 25 arguments 37-45 us a call there, 8 us warm). Region ``r``
+# of ``ws`` is ``ix[_REG + 4 r :]``: its offset and up to three dimensions (the shapes are the
+# pipeline's, given once in FastPipeline; the loops know only each region's number of axes).
+
+IX_DRIFT, IX_FSR_NOISY, IX_NOBJ = 0, 1, 2  # header: the bank's drift on, FSR noise on, obj cols
+_REG = 8
+(
+    R_SC, R_FIN, R_NSF, R_ST, R_DRIFT_GAIN, R_DEPTH, R_MX, R_SHEAR, R_AUG, R_LG, R_TL, R_G,
+    R_TRUTH, R_EBUF, R_INTERP, R_FSR_F, R_Q, R_FP,
+) = range(18)  # fmt: skip
+N_REGIONS = 18
+IX_TIP = _REG + 4 * N_REGIONS  # then the sensor columns: tip contacts, net, FSR, distal, object
+IX_NET = IX_TIP + _NF * 2 * 16
+IX_FSR = IX_NET + _NF * 3
+IX_DISTAL = IX_FSR + _NF * 3
+IX_OBJ = IX_DISTAL + _NF
+
+SC_SKIN_A, SC_SKIN_R, SC_ZI0, SC_U_MAX, SC_HP_FIRST = range(5)  # scalars (R_SC)
+N_SC = 5
+# per-finger rows (R_FIN): the skin lag's, the cooling's, the last TDC's and the high-pass's
+# state, then constants of the bank and the FSR table
+FIN_SKIN, FIN_COOL, FIN_LAST_TDC, FIN_HP_Z, FIN_P_SCALE, FIN_PDC_SAT, FIN_TAC_IDLE = range(7)
+FIN_U_OFF, FIN_FSR_U = 7, 8
+N_FIN = 9
+
+# the plan's ints (a batch's counts, cached with its plan; fast_pipeline._Plan), then its rows
+P_K, P_NPAC, P_NPAC_C, P_NBT, P_NFSR, P_PDC_OFF, P_NSLOW, P_NQ, P_CARRY, P_FELT_ROW = range(10)
+P_SEL = 10
+# the plan's floats
+PF_WALK_SCALE, PF_A_COOL = 0, 1
+
+
 def _v1(ws: F64, ix: I64, r: int) -> F64:
-    b = W.REG + 4 * r
+    b = _REG + 4 * r
     o = ix[b]
     return ws[o : o + ix[b + 1]]
 
 
 def _v2(ws: F64, ix: I64, r: int) -> F64:
-    b = W.REG + 4 * r
+    b = _REG + 4 * r
     o, d0, d1 = ix[b], ix[b + 1], ix[b + 2]
     return ws[o : o + d0 * d1].reshape((d0, d1))
 
 
 def _v3(ws: F64, ix: I64, r: int) -> F64:
-    b = W.REG + 4 * r
+    b = _REG + 4 * r
     o, d0, d1, d2 = ix[b], ix[b + 1], ix[b + 2], ix[b + 3]
     return ws[o : o + d0 * d1 * d2].reshape((d0, d1, d2))
 
@@ -88,23 +119,23 @@ def _stage_a(rows: F64, ix: I64, ws: F64, xmat: F64, xpos: F64, pi: I64, w: F64)
     geometry up to the log and exp inputs (``_slow``), the PAC interpolation ``w @ felt``,
     ``w @ slip`` when ``npac > 0``, and with ``carry`` the last step's row to row 0 (the end of
     ``process``)."""
-    sc = _v1(ws, ix, W.R_SC)
-    fin = _v2(ws, ix, W.R_FIN)
-    nsf = _v3(ws, ix, W.R_NSF)
-    aug = _v3(ws, ix, W.R_AUG)
-    lg = _v2(ws, ix, W.R_LG)
-    tl = _v3(ws, ix, W.R_TL)
-    ebuf = _v1(ws, ix, W.R_EBUF)
-    truth = _v2(ws, ix, W.R_TRUTH)
-    fsr_f = _v2(ws, ix, W.R_FSR_F)
-    interp = _v2(ws, ix, W.R_INTERP)
-    k = pi[W.P_K]
-    pdc_off = pi[W.P_PDC_OFF]
-    a = sc[W.SC_SKIN_A]
-    r = sc[W.SC_SKIN_R]
+    sc = _v1(ws, ix, R_SC)
+    fin = _v2(ws, ix, R_FIN)
+    nsf = _v3(ws, ix, R_NSF)
+    aug = _v3(ws, ix, R_AUG)
+    lg = _v2(ws, ix, R_LG)
+    tl = _v3(ws, ix, R_TL)
+    ebuf = _v1(ws, ix, R_EBUF)
+    truth = _v2(ws, ix, R_TRUTH)
+    fsr_f = _v2(ws, ix, R_FSR_F)
+    interp = _v2(ws, ix, R_INTERP)
+    k = pi[P_K]
+    pdc_off = pi[P_PDC_OFF]
+    a = sc[SC_SKIN_A]
+    r = sc[SC_SKIN_R]
     for i in range(k):
         for f in range(5):
-            b0 = W.IX_TIP + (f * 2) * 16
+            b0 = IX_TIP + (f * 2) * 16
             b1 = b0 + 16
             fn0 = rows[i, ix[b0 + 1]]
             fn1 = rows[i, ix[b1 + 1]]
@@ -113,29 +144,29 @@ def _stage_a(rows: F64, ix: I64, ws: F64, xmat: F64, xpos: F64, pi: I64, w: F64)
             sp1 = math.hypot(rows[i, ix[b1 + 14]], rows[i, ix[b1 + 15]]) * fn1
             nsf[0, i + 1, f] = normal
             nsf[1, i + 1, f] = (sp0 + sp1) / (normal + 1e-12)
-            y = fin[W.FIN_SKIN, f] + a * normal
-            fin[W.FIN_SKIN, f] = r * y
+            y = fin[FIN_SKIN, f] + a * normal
+            fin[FIN_SKIN, f] = r * y
             nsf[2, i + 1, f] = y
-            c3 = W.IX_FSR + f * 3
+            c3 = IX_FSR + f * 3
             fsr_f[i, f] = math.hypot(
                 math.hypot(rows[i, ix[c3]], rows[i, ix[c3 + 1]]), rows[i, ix[c3 + 2]]
             )
     x = np.empty((2, 3))
     loc = np.empty((2, 3))
-    for s in range(pi[W.P_NBT]):
-        i = pi[W.P_SEL + s]
+    for s in range(pi[P_NBT]):
+        i = pi[P_SEL + s]
         for f in range(5):
-            b0 = W.IX_TIP + (f * 2) * 16
+            b0 = IX_TIP + (f * 2) * 16
             b1 = b0 + 16
             fn0 = rows[i, ix[b0 + 1]]
             fn1 = rows[i, ix[b1 + 1]]
             nrm = nsf[0, i + 1, f]
-            d = ix[W.IX_DISTAL + f]
+            d = ix[IX_DISTAL + f]
             for j in range(3):
                 pw = fn0 * rows[i, ix[b0 + 4 + j]] + fn1 * rows[i, ix[b1 + 4 + j]]
                 pw /= nrm + 1e-12
                 x[0, j] = pw - xpos[d, j]
-            c3 = W.IX_NET + f * 3
+            c3 = IX_NET + f * 3
             f0 = rows[i, ix[c3]]
             f1 = rows[i, ix[c3 + 1]]
             f2 = rows[i, ix[c3 + 2]]
@@ -169,9 +200,9 @@ def _stage_a(rows: F64, ix: I64, ws: F64, xmat: F64, xpos: F64, pi: I64, w: F64)
             truth[s, 5 + f] = tang
             truth[s, 10 + f] = nsf[1, i + 1, f]
             truth[s, 15 + f] = fsr_f[i, f]
-        for j in range(ix[W.IX_NOBJ]):
-            truth[s, 20 + j] = rows[i, ix[W.IX_OBJ + j]]
-    for m in range(pi[W.P_NPAC_C]):  # w @ felt, w @ slip over rows 0..k (row 0: the last batch's)
+        for j in range(ix[IX_NOBJ]):
+            truth[s, 20 + j] = rows[i, ix[IX_OBJ + j]]
+    for m in range(pi[P_NPAC_C]):  # w @ felt, w @ slip over rows 0..k (row 0: the last batch's)
         for f in range(5):
             af = 0.0
             asl = 0.0
@@ -181,7 +212,7 @@ def _stage_a(rows: F64, ix: I64, ws: F64, xmat: F64, xpos: F64, pi: I64, w: F64)
             interp[m, f] = af
             interp[m, 5 + f] = asl
             ebuf[m * 5 + f] = af * (-1.0 / PDC_F0_N)
-    if pi[W.P_CARRY]:
+    if pi[P_CARRY]:
         for c in range(3):
             for f in range(5):
                 nsf[c, 0, f] = nsf[c, k, f]
@@ -192,17 +223,17 @@ def _stage_b(
 ) -> None:
     """PAC float counts into ``q`` (``BioTacBank.pac_into``, finger-major after ``nslow``) and
     the electrodes' exponent ``aug @ mx`` into ``g`` (``slow_into``)."""
-    sc = _v1(ws, ix, W.R_SC)
-    fin = _v2(ws, ix, W.R_FIN)
-    ebuf = _v1(ws, ix, W.R_EBUF)
-    interp = _v2(ws, ix, W.R_INTERP)
-    q = _v1(ws, ix, W.R_Q)
-    aug = _v3(ws, ix, W.R_AUG)
-    mx = _v2(ws, ix, W.R_MX)
-    g = _v3(ws, ix, W.R_G)
-    npac = pi[W.P_NPAC]
-    nslow = pi[W.P_NSLOW]
-    zi0 = sc[W.SC_ZI0]
+    sc = _v1(ws, ix, R_SC)
+    fin = _v2(ws, ix, R_FIN)
+    ebuf = _v1(ws, ix, R_EBUF)
+    interp = _v2(ws, ix, R_INTERP)
+    q = _v1(ws, ix, R_Q)
+    aug = _v3(ws, ix, R_AUG)
+    mx = _v2(ws, ix, R_MX)
+    g = _v3(ws, ix, R_G)
+    npac = pi[P_NPAC]
+    nslow = pi[P_NSLOW]
+    zi0 = sc[SC_ZI0]
     v0sq = VIB_V0_MPS**2
     p = np.empty((HP_BLOCK + 1, 5))
     hz = np.empty((HP_BLOCK + 1, 5))
@@ -212,12 +243,12 @@ def _stage_b(
         h = h_full if mm == HP_BLOCK else h_last
         for i in range(mm):
             for f in range(5):
-                p[i, f] = (1.0 - ebuf[(s + i) * 5 + f]) * fin[W.FIN_P_SCALE, f]
-        if sc[W.SC_HP_FIRST] != 0.0 and s == 0:
+                p[i, f] = (1.0 - ebuf[(s + i) * 5 + f]) * fin[FIN_P_SCALE, f]
+        if sc[SC_HP_FIRST] != 0.0 and s == 0:
             for f in range(5):
-                fin[W.FIN_HP_Z, f] = zi0 * p[0, f]
+                fin[FIN_HP_Z, f] = zi0 * p[0, f]
         for f in range(5):
-            p[mm, f] = fin[W.FIN_HP_Z, f]
+            p[mm, f] = fin[FIN_HP_Z, f]
         for i in range(mm + 1):
             for f in range(5):
                 acc = 0.0
@@ -225,7 +256,7 @@ def _stage_b(
                     acc = _fma(h[i, c], p[c, f], acc)
                 hz[i, f] = acc
         for f in range(5):
-            fin[W.FIN_HP_Z, f] = hz[mm, f]
+            fin[FIN_HP_Z, f] = hz[mm, f]
         for i in range(mm):
             t = s + i
             for f in range(5):
@@ -237,8 +268,8 @@ def _stage_b(
                 amp *= vib[t, f]
                 q[nslow + f * npac + t] = (amp + hz[i, f]) + noise_idle[t, f]
     if npac > 0:
-        sc[W.SC_HP_FIRST] = 0.0
-    for s in range(pi[W.P_NBT]):
+        sc[SC_HP_FIRST] = 0.0
+    for s in range(pi[P_NBT]):
         for f in range(5):
             for j in range(_NE):
                 acc = 0.0
@@ -256,29 +287,30 @@ def _stage_c(
     walk: F64,
     snoise: F64,
     out: I32,
-    nfsr: int,
     fsr_f: F64,
     fsr_noise: F64,
     fsr_out: I32,
 ) -> None:
     """Electrodes, PDC, TDC, TAC (``slow_into``), all BioTac counts quantised (``quantise``),
-    and the first ``nfsr`` FSR samples' counts (:func:`_stage_fsr`)."""
-    fin = _v2(ws, ix, W.R_FIN)
-    nsf = _v3(ws, ix, W.R_NSF)
-    g = _v3(ws, ix, W.R_G)
-    depth = _v2(ws, ix, W.R_DEPTH)
-    st = _v2(ws, ix, W.R_ST)
-    tl = _v3(ws, ix, W.R_TL)
-    shear = _v2(ws, ix, W.R_SHEAR)
-    drift_gain = _v1(ws, ix, W.R_DRIFT_GAIN)
-    ebuf = _v1(ws, ix, W.R_EBUF)
-    q = _v1(ws, ix, W.R_Q)
-    nbt = pi[W.P_NBT]
-    pdc_off = pi[W.P_PDC_OFF]
+    and the FSR counts (``FsrCountsTable.ideal_counts`` + noise + ``quantise_counts``)."""
+    sc = _v1(ws, ix, R_SC)
+    fin = _v2(ws, ix, R_FIN)
+    nsf = _v3(ws, ix, R_NSF)
+    g = _v3(ws, ix, R_G)
+    depth = _v2(ws, ix, R_DEPTH)
+    st = _v2(ws, ix, R_ST)
+    tl = _v3(ws, ix, R_TL)
+    shear = _v2(ws, ix, R_SHEAR)
+    drift_gain = _v1(ws, ix, R_DRIFT_GAIN)
+    ebuf = _v1(ws, ix, R_EBUF)
+    q = _v1(ws, ix, R_Q)
+    fp = _v1(ws, ix, R_FP)
+    nbt = pi[P_NBT]
+    pdc_off = pi[P_PDC_OFF]
     nel = nbt * 5 * _NE
     if nbt > 0:
-        if ix[W.IX_DRIFT]:
-            walk_scale = pf[W.PF_WALK_SCALE]
+        if ix[IX_DRIFT]:
+            walk_scale = pf[PF_WALK_SCALE]
             for f in range(5):
                 for c in range(_NE + 2):
                     st[f, c] += (walk[f, c] * walk_scale) * drift_gain[c]
@@ -293,47 +325,38 @@ def _stage_c(
                     v += st[f, 2 + j]
                     v -= sh
                     q[base + j] = v + enoise[s, f, j]
-        a_cool = pf[W.PF_A_COOL]
-        felt_row = pi[W.P_FELT_ROW]
+        a_cool = pf[PF_A_COOL]
+        felt_row = pi[P_FELT_ROW]
         for f in range(5):
             fn = nsf[2, felt_row, f]
             target = 60.0 * (1.0 - math.exp(-fn)) if fn > 0.05 else 0.0
-            fin[W.FIN_COOL, f] += (target - fin[W.FIN_COOL, f]) * a_cool
-            tdc = st[f, 1] - fin[W.FIN_COOL, f]
-            tac = fin[W.FIN_TAC_IDLE, f] - 40.0 * (tdc - fin[W.FIN_LAST_TDC, f])
-            fin[W.FIN_LAST_TDC, f] = tdc
+            fin[FIN_COOL, f] += (target - fin[FIN_COOL, f]) * a_cool
+            tdc = st[f, 1] - fin[FIN_COOL, f]
+            tac = fin[FIN_TAC_IDLE, f] - 40.0 * (tdc - fin[FIN_LAST_TDC, f])
+            fin[FIN_LAST_TDC, f] = tdc
             for s in range(nbt):
                 b = nel + (s * 5 + f) * 3
-                e = ebuf[pdc_off + s * 5 + f] * -fin[W.FIN_PDC_SAT, f]
+                e = ebuf[pdc_off + s * 5 + f] * -fin[FIN_PDC_SAT, f]
                 e += st[f, 0]
                 q[b] = (snoise[s, f, 0] + 0.0) + e
                 q[b + 1] = snoise[s, f, 1] + tdc
                 q[b + 2] = snoise[s, f, 2] + tac
-    for i in range(pi[W.P_NQ]):
+    for i in range(pi[P_NQ]):
         v = np.rint(q[i])
         if v < 0.0:
             v = 0.0
         if v > 4095.0:
             v = 4095.0
         out[i] = np.int32(v)
-    _stage_fsr(ws, ix, nfsr, fsr_f, fsr_noise, fsr_out)
-
-
-def _stage_fsr(ws: F64, ix: I64, nfsr: int, fsr_f: F64, fsr_noise: F64, fsr_out: I32) -> None:
-    """FSR counts of ``nfsr`` samples' forces ``fsr_f`` (``FsrCountsTable.ideal_counts`` +
-    noise + ``quantise_counts``)."""
-    sc = _v1(ws, ix, W.R_SC)
-    fin = _v2(ws, ix, W.R_FIN)
-    fp = _v1(ws, ix, W.R_FP)
     n = fp.shape[0]
-    u_max = sc[W.SC_U_MAX]
-    fsr_noisy = ix[W.IX_FSR_NOISY] != 0
-    for i in range(nfsr):
+    u_max = sc[SC_U_MAX]
+    fsr_noisy = ix[IX_FSR_NOISY] != 0
+    for i in range(pi[P_NFSR]):
         for f in range(5):
-            u = math.sqrt(fsr_f[i, f] * fin[W.FIN_FSR_U, f])
+            u = math.sqrt(fsr_f[i, f] * fin[FIN_FSR_U, f])
             if u > u_max:
                 u = u_max
-            u += fin[W.FIN_U_OFF, f]
+            u += fin[FIN_U_OFF, f]
             j = int(math.floor(u))  # np.interp on xp = 0, 1, ..., n - 1
             if j >= n - 1 or u == float(j):
                 v = fp[min(j, n - 1)]
@@ -347,80 +370,6 @@ def _stage_fsr(ws: F64, ix: I64, nfsr: int, fsr_f: F64, fsr_noise: F64, fsr_out:
             if v > 1023.0:
                 v = 1023.0
             fsr_out[i, f] = np.int32(v)
-
-
-def _loop_call(fn: int, args: int, dims: int, steps: int, data: int) -> None:
-    """numpy's inner loop at ``fn`` on the pointers given as integers; an LLVM call through
-    the address when compiled (load())."""
-    raise NotImplementedError  # pragma: no cover - only the compiled version is ever called
-
-
-def _unary(ix: I64, fn: int, x: int, y: int, n: int, sx: int, sy: int, sp: I64) -> None:
-    """numpy's loop ``ix[fn]`` (data ``ix[fn + 1]``) over ``n`` floats from address ``x`` to
-    ``y``, strides ``sx``, ``sy`` bytes, as a ufunc call with one loop hands them over
-    (``sp``: five ints of scratch for its args, dims and steps)."""
-    sp[0] = x
-    sp[1] = y
-    sp[2] = n
-    sp[3] = sx
-    sp[4] = sy
-    a = sp.ctypes.data
-    _loop_call(ix[fn], a, a + 16, a + 24, ix[fn + 1])
-
-
-def _tick(
-    rows: F64,
-    ix: I64,
-    ws: F64,
-    xmat: F64,
-    xpos: F64,
-    pi: I64,
-    pf: F64,
-    w: F64,
-    h_full: F64,
-    h_last: F64,
-    vib: F64,
-    noise_idle: F64,
-    enoise: F64,
-    walk: F64,
-    snoise: F64,
-    out: I32,
-    nfsr: int,
-    fsr_f: F64,
-    fsr_noise: F64,
-    fsr_out: I32,
-) -> None:
-    """A whole batch in one call: :func:`_stage_a`, numpy's exp and log loops on the same
-    buffers as ``FastPipeline.process`` calls them between the loops, :func:`_stage_b`, the
-    electrodes' ``exp(-exp(g))``, :func:`_stage_c`; the FSR samples' forces copied into
-    ``fsr_f`` (the hysteresis keeps them) and the first ``nfsr`` quantised."""
-    _stage_a(rows, ix, ws, xmat, xpos, pi, w)
-    nbt = pi[W.P_NBT]
-    sp = np.empty(5, dtype=np.int64)
-    base = ws.ctypes.data
-    ne = pi[W.P_PDC_OFF] + nbt * 5
-    if ne > 0:
-        e = base + 8 * ix[W.REG + 4 * W.R_EBUF]
-        _unary(ix, W.IX_EXP, e, e, ne, 8, 8, sp)
-    if nbt > 0:  # log(lg) into aug[..., 5]: a strided output, 6 floats apart
-        lg = base + 8 * ix[W.REG + 4 * W.R_LG]
-        aug5 = base + 8 * (ix[W.REG + 4 * W.R_AUG] + 5)
-        _unary(ix, W.IX_LOG, lg, aug5, nbt * 5, 8, 48, sp)
-    _stage_b(ws, ix, pi, h_full, h_last, vib, noise_idle)
-    if nbt > 0:
-        g = _v1(ws, ix, W.R_G)
-        ng = nbt * 5 * _NE
-        ga = base + 8 * ix[W.REG + 4 * W.R_G]
-        _unary(ix, W.IX_EXP, ga, ga, ng, 8, 8, sp)
-        for i in range(ng):
-            g[i] = -g[i]
-        _unary(ix, W.IX_EXP, ga, ga, ng, 8, 8, sp)
-    src = _v2(ws, ix, W.R_FSR_F)
-    for i in range(pi[W.P_NFSR]):
-        r = pi[W.P_SEL + nbt + i]
-        for f in range(5):
-            fsr_f[i, f] = src[r, f]
-    _stage_c(ws, ix, pi, pf, enoise, walk, snoise, out, nfsr, fsr_f, fsr_noise, fsr_out)
 
 
 def _matmul(a: F64, b: F64, out: F64) -> None:
@@ -455,31 +404,12 @@ def _compile() -> dict[str, Any]:
 
         return sig, codegen
 
-    def loop_typing(typingctx: Any, fn: Any, args: Any, dims: Any, steps: Any, data: Any) -> Any:
-        sig = types.void(types.int64, types.int64, types.int64, types.int64, types.int64)
-
-        def codegen(context: Any, builder: Any, signature: Any, argv: Any) -> Any:
-            p8 = ir.IntType(8).as_pointer()
-            i64p = ir.IntType(64).as_pointer()
-            fnty = ir.FunctionType(ir.VoidType(), [p8.as_pointer(), i64p, i64p, p8])
-            f = builder.inttoptr(argv[0], fnty.as_pointer())
-            ptrs = [p8.as_pointer(), i64p, i64p, p8]
-            builder.call(f, [builder.inttoptr(v, t) for v, t in zip(argv[1:], ptrs, strict=True)])
-            return context.get_dummy_value()
-
-        return sig, codegen
-
-    # The loops below call the module-level _fma, _loop_call, the views and each other: numba
-    # resolves those globals when it compiles them.
+    # The loops below call the module-level _fma: numba resolves it when it compiles them.
     globals()["_fma"] = intrinsic(fma_typing)
-    globals()["_loop_call"] = intrinsic(loop_typing)
-    for n in ("_v1", "_v2", "_v3", "_unary"):  # inlined into the loops
+    for n in ("_v1", "_v2", "_v3"):  # the workspace's views, inlined into the loops
         globals()[n] = numba.njit(inline="always")(globals()[n])
     jit: Callable[[Any], Any] = numba.njit(cache=True, nogil=True)
-    out = {}
-    for n in ("_stage_fsr", "_stage_a", "_stage_b", "_stage_c", "_tick", "_matmul"):
-        out[n] = globals()[n] = jit(globals()[n])
-    return out
+    return {n: jit(globals()[n]) for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")}
 
 
 def same_product(k: dict[str, Any], a: F64, b: F64) -> bool:
@@ -524,33 +454,6 @@ def load() -> dict[str, Any] | None:
     if _LOADED is None and mode == "numba":
         raise RuntimeError(f"{ENV}=numba: compiled sensor pipeline unavailable: {_FAILED}")
     return _LOADED
-
-
-_LOOPS: tuple[Loop, Loop] | None = None
-_LOOPS_SEEN = False
-
-
-def numpy_loops() -> tuple[Loop, Loop] | None:
-    """numpy's float64 exp and log inner loops (:mod:`.ufunc_loops`) for :func:`_tick`, where
-    they read as numpy's and give its bits, called as the pipeline calls them (exp in place,
-    log into every 6th float), on lengths around its SIMD blocks' and the pipeline's; else None
-    (the pipeline then calls numpy between the loops)."""
-    global _LOOPS, _LOOPS_SEEN
-    if not _LOOPS_SEEN:
-        _LOOPS_SEEN = True
-        le, ll = unary_loop(np.exp), unary_loop(np.log)
-        ok = le is not None and ll is not None
-        rng = np.random.default_rng(0x53)
-        special = np.array([0.0, -0.0, 1e-300, 5e-324, -745.2, 709.8, -1e300, 1e300, 1.0])
-        for n in [*range(1, 70), 105, 255, 999, 6400]:
-            if not ok:
-                break
-            x = np.concatenate((special, rng.normal(0.0, 30.0, n)))[:n]
-            y = np.abs(np.concatenate((special, rng.exponential(2.0, n))))[:n]
-            assert le is not None and ll is not None
-            ok = unary_loop_matches(np.exp, le, x) and unary_loop_matches(np.log, ll, y, 6)
-        _LOOPS = (le, ll) if ok and le is not None and ll is not None else None
-    return _LOOPS
 
 
 def unavailable_reason() -> str | None:

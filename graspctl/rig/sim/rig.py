@@ -454,15 +454,11 @@ class _Engine:
         self.fsr_stamps += stamps
         self.fsr_rows += quantise_counts(ideal).tolist()
 
-    def _fsr_update_due(self, t_end: int) -> bool:
-        """Whether :meth:`_fsr_hysteresis` at ``t_end`` advances the state (and the gains)."""
-        return t_end - self._fsr_acc_t >= FSR_UPDATE_NS
-
     def _fsr_hysteresis(self, f: npt.NDArray[np.float64], t_end: int) -> None:
         """Hysteresis/creep state: advance every ~0.1 s on the mean force since the last update
         (``f``: this batch's FSR samples, kept until then)."""
         self._fsr_acc.append(f)
-        if t_end - self._fsr_acc_t >= FSR_UPDATE_NS:  # _fsr_update_due, without its call
+        if t_end - self._fsr_acc_t >= FSR_UPDATE_NS:
             acc = np.concatenate(self._fsr_acc)
             mean_f = (_sum(acc, 0) / acc.shape[0]).tolist()
             eff = self.fsr_stream.effective_force_one(mean_f, (t_end - self._fsr_acc_t) / 1e9)
