@@ -39,6 +39,7 @@ import numpy.typing as npt
 from scipy import signal
 
 from graspctl.frames import N_ELECTRODES
+from graspctl.rig.sim.products import ordered_matmul
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -275,7 +276,7 @@ class BioTacBank:
             if self._hp_z is None:  # start the high-pass at rest on the first value
                 self._hp_z = self._hp_zi0 * x[0]
             p[mm] = self._hp_z
-            hz = self._hp_matrix(mm) @ p
+            hz = ordered_matmul(self._hp_matrix(mm), p)
             self._hp_z = hz[mm]
             # amplitude: normal * v^2 / (v0^2 + v^2), times the (scaled) texture
             sl = slip_mps[s:e]
@@ -315,14 +316,15 @@ class BioTacBank:
             w *= self._drift_gain
             st += w
         # Electrodes: idle - depth * (1 - exp(-(F/F0) * exp(-|c - e|^2 / (2 s^2)))) - shear,
-        # i.e. (idle - depth) + depth * exp(-exp(aug @ M)) - shear, plus noise.
-        g = contact_aug @ self._elec_aug
+        # i.e. (idle - depth) + depth * exp(-exp(aug @ M)) - shear, plus noise. The products in
+        # one summation order on every machine (products.py), as the compiled loops sum them.
+        g = ordered_matmul(contact_aug, self._elec_aug)
         np.exp(g, out=g)
         np.negative(g, out=g)
         np.exp(g, out=g)
         g *= self.elec_depth
         g += st[:, 2:]
-        g -= tangential_local @ self._elec_shear
+        g -= ordered_matmul(tangential_local, self._elec_shear)
         np.add(g, self._elec_noise.take(k), out=out_elec)
         # Temperature: the core cools towards ~60 counts below idle in contact (tau ~8 s),
         # one update per batch (the thermal time constants are seconds). Five numbers: floats.

@@ -20,6 +20,7 @@ from graspctl.frames import FINGERS, N_ELECTRODES
 from graspctl.rig.sim import emit, kernels
 from graspctl.rig.sim.biotac import PDC_F0_N, SKIN_TAU_S
 from graspctl.rig.sim.kernels import F64, HP_BLOCK, I64, MAX_K
+from graspctl.rig.sim.products import ordered_matmul
 
 if TYPE_CHECKING:
     from graspctl.rig.sim.rig import _Engine
@@ -43,7 +44,7 @@ def pipeline(eng: _Engine) -> FastPipeline | None:
             kernels.same_product(k, aug, bt._elec_aug)
             and kernels.same_product(k, tang, bt._elec_shear)
         ):
-            why = "numpy's electrode products are not fma chains here"
+            why = "the loops' electrode products differ from ordered_matmul's"
             kernels.mark_unavailable(why)
             if os.environ.get(kernels.ENV, "auto").strip().lower() == "numba":
                 raise RuntimeError(f"{kernels.ENV}=numba: {why}")
@@ -197,7 +198,7 @@ class FastPipeline:
         self.no_snoise = np.zeros((1, _NF, 3))
 
     def _interp_checked(self, m: int, n: int) -> bool:
-        """Whether the loop's (m x n) @ (n x 5) equals numpy's here (checked once per shape)."""
+        """Whether the loop's (m x n) @ (n x 5) equals ordered_matmul's (checked once per shape)."""
         ok = self._checked.get((m, n))
         if ok is None:
             rng = np.random.default_rng(m * 1000 + n)
@@ -206,7 +207,7 @@ class FastPipeline:
                 a, b = rng.normal(size=(m, n)), rng.normal(size=(n, _NF))
                 out = np.empty((m, _NF))
                 self.mm(a, b, out)
-                ok = ok and bool(np.array_equal(out, a @ b))
+                ok = ok and bool(np.array_equal(out, ordered_matmul(a, b)))
             self._checked[(m, n)] = ok
         return ok
 
@@ -281,9 +282,9 @@ class FastPipeline:
         p0 = e.next_pac
         ws, ix, pi = self.ws, self.ix, pl.pi
         self.a(e.buf, ix, ws, e.xmat, e.xpos, pi, pl.w)
-        if npac and not pl.npac_c:  # numpy's product where the loop's is not checked (gemv, long)
-            pl.interp_f[...] = pl.w @ pl.felt_w  # into a strided view: @, then a copy
-            pl.interp_s[...] = pl.w @ pl.slip_w
+        if npac and not pl.npac_c:  # in numpy where the loop's is not checked (one row, long)
+            pl.interp_f[...] = ordered_matmul(pl.w, pl.felt_w)  # into a strided view: a copy
+            pl.interp_s[...] = ordered_matmul(pl.w, pl.slip_w)
             np.multiply(pl.interp_f, -1.0 / PDC_F0_N, out=pl.pdc_in)
         if pl.ebuf.shape[0]:
             np.exp(pl.ebuf, out=pl.ebuf)

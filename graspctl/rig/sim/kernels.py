@@ -10,11 +10,12 @@ numpy kept for exactly the operations whose bits a loop would not reproduce:
   the last bit for ~5 % (exp) and ~0.01 % (log) of inputs, so they stay numpy calls on
   contiguous buffers between the loops (an element's result does not depend on its neighbours:
   checked at load);
-- matrix products: OpenBLAS computes each element of a small ``dgemm`` as one fused
-  multiply-add chain over k in order, which the loops do with LLVM's ``fma``; :func:`load`
-  checks that against numpy's ``@`` for every shape used before the compiled path is taken, and
-  a shape that is not covered (one-row products, which numpy sends to ``gemv``; sums over more
-  than 64 steps) stays a numpy call.
+- matrix products: neither side uses BLAS, whose summation order depends on the CPU and the
+  shape (on an AVX2 machine OpenBLAS sums the last row of an odd-rowed product differently
+  from the rows above it). Both compute :func:`~graspctl.rig.sim.products.ordered_matmul`'s
+  sums, each term rounded and added in index order; :func:`load` checks the loops against it
+  for every shape used before the compiled path is taken, and a PAC interpolation longer than
+  ``MAX_K`` steps stays a numpy call.
 
 Every other operation (+ - * /, sqrt, hypot, rint, the C library's exp for Python-float
 temperature, ``np.interp``'s formula, the order of every sum) is written in the order numpy
@@ -37,6 +38,7 @@ import numpy.typing as npt
 
 from graspctl.frames import FINGERS, N_ELECTRODES
 from graspctl.rig.sim.biotac import ELEC_F0_N, PDC_F0_N, VIB_V0_MPS
+from graspctl.rig.sim.products import ordered_matmul
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -48,11 +50,6 @@ _NE = N_ELECTRODES
 HP_BLOCK = 64  # biotac.HP_BLOCK
 MAX_K = 64
 """Longest sum (physics steps + 1) the compiled PAC interpolation takes (checked shapes)."""
-
-
-def _fma(a: float, b: float, c: float) -> float:
-    """``a * b + c`` rounded once; replaced by LLVM's ``fma`` intrinsic when compiled."""
-    return a * b + c  # pragma: no cover - only the compiled version is ever called
 
 
 # -------------------------------------------------------------------------- workspace ---
@@ -180,9 +177,9 @@ def _stage_a(rows: F64, ix: I64, ws: F64, xmat: F64, xpos: F64, pi: I64, w: F64)
             tang = math.sqrt((x[1, 0] * x[1, 0] + x[1, 1] * x[1, 1]) + x[1, 2] * x[1, 2])
             for p in range(2):  # x @ rot: (2, 3) @ (3, 3), rot = xmat row as 3 x 3
                 for j in range(3):
-                    acc = 0.0
-                    for q in range(3):
-                        acc = _fma(x[p, q], xmat[d, q * 3 + j], acc)
+                    acc = x[p, 0] * xmat[d, j]
+                    for q in range(1, 3):
+                        acc += x[p, q] * xmat[d, q * 3 + j]
                     loc[p, j] = acc
             aug[s, f, 0] = loc[0, 0]
             aug[s, f, 1] = loc[0, 1]
@@ -204,11 +201,11 @@ def _stage_a(rows: F64, ix: I64, ws: F64, xmat: F64, xpos: F64, pi: I64, w: F64)
             truth[s, 20 + j] = rows[i, ix[IX_OBJ + j]]
     for m in range(pi[P_NPAC_C]):  # w @ felt, w @ slip over rows 0..k (row 0: the last batch's)
         for f in range(5):
-            af = 0.0
-            asl = 0.0
-            for q in range(k + 1):
-                af = _fma(w[m, q], nsf[2, q, f], af)
-                asl = _fma(w[m, q], nsf[1, q, f], asl)
+            af = w[m, 0] * nsf[2, 0, f]
+            asl = w[m, 0] * nsf[1, 0, f]
+            for q in range(1, k + 1):
+                af += w[m, q] * nsf[2, q, f]
+                asl += w[m, q] * nsf[1, q, f]
             interp[m, f] = af
             interp[m, 5 + f] = asl
             ebuf[m * 5 + f] = af * (-1.0 / PDC_F0_N)
@@ -251,9 +248,9 @@ def _stage_b(
             p[mm, f] = fin[FIN_HP_Z, f]
         for i in range(mm + 1):
             for f in range(5):
-                acc = 0.0
-                for c in range(mm + 1):
-                    acc = _fma(h[i, c], p[c, f], acc)
+                acc = h[i, 0] * p[0, f]
+                for c in range(1, mm + 1):
+                    acc += h[i, c] * p[c, f]
                 hz[i, f] = acc
         for f in range(5):
             fin[FIN_HP_Z, f] = hz[mm, f]
@@ -272,9 +269,9 @@ def _stage_b(
     for s in range(pi[P_NBT]):
         for f in range(5):
             for j in range(_NE):
-                acc = 0.0
-                for c in range(6):
-                    acc = _fma(aug[s, f, c], mx[c, j], acc)
+                acc = aug[s, f, 0] * mx[0, j]
+                for c in range(1, 6):
+                    acc += aug[s, f, c] * mx[c, j]
                 g[s, f, j] = acc
 
 
@@ -320,7 +317,7 @@ def _stage_c(
                 t1 = tl[s, f, 1]
                 base = (s * 5 + f) * _NE
                 for j in range(_NE):
-                    sh = _fma(t1, shear[1, j], _fma(t0, shear[0, j], 0.0))
+                    sh = t0 * shear[0, j] + t1 * shear[1, j]
                     v = g[s, f, j] * depth[f, j]
                     v += st[f, 2 + j]
                     v -= sh
@@ -376,9 +373,9 @@ def _matmul(a: F64, b: F64, out: F64) -> None:
     """``a @ b`` as the loops compute it (for the load-time check)."""
     for i in range(a.shape[0]):
         for j in range(b.shape[1]):
-            acc = 0.0
-            for c in range(a.shape[1]):
-                acc = _fma(a[i, c], b[c, j], acc)
+            acc = a[i, 0] * b[0, j]
+            for c in range(1, a.shape[1]):
+                acc += a[i, c] * b[c, j]
             out[i, j] = acc
 
 
@@ -390,22 +387,7 @@ _FAILED: str | None = None
 
 def _compile() -> dict[str, Any]:
     import numba
-    from llvmlite import ir
-    from numba.core import types
-    from numba.extending import intrinsic
 
-    def fma_typing(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
-        sig = types.float64(types.float64, types.float64, types.float64)
-
-        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-            d = ir.DoubleType()
-            fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d] * 3))
-            return builder.call(fn, args)
-
-        return sig, codegen
-
-    # The loops below call the module-level _fma: numba resolves it when it compiles them.
-    globals()["_fma"] = intrinsic(fma_typing)
     for n in ("_v1", "_v2", "_v3"):  # the workspace's views, inlined into the loops
         globals()[n] = numba.njit(inline="always")(globals()[n])
     jit: Callable[[Any], Any] = numba.njit(cache=True, nogil=True)
@@ -413,21 +395,23 @@ def _compile() -> dict[str, Any]:
 
 
 def same_product(k: dict[str, Any], a: F64, b: F64) -> bool:
-    """Whether the loops' ``a @ b`` equals numpy's (``a``, ``b`` as the pipeline lays them out)."""
+    """Whether the loops' ``a @ b`` equals the numpy pipeline's (``ordered_matmul``; ``a``,
+    ``b`` as the pipeline lays them out). Unequal only where the compiler fused a multiply and
+    an add, which numba does not do unless told to (no ``fastmath``)."""
     out = np.empty((a.shape[0], b.shape[1]))
     k["_matmul"](np.ascontiguousarray(a), np.ascontiguousarray(b), out)
-    return bool(np.array_equal(out, a @ b))
+    return bool(np.array_equal(out, ordered_matmul(a, b)))
 
 
 def _check(k: dict[str, Any]) -> str | None:
     """None if the loops' products with C-ordered operands (the PAC high-pass and the contact
-    frames' rotation) equal numpy's, and numpy's exp is elementwise; else why not."""
+    frames' rotation) equal the numpy pipeline's, and numpy's exp is elementwise; else why not."""
     rng = np.random.default_rng(0x51)
     shapes = [(2, 3, 3)] + [(mm + 1, mm + 1, 5) for mm in range(1, HP_BLOCK + 1)]
     for _ in range(3):
         for m, n, p in shapes:
             if not same_product(k, rng.normal(size=(m, n)), rng.normal(size=(n, p))):
-                return f"numpy's ({m}x{n}) @ ({n}x{p}) is not an fma chain here"
+                return f"the loops' ({m}x{n}) @ ({n}x{p}) differs from ordered_matmul's"
         x = rng.exponential(3.0, 999) * -1.0
         parts = np.concatenate([np.exp(x[i : i + 7]) for i in range(0, x.size, 7)])
         if not np.array_equal(parts, np.exp(x)):

@@ -65,6 +65,7 @@ from graspctl.rig.sim.approach import top_placement
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
+from graspctl.rig.sim.products import ordered_matmul
 from graspctl.rig.sim.readers import SimClock, SimFsr, SimTactile, SimTruthSource
 from graspctl.rig.sim.scene import (
     ALL_JOINTS,
@@ -389,7 +390,8 @@ class _Engine:
             self.next_pac = p1 + 1
             w = self._pac_weights(p0, npac, step0, k)
             out = q[nslow:].reshape(_NF, npac).T
-            self.bt.pac_into(w @ self._felt[: k + 1], w @ self._slip[: k + 1], out)
+            pac_felt = ordered_matmul(w, self._felt[: k + 1])
+            self.bt.pac_into(pac_felt, ordered_matmul(w, self._slip[: k + 1]), out)
         if nbt:
             self.next_bt = b1 + 1
             stamps = self._stamps(b0, b1, self.bt_period)
@@ -496,7 +498,7 @@ class _Engine:
         ft = x[:, :, 1]
         np.subtract(fnet, _sum(fnet * n0, -1)[..., None] * n0, out=ft)
         tangential: npt.NDArray[np.float64] = np.sqrt(_sum(ft * ft, -1))
-        loc = x @ rot  # (nk, 5, 2, 3) in the distal frames
+        loc = ordered_matmul(x, rot)  # (nk, 5, 2, 3) in the distal frames
         aug = self._aug[:nk]
         cp = loc[:, :, 0]
         aug[..., :3] = cp
