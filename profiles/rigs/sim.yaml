@@ -57,7 +57,12 @@ control:
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}
   hold: {duration_s: 10.0, min_fingers_in_contact: 2}
-  safety: {force_ceiling_n: 15.0, pdc_ceiling_counts: 1200.0, max_lead_deg: 15.0}
+  # PDC ceiling off (4095): the simulated PDC saturates 1260-1540 counts above its baseline
+  # (1400 x gain 0.9-1.1), which a fingertip reaches at 2-3 N, so a ceiling of 1200 refused the
+  # slip compensation of ordinary grips (113 of 305 alarms on the ten and the dev set, seeds
+  # 756538, 592961, 625223, 198481, 843332, 56370, 79910; one hold drop 0.9 s after its refused
+  # alarm). The lead limit bounds each finger's force; the FSR ceiling stays.
+  safety: {force_ceiling_n: 15.0, pdc_ceiling_counts: 4095.0, max_lead_deg: 15.0}
   # Failures recognised from touch alone (empty fist, no contact, not lifted) and re-grasps from
   # the pre-grasp pose; retries: 0 is the paper's behaviour (failures only logged).
   recovery: {retries: 2, curl_fraction: 0.6, lift_check_m: 0.02, load_kept_fraction: 0.5,
