@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 if TYPE_CHECKING:
+    from graspctl.profiles import RigProfile
     from graspctl.trial import Display
 
 from graspctl.cli.common import ApproachChoice, CalibrationProgress, guarded, stop_on_signals
@@ -89,6 +90,16 @@ def grasp_cmd(
         bool, typer.Option("--json", help="Print a machine-readable summary on stdout.")
     ] = False,
     no_log: Annotated[bool, typer.Option("--no-log", help="Do not write an MCAP log.")] = False,
+    sets: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            metavar="FIELD=VALUE",
+            help="Run this trial with a rig profile field changed (repeatable), e.g. --set "
+            "control.safety.max_lead_deg=10; checked as a profile file is, and recorded in the "
+            "log's metadata. graspctl batch --set sweeps several values.",
+        ),
+    ] = None,
     foxglove: Annotated[
         bool,
         typer.Option(
@@ -115,6 +126,7 @@ def grasp_cmd(
         out = RUNS_DIR / f"{stamp}_{Path(object_name).stem}_s{seed}.mcap"
     setup = TrialSetup(
         rig_name=rig_name,
+        rig_profile=_profile_with(rig_name, sets) if sets else None,
         object_name=object_name,
         seed=seed,
         log_path=None if no_log else out,
@@ -172,3 +184,20 @@ def grasp_cmd(
         typer.echo(f"error: {result.reason}", err=True)
     if result.exit_code:
         raise typer.Exit(code=result.exit_code)
+
+
+def _profile_with(rig_name: str, sets: list[str]) -> RigProfile:
+    """The rig profile ``rig_name`` with each ``--set FIELD=VALUE`` put in (one value each)."""
+    from graspctl.batch.plan import SET_SOURCE, override_profile, parse_set
+    from graspctl.errors import ProfileError
+    from graspctl.profiles import load_rig
+
+    setting = []
+    for option in sets:
+        path, values = parse_set(option)
+        if len(values) != 1:
+            raise ProfileError(
+                SET_SOURCE, path, "one value per --set for a trial (graspctl batch sweeps several)"
+            )
+        setting.append((path, values[0]))
+    return override_profile(load_rig(rig_name), tuple(setting))

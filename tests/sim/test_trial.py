@@ -131,6 +131,9 @@ def test_sigint_aborts_cleanly_with_a_readable_log(tmp_path: Path) -> None:
         (["--rig", "nope"], "no rig profile 'nope'"),
         (["--object", "/nonexistent/obj.yaml"], "file not found"),
         (["--out", "/proc/graspctl/x.mcap"], "/proc/graspctl/x.mcap"),
+        (["--set", "control.slip.threshold=0.8,1.0"], "one value per --set"),
+        (["--set", "control.nope=1"], "control.nope: unknown key"),
+        (["--set", "control.safety.max_lead_deg=-3"], "control.safety.max_lead_deg"),
     ],
 )
 def test_bad_input_is_one_line(args: list[str], says: str, tmp_path: Path) -> None:
@@ -139,6 +142,23 @@ def test_bad_input_is_one_line(args: list[str], says: str, tmp_path: Path) -> No
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: "), r.output
     assert says in lines[0]
+
+
+def test_set_changes_this_trials_profile_and_the_log_says_so(tmp_path: Path) -> None:
+    log = tmp_path / "set.mcap"
+    args = ["grasp", "-q", "--json", "--seed", "3", "--calibration", str(tmp_path / "cal"),
+            "--set", "control.hold.duration_s=0.5", "--set", "control.slip.threshold=1.3",
+            "--out", str(log)]  # fmt: skip
+    r = runner.invoke(app, args)
+    assert r.exit_code in (0, 3, 4), r.output
+    summary = json.loads(r.output.splitlines()[-1])
+    hold = [p for p in summary["phases"] if p["phase"] in ("hold", "done")]
+    if len(hold) == 2:  # held: the hold lasted the 0.5 s set, not the profile's 10 s
+        assert hold[1]["start_s"] - hold[0]["start_s"] == pytest.approx(0.5, abs=0.02)
+    with log.open("rb") as f:
+        meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    control = json.loads(meta["graspctl"]["profile"])["control"]
+    assert control["hold"]["duration_s"] == 0.5 and control["slip"]["threshold"] == 1.3
 
 
 def test_unreadable_profile_is_one_line(tmp_path: Path) -> None:
