@@ -125,6 +125,19 @@ knuckles (z = 95-99 mm). With the near side a few mm off the palm, the flexing p
 phalanx then meets the object on its FSR pad (at ~25-33 mm along it, J3 ~ 35-60 deg) for any
 object radius (the distance knuckle -> object axis and the pad's contact offset grow together
 with the radius), and the flexed fingers close around the object's far side towards the palm."""
+SMALL_SHORT_GRASP_Z_PALM_M = 0.093
+"""``GRASP_Z_PALM_M`` for a short object (grasped with the wrist rolled, :func:`palm_tilt_deg`)
+whose near side is at most ``SMALL_HALF_WIDTH_M`` from its axis: 2 mm short of the knuckles.
+Placed towards the wrist by the placement error, a small short object sat beyond the fingers'
+reach for a wrap round its middle: they closed over its top and slid off it on the lift (the
+tomato failed 4 of 8 first tries in one session's benchmark runs, every failed draw 11-16 mm
+towards the wrist, rendered). On stratified random seeds of the tuning objects this affects
+(the tomato, dev_small_ball, dev_cyl68, dev_box70, the jello box; 6 seeds each placed over 8 mm
+towards the wrist and 6 over 8 mm towards the fingertips, plus 8 unstratified seeds of the first
+three): 81/84 first try against 77/84 at 85 mm, the same seeds, 5 trials won and 1 lost (the
+jello box, placed past the knuckles)."""
+SMALL_HALF_WIDTH_M = 0.035
+"""Half-width (palm to axis) up to which a short object counts as small for the placement."""
 MAX_ALONG_ERROR_PAST_KNUCKLE_M = 0.010
 """The placement error along the fingers puts the object's axis at most this far past the
 knuckle line (an operator puts the object in front of the palm, not in front of the fingers)."""
@@ -325,13 +338,16 @@ def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
     # its world-y part (along the fingers) moves the object along the palm, its world-x part
     # (along the palm normal) only ever widens the gap (the arm stops short, it does not push).
     gap = PALM_STANDOFF_M + NORMAL_ERROR_FRACTION * abs(off[0])
-    z_along = min(GRASP_Z_PALM_M - off[1], _knuckle_z() + MAX_ALONG_ERROR_PAST_KNUCKLE_M)
-    y_p = -(PALM_FACE_M + gap + _near_half_width(obj, yaw))
+    tilt = palm_tilt_deg(obj)
+    near = _near_half_width(obj, yaw)
+    small_short = tilt != (0.0, 0.0) and near <= SMALL_HALF_WIDTH_M  # what an operator sees
+    z_axis = SMALL_SHORT_GRASP_Z_PALM_M if small_short else GRASP_Z_PALM_M
+    z_along = min(z_axis - off[1], _knuckle_z() + MAX_ALONG_ERROR_PAST_KNUCKLE_M)
+    y_p = -(PALM_FACE_M + gap + near)
     grasp_in_palm = np.array([GRASP_X_PALM_M, y_p, z_along])
     obj_xy = (0.0, 0.0)
     nominal_obj = np.array([obj_xy[0], obj_xy[1], h])
     palm = nominal_obj - PALM_TO_WORLD @ grasp_in_palm
-    tilt = palm_tilt_deg(obj)
     if tilt != (0.0, 0.0):
         # Tilt the hand about the object's centre (its palm-frame position is kept).
         centre = np.array([obj_xy[0], obj_xy[1], 0.5 * obj.shape.height_extent_m()])
