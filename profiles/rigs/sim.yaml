@@ -46,13 +46,17 @@ control:
   # the median first alarm 60 ms after a slide's start instead of 110; closed loop (bench_quality,
   # 84 trials, seeds 375433, 283787, 926178) 45/50 slides and 2/41 stable-hold alarms both, the
   # delay 150 -> 70 ms (docs/slip.md, "Slides at the lift start"). onset_dose (the lift-onset cue)
-  # stays off: +1 slide for +2 false alarms there, and the same closed loop as without it (dev
-  # set, seeds 399648, 527345).
+  # stayed off then: +1 slide for +2 false alarms, and the same closed loop as without it (dev
+  # set, seeds 399648, 527345). On at 2e3 since: offline on 199 tuning trials of the ten and the
+  # dev set (17 seeds, docs/slip.md) recall 141/151 -> 143/151 for 0.05 -> 0.07 false alarms
+  # per stable hold; closed loop (seeds 202475, 833662 the ten, 255750 dev; 36 trials) a
+  # football lost with 0.14 s of warning held instead (the ten 20/20 vs 19/20 first try, dev
+  # 14/16 both), slides found 20/22 -> 20/21, stable holds with a false alarm 0/16 -> 1/16.
   slip: {window_s: 0.1, method: slope, channel: pdc, threshold: 1.0, min_samples: 3,
          clip_signal: false, direction: falling, confirm_windows: 1, confirm_slope: 1.0,
          pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2,
          ringing_dose: 2.0e+4, ringing_floor: 100.0, ringing_immediate: true,
-         from_rest: false, onset_dose: 0.0}
+         from_rest: false, onset_dose: 2000.0}
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
          compensation_max_step_deg: 4.0, pause_on_slip_s: 0.0, height_tolerance_m: 0.001,
          timeout_s: 30.0}
