@@ -109,6 +109,20 @@ class TrialResult:
         return out
 
 
+def _record_rows(
+    read: Callable[[], TruthBlock],
+    record: Callable[[TruthBlock], None],
+    last: TruthBlock | None,
+) -> TruthBlock | None:
+    """Read the rig's truth rows and record them; the latest non-empty block (``last`` when
+    this read had none)."""
+    tb = read()
+    if not tb.stamps:
+        return last
+    record(tb)
+    return tb
+
+
 def run_trial(
     rig: Rig,
     controller: GraspController,
@@ -267,10 +281,9 @@ def run_trial(
                 if skip_truth is not None:
                     skip_truth()
                 elif read_truth_block is not None and rec_truth_block is not None:
-                    tb = read_truth_block()
-                    if tb.stamps:
-                        rec_truth_block(tb)
-                        last_truth_block = tb
+                    last_truth_block = _record_rows(
+                        read_truth_block, rec_truth_block, last_truth_block
+                    )
                 elif truth is not None:
                     for t in truth.read_truth():
                         rec_truth(t)
@@ -337,10 +350,7 @@ def run_trial(
     if rig.truth is not None:
         with contextlib.suppress(GraspctlError):
             if read_truth_block is not None and rec_truth_block is not None:
-                tb = read_truth_block()
-                if tb.stamps:
-                    rec_truth_block(tb)
-                    last_truth_block = tb
+                last_truth_block = _record_rows(read_truth_block, rec_truth_block, last_truth_block)
                 if last_truth_block is not None:
                     last_truth = last_truth_block.last()
             else:
