@@ -150,11 +150,11 @@ def test_set_changes_this_trials_profile_and_the_log_says_so(tmp_path: Path) -> 
             "--set", "control.hold.duration_s=0.5", "--set", "control.slip.threshold=1.3",
             "--out", str(log)]  # fmt: skip
     r = runner.invoke(app, args)
-    assert r.exit_code in (0, 3, 4), r.output
+    assert r.exit_code == 0, r.output  # the bottle at seed 3 is held
     summary = json.loads(r.output.splitlines()[-1])
-    hold = [p for p in summary["phases"] if p["phase"] in ("hold", "done")]
-    if len(hold) == 2:  # held: the hold lasted the 0.5 s set, not the profile's 10 s
-        assert hold[1]["start_s"] - hold[0]["start_s"] == pytest.approx(0.5, abs=0.02)
+    starts = {p["phase"]: p["start_s"] for p in summary["phases"]}
+    # the hold lasted the 0.5 s set, not the profile's 10 s
+    assert starts["done"] - starts["hold"] == pytest.approx(0.5, abs=0.02)
     with log.open("rb") as f:
         meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
     control = json.loads(meta["graspctl"]["profile"])["control"]
