@@ -13,5 +13,9 @@ setup(
     packages=[
         *find_namespace_packages(include=["graspctl", "graspctl.*"], exclude=["*.__pycache__"]),
         "graspctl._profiles",
+        # The two YAML folders as packages of their own: listed only as data of their parent,
+        # setuptools warns that they are absent from ``packages`` (and will stop installing them).
+        "graspctl._profiles.rigs",
+        "graspctl._profiles.objects",
     ],
 )
