@@ -96,6 +96,9 @@ def _slip_figures(log_path: Path) -> dict[str, Any] | None:
             "holds": len(spans),
             "stable_holds": sc.stable_holds,
             "false_alarms_stable": sc.false_alarms_in_stable_holds,
+            "stable_holds_alarmed": sum(
+                1 for r in sc.remit or () if r.stable_hold and r.false_alarms
+            ),
             "drop": sc.drop_ns is not None,
             "lead_s": sc.lead_time_s,
         }
@@ -196,13 +199,15 @@ def _slip_line(label: str, sl: list[dict[str, Any]]) -> None:
     holds = sum(s["holds"] for s in sl)
     stable = sum(s["stable_holds"] for s in sl)
     fa_stable = sum(s["false_alarms_stable"] for s in sl)
+    alarmed = sum(s.get("stable_holds_alarmed", 0) for s in sl)
     drops = [s for s in sl if s["drop"]]
     leads = [s["lead_s"] for s in drops]
     good = sum(1 for x in leads if x is not None and x >= 0.2)
     print(
         f"slip, {label} (lifts and holds): recall {found}/{eps} slides > 2 mm (target >= 95 %; "
         f"whole trials {found_all}/{eps_all}); false alarms {fa / max(holds, 1):.2f} per "
-        f"hold, {fa_stable}/{stable} in stable holds (target <= 0.1 per stable hold); drops "
+        f"hold, {fa_stable} in {stable} stable holds ({fa_stable / max(stable, 1):.2f} per stable "
+        f"hold, in {alarmed} of them; target <= 0.1 per stable hold); drops "
         f"{len(drops)}, alarm >= 200 ms before {good}/{len(drops)} (leads {leads})"
     )
 
