@@ -56,7 +56,9 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
     """The detector variants of issue 11, each a profile's ``slip`` block (on ``base``)."""
     r = dataclasses.replace
     base_logged = base
-    base = r(base, ringing_dose=0.0)  # each variant names its own cues
+    # Each variant names its own cues: none of the profile's extra cues carry over (the sim
+    # profile's onset cue and immediate ringing did, silently, once they were on in it).
+    base = r(base, ringing_dose=0.0, ringing_immediate=False, onset_dose=0.0, from_rest=False)
     out = {
         "paper (slope, both)": r(base, method="slope", channel="pdc", direction="both",
                                  confirm_windows=0, confirm_slope=0.0, threshold=1.0),
@@ -90,7 +92,9 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
         out[f"slope f+c, ring 2e4, onset {dose:.0e}"] = r(ring, onset_dose=dose,
                                                            onset_confirm_slope=2.0)  # fmt: skip
     out["slope f+c, ring 2e4 now"] = r(ring, ringing_immediate=True)
-    out["slope f+c, ring 2e4 now, onset 2e3"] = r(ring, ringing_immediate=True, onset_dose=2e3)
+    for dose in (2e3, 4e3, 8e3):
+        out[f"slope f+c, ring 2e4 now, onset {dose:.0e}"] = r(ring, ringing_immediate=True,
+                                                               onset_dose=dose)  # fmt: skip
     out["profile (as logged)"] = base_logged
     return out
 
