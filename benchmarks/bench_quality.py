@@ -161,28 +161,44 @@ def main() -> None:
 
 
 def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
-    print(f"\n{'object':16s} {'set':7s} {'n':>3s} {'first try':>10s} {'with retry':>11s}")
-    per_set: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for name, rs in rows.items():
-        n = len(rs)
-        first = sum(bool(r["first_try_success"]) for r in rs)
-        ok = sum(r["outcome"] == "success" for r in rs)
-        per_set[rs[0]["set"]].extend(rs)
-        print(f"{name:16s} {rs[0]['set']:7s} {n:3d} {100 * first / n:9.0f}% {100 * ok / n:10.0f}%")
+    from graspctl.batch.results import wilson_interval
+
     targets = {
         "paper": (0.95, 0.85, "first try"),
         "unseen": (0.90, 0.70, "with retry"),
         "dev": (0.90, 0.70, "with retry"),  # no target of its own: the held-out set's
     }
+
+    def ci(k: int, n: int) -> str:
+        lo_hi = wilson_interval(k, n)
+        return "-" if lo_hi is None else f"{100 * lo_hi[0]:.0f}-{100 * lo_hi[1]:.0f} %"
+
+    def counted(rs: list[dict[str, Any]], basis: str) -> int:
+        if basis == "first try":
+            return sum(bool(r["first_try_success"]) for r in rs)
+        return sum(r["outcome"] == "success" for r in rs)
+
+    # The interval (Wilson, 95 %) is of the rate the set's target is judged on.
+    print(f"\n{'object':16s} {'set':7s} {'n':>3s} {'first try':>10s} {'with retry':>11s}"
+          f"  {'95 % CI (target basis)':>22s}")  # fmt: skip
+    per_set: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for name, rs in rows.items():
+        n = len(rs)
+        first = counted(rs, "first try")
+        ok = counted(rs, "with retry")
+        st = rs[0]["set"]
+        per_set[st].extend(rs)
+        print(f"{name:16s} {st:7s} {n:3d} {100 * first / n:9.0f}% {100 * ok / n:10.0f}%"
+              f"  {ci(counted(rs, targets[st][2]), n):>22s}")  # fmt: skip
     for st, rs in per_set.items():
         n = len(rs)
-        first_rate = sum(bool(r["first_try_success"]) for r in rs) / n
-        ok_rate = sum(r["outcome"] == "success" for r in rs) / n
+        first_rate = counted(rs, "first try") / n
+        ok_rate = counted(rs, "with retry") / n
         tot, low, basis = targets[st]
         vs_paper = f" (x{ok_rate / PAPER_RATE:.2f} the paper's 73.5 %)" if st == "paper" else ""
         print(f"{st:7s} overall: first try {100 * first_rate:.1f} %, with retry {100 * ok_rate:.1f} %"
-              f"{vs_paper}; target >= {100 * tot:.0f} % "
-              f"overall, every object >= {100 * low:.0f} % ({basis})")  # fmt: skip
+              f"{vs_paper} ({basis}: 95 % CI {ci(counted(rs, basis), n)}); target >= "
+              f"{100 * tot:.0f} % overall, every object >= {100 * low:.0f} % ({basis})")  # fmt: skip
     for label, pick in (("all", None), ("paper", "paper"), ("unseen", "unseen"), ("dev", "dev")):
         sl = [r["slip"] for rs in rows.values() for r in rs
               if r["slip"] and (pick is None or r["set"] == pick)]  # fmt: skip
