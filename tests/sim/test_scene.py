@@ -251,3 +251,24 @@ def test_a_held_object_does_not_creep_with_the_shipped_noslip_pass(rig_profile) 
     assert rig_profile.sim.noslip_iterations > 0
     assert _hold_drift_mm(rig_profile, 0) > 0.05
     assert _hold_drift_mm(rig_profile, rig_profile.sim.noslip_iterations) < 0.02
+
+
+@pytest.mark.parametrize("name", ["bottle", "tuna_can"])
+def test_forced_offset_keeps_the_seeds_other_draws(name: str) -> None:
+    """A forced placement error (benchmarks/bench_placement.py) moves the object's place in the
+    palm, and only that: yaw, mass and friction are those the seed draws without it."""
+    from graspctl.rig.sim.approach import top_placement
+
+    obj = load_object(name)
+    drawn = scene.sample_placement(obj, 77)
+    forced = scene.sample_placement(obj, 77, offset_xy_m=(0.015, -0.01))
+    assert forced.offset_xy_m == (0.015, -0.01)
+    assert drawn.offset_xy_m != forced.offset_xy_m
+    assert (forced.yaw_rad, forced.mass_kg, forced.friction) == (
+        drawn.yaw_rad,
+        drawn.mass_kg,
+        drawn.friction,
+    )
+    if name == "tuna_can":  # palm down: the top placement moves the hand with the error
+        drawn, forced = top_placement(obj, drawn), top_placement(obj, forced)
+    assert forced.palm_pos_m != drawn.palm_pos_m

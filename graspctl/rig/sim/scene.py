@@ -321,14 +321,22 @@ def trial_seed_sequence(obj_name: str, seed: int, stream: int = 0) -> np.random.
     return np.random.SeedSequence([int(seed) & 0xFFFFFFFF, name_key, int(stream)])
 
 
-def sample_placement(obj: ObjectProfile, seed: int) -> Placement:
+def sample_placement(
+    obj: ObjectProfile, seed: int, offset_xy_m: tuple[float, float] | None = None
+) -> Placement:
     """Draw offset (uniform in a disc), yaw, mass and friction from the profile, from ``seed``
-    and the object's name (:func:`trial_seed_sequence`: independent draws per object)."""
+    and the object's name (:func:`trial_seed_sequence`: independent draws per object).
+
+    ``offset_xy_m`` puts the placement error there instead of drawing it (the offset's draws are
+    still made, so yaw, mass and friction are the seed's): benchmarks/bench_placement.py maps
+    the error's disc cell by cell with it."""
     g = np.random.default_rng(trial_seed_sequence(obj.name, seed))
     r = obj.randomise
     rad = r.offset_m * math.sqrt(g.uniform())
     ang = g.uniform(-math.pi, math.pi)
     off = (rad * math.cos(ang), rad * math.sin(ang))
+    if offset_xy_m is not None:
+        off = (float(offset_xy_m[0]), float(offset_xy_m[1]))
     yaw = presented_yaw(obj, math.radians(g.uniform(*r.yaw_deg)))
     mass = float(g.uniform(*r.mass_kg))
     mu = float(g.uniform(*r.friction))
