@@ -12,7 +12,7 @@ The same cells and seeds with ``--override`` give a paired comparison of two set
 Prints one map per object: world x (towards and away from the palm, side-on; across the palm,
 palm down) across, world y down, a cell ``S`` held first try, ``r`` held after a re-grasp, ``.``
 not held; then the counts with 95 % Wilson intervals. docs/sensors.md ("Where the placement error
-fails") has the tuna can's maps. Not a test: the figures are measurements.
+fails") has what the tuna can's grid showed. Not a test: the figures are measurements.
 
 Usage::
 
