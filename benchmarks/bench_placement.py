@@ -96,24 +96,25 @@ def main() -> None:
     if args.step_mm < 1:
         raise SystemExit("--step-mm: give a whole number of millimetres >= 1")
 
-    from graspctl.batch.plan import override_profile, parse_set
+    from graspctl.batch.plan import single_setting
     from graspctl.batch.results import wilson_interval
+    from graspctl.errors import GraspctlError
     from graspctl.profiles import load_object, load_rig
 
-    rig = None
-    if args.settings:
-        setting = []
-        for opt in args.settings:
-            path, values = parse_set(opt)
-            if len(values) != 1:
-                raise SystemExit(f"--override {opt}: one value")
-            setting.append((path, values[0]))
-        rig = override_profile(load_rig(args.rig), tuple(setting))
-        print(f"rig {args.rig} with {', '.join(args.settings)}")
-
     objects = [o for o in args.objects.split(",") if o]
-    grids = {o: cells(load_object(o).randomise.offset_m, args.step_mm) for o in objects}
-    given = [int(s) for s in args.seeds.split(",")] if args.seeds else None
+    try:
+        rig = single_setting(load_rig(args.rig), args.settings) if args.settings else None
+        grids = {o: cells(load_object(o).randomise.offset_m, args.step_mm) for o in objects}
+    except GraspctlError as e:
+        raise SystemExit(f"error: {e}") from None
+    try:
+        given = [int(s) for s in args.seeds.split(",")] if args.seeds else None
+    except ValueError:
+        raise SystemExit(
+            f"error: --seeds {args.seeds!r}: give whole numbers, comma-separated"
+        ) from None
+    if args.settings:
+        print(f"rig {args.rig} with {', '.join(args.settings)}")
     jobs: list[tuple[str, Cell, int, str, Any]] = []
     for o, grid in grids.items():
         if given is not None and len(given) < len(grid):

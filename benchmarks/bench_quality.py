@@ -120,25 +120,28 @@ def main() -> None:
                          "e.g. control.slip.ringing_dose=0 for the profile without that cue")  # fmt: skip
     args = ap.parse_args()
 
-    from graspctl.batch.plan import override_profile, parse_set
+    from graspctl.batch.plan import single_setting
+    from graspctl.errors import GraspctlError
     from graspctl.profiles import load_rig
 
     rig = None
     if args.settings:
-        setting = []
-        for opt in args.settings:
-            path, values = parse_set(opt)
-            if len(values) != 1:
-                raise SystemExit(f"--override {opt}: one value (sweeps are graspctl batch's)")
-            setting.append((path, values[0]))
-        rig = override_profile(load_rig(args.rig), tuple(setting))
+        try:
+            rig = single_setting(load_rig(args.rig), args.settings)
+        except GraspctlError as e:
+            raise SystemExit(f"error: {e}") from None
         print(f"rig {args.rig} with {', '.join(args.settings)}")
 
-    seeds = (
-        [int(s) for s in args.seeds.split(",")]
-        if args.seeds
-        else random.SystemRandom().sample(range(1000, 1_000_000), args.per_object)
-    )
+    if args.per_object < 1 and not args.seeds:
+        raise SystemExit("error: --per-object: give 1 or more")
+    seeds = random.SystemRandom().sample(range(1000, 1_000_000), max(args.per_object, 0))
+    if args.seeds:
+        try:
+            seeds = [int(s) for s in args.seeds.split(",")]
+        except ValueError:
+            raise SystemExit(
+                f"error: --seeds {args.seeds!r}: give whole numbers, comma-separated"
+            ) from None
     print(f"seeds (drawn for this run): {','.join(map(str, seeds))}")
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     with tempfile.TemporaryDirectory() as scratch:

@@ -199,6 +199,20 @@ def override_profile(profile: RigProfile, setting: Setting) -> RigProfile:
     return from_data(RigProfile, data, SET_SOURCE)
 
 
+def single_setting(profile: RigProfile, options: Sequence[str]) -> RigProfile:
+    """``profile`` with each ``FIELD=VALUE`` option put in, one value each: one trial's
+    settings (``graspctl grasp --set``, the benchmarks' ``--override``), not a sweep."""
+    setting = []
+    for option in options:
+        path, values = parse_set(option)
+        if len(values) != 1:
+            raise ProfileError(
+                SET_SOURCE, path, "one value per --set for a trial (graspctl batch sweeps several)"
+            )
+        setting.append((path, values[0]))
+    return override_profile(profile, tuple(setting))
+
+
 def sweep_settings(profile: RigProfile, options: Sequence[str]) -> list[Setting]:
     """The product of every ``--set`` option's values, each point checked against ``profile``.
 

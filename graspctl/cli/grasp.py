@@ -188,16 +188,7 @@ def grasp_cmd(
 
 def _profile_with(rig_name: str, sets: list[str]) -> RigProfile:
     """The rig profile ``rig_name`` with each ``--set FIELD=VALUE`` put in (one value each)."""
-    from graspctl.batch.plan import SET_SOURCE, override_profile, parse_set
-    from graspctl.errors import ProfileError
+    from graspctl.batch.plan import single_setting
     from graspctl.profiles import load_rig
 
-    setting = []
-    for option in sets:
-        path, values = parse_set(option)
-        if len(values) != 1:
-            raise ProfileError(
-                SET_SOURCE, path, "one value per --set for a trial (graspctl batch sweeps several)"
-            )
-        setting.append((path, values[0]))
-    return override_profile(load_rig(rig_name), tuple(setting))
+    return single_setting(load_rig(rig_name), sets)
