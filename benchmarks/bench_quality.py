@@ -142,7 +142,8 @@ def main() -> None:
             raise SystemExit(
                 f"error: --seeds {args.seeds!r}: give whole numbers, comma-separated"
             ) from None
-    print(f"seeds (drawn for this run): {','.join(map(str, seeds))}")
+    source = "given" if args.seeds else "drawn for this run"
+    print(f"seeds ({source}): {','.join(map(str, seeds))}")
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     with tempfile.TemporaryDirectory() as scratch:
         tmp = args.keep or scratch
