@@ -29,7 +29,6 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import optimize, stats
 
 from graspctl.errors import CalibrationError
 
@@ -211,6 +210,9 @@ def check_series(
             f"pad {pad}: counts span only {c_span:.0f} over the press (need "
             f"{criteria.min_counts_span}); is the pad wired to its input?"
         )
+    from scipy import stats  # only when fitting: scipy.stats and .optimize take ~1 s to
+    # import, and every grasp imports this module (session -> calibration.procedure)
+
     rho = float(stats.spearmanr(c, f).statistic)
     if not np.isfinite(rho) or rho < criteria.min_spearman:
         raise CalibrationError(
@@ -241,6 +243,8 @@ def _fit_model(
 
         def resid(x: FloatArray) -> FloatArray:
             return np.asarray(np.exp(x[0] + x[1] * lg) - f)
+
+        from scipy import optimize  # only when fitting (see check_series)
 
         sol = optimize.least_squares(resid, x0=np.array([logk0, p0]), method="lm")
         coef = (float(np.exp(sol.x[0])), float(sol.x[1]))
