@@ -41,6 +41,7 @@ from graspctl.control.params import (
     ContactParams,
     ControlParams,
     FingerJoints,
+    Grip,
     HandParams,
     HoldParams,
     JointLimitDeg,
@@ -153,6 +154,15 @@ class RigProfile:
     serial: SerialParams = field(default_factory=SerialParams)
     ros: RosParams = field(default_factory=RosParams)
     ur: UrParams = field(default_factory=UrParams)
+
+    def for_grip(self, grip: Grip) -> RigProfile:
+        """This profile with the grip's tip stops (:meth:`HandParams.for_grip`); a hand without
+        a ``tips`` grip is a ProfileError naming ``hand.tips_tip_stop``."""
+        try:
+            hand = self.hand.for_grip(grip)
+        except ValueError as e:
+            raise ProfileError(self.name, "hand.tips_tip_stop", str(e)) from None
+        return self if hand is self.hand else dataclasses.replace(self, hand=hand)
 
     def for_approach(self, approach: Approach) -> RigProfile:
         """This profile with the approach's pre-grasp pose (:meth:`HandParams.for_approach`);

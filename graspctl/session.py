@@ -20,7 +20,7 @@ import graspctl
 from graspctl.calibration.procedure import PadProgress
 from graspctl.calibration.store import FsrCalibration, load_fsr_calibration
 from graspctl.control.grasp import GraspController
-from graspctl.control.params import Approach
+from graspctl.control.params import Approach, Grip
 from graspctl.errors import RecordingError
 from graspctl.paths import calibration_dir
 from graspctl.profiles import ObjectProfile, RigProfile, load_object, load_rig, profile_to_data
@@ -32,6 +32,7 @@ from graspctl.rig.factory import (
     build_rig,
     fsr_calibration_path,
     resolve_approach,
+    resolve_grip,
 )
 from graspctl.trial import Display, TrialResult, VerdictRule, run_trial
 
@@ -58,6 +59,10 @@ class TrialSetup:
     approach: Approach | Literal["auto"] = "auto"
     """``side`` or ``top`` (palm down over the object); ``auto``: the backend's choice by the
     object's size class (the simulator's; a real rig: side)."""
+    grip: Grip | Literal["auto"] = "auto"
+    """``wrap`` or ``tips`` (the digits in ``hand.tips_tip_stop`` also stop at their fingertip's
+    first touch); ``auto``: the backend's choice by the object's size class and the approach
+    (the simulator's; a real rig: wrap)."""
 
     def rig_options(self, approach: Approach = "side") -> RigOptions:
         return RigOptions(
@@ -81,6 +86,7 @@ class OpenTrial:
         calibration: FsrCalibration,
         recorder: Recorder,
         approach: Approach = "side",
+        grip: Grip = "wrap",
     ) -> None:
         self.setup = setup
         self.rig_profile = rig_profile
@@ -91,6 +97,8 @@ class OpenTrial:
         self.result: TrialResult | None = None
         self.approach = approach
         """The approach this trial runs with (``setup.approach`` resolved)."""
+        self.grip = grip
+        """The grip this trial runs with (``setup.grip`` resolved)."""
 
     @property
     def title(self) -> str:
@@ -156,6 +164,8 @@ def open_trial(
     approach = resolve_approach(rig_profile, obj, setup.approach)
     # the approach's pre-grasp pose is the one the controller commands and the log keeps
     rig_profile = rig_profile.for_approach(approach)
+    grip = resolve_grip(rig_profile, obj, approach, setup.grip)
+    rig_profile = rig_profile.for_grip(grip)  # the digits' tip stops: the controller's alone
     rig = rig_factory(rig_profile, obj, setup.rig_options(approach))  # no I/O yet
     calib_dir = calibration_dir(rig_profile.name, setup.calibration_dir)
     calib_path = fsr_calibration_path(rig_profile, calib_dir, on_calibration_progress)
@@ -175,6 +185,7 @@ def open_trial(
                 "seed": setup.seed,
                 "calibration_file": str(calib_path),
                 "realtime": setup.realtime,
+                "grip": grip,
             }
             scene = getattr(rig, "metadata", None)  # the simulator's sampled placement and object
             if callable(scene):
@@ -198,7 +209,7 @@ def open_trial(
         else:
             rec = None
             recorder = NullRecorder()
-        trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder, approach)
+        trial = OpenTrial(setup, rig_profile, obj, rig, calibration, recorder, approach, grip)
         try:
             yield trial
         finally:

@@ -90,13 +90,14 @@ def execute_trial(job: TrialJob, stop: threading.Event) -> dict[str, Any]:
         )
         with open_trial(setup) as trial:
             res = trial.run(stop=stop)
-            approach = trial.approach
+            approach, grip = trial.approach, trial.grip
     row: dict[str, Any] = {
         "rig": spec.rig_name,
         "object": spec.object_name,
         "seed": spec.seed,
         "approach": approach,
         "approach_option": spec.approach,
+        "grip": grip,
         "set": dict(spec.setting),
         "max_duration_s": spec.max_duration_s,
     } | res.summary()

@@ -25,6 +25,14 @@ class ApproachChoice(enum.StrEnum):
     top = "top"
 
 
+class GripChoice(enum.StrEnum):
+    """``--grip`` of grasp (graspctl.control.params.Grip, plus auto)."""
+
+    auto = "auto"
+    wrap = "wrap"
+    tips = "tips"
+
+
 def fail(err: GraspctlError) -> typer.Exit:
     """Print ``err`` as one line on stderr (one per problem for a file with several); return the
     Exit to raise."""

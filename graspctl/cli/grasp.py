@@ -14,7 +14,13 @@ if TYPE_CHECKING:
     from graspctl.profiles import RigProfile
     from graspctl.trial import Display
 
-from graspctl.cli.common import ApproachChoice, CalibrationProgress, guarded, stop_on_signals
+from graspctl.cli.common import (
+    ApproachChoice,
+    CalibrationProgress,
+    GripChoice,
+    guarded,
+    stop_on_signals,
+)
 
 # Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
 _EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
@@ -82,6 +88,17 @@ def grasp_cmd(
             "side.",
         ),
     ] = ApproachChoice.auto,
+    grip: Annotated[
+        GripChoice,
+        typer.Option(
+            case_sensitive=False,
+            help="How the hand closes: wrap (each finger flexes on to its base pad's contact or "
+            "its limit, the paper's), tips (the fingers in the rig profile's "
+            "hand.tips_tip_stop also stop at their fingertip's first touch, for an object too "
+            "big to wrap), or auto: the simulator picks tips side-on for objects 85 mm or more "
+            "deep from the palm; a real rig wrap.",
+        ),
+    ] = GripChoice.auto,
     realtime: Annotated[
         bool, typer.Option("--realtime", help="Pace the simulator at wall-clock speed.")
     ] = False,
@@ -135,6 +152,7 @@ def grasp_cmd(
         arm_host=arm_host,
         fsr_port=fsr_port,
         approach=approach.value,
+        grip=grip.value,
     )
     from rich.console import Console
 
@@ -171,7 +189,12 @@ def grasp_cmd(
             result = trial.run(stop=stop, display=display)
             if dash is not None:
                 dash.verdict = f"verdict: {result.outcome.value.upper()}  ({result.reason})"
-    summary = result.summary() | {"log": str(out) if out else None, "seed": seed}
+    summary = result.summary() | {
+        "log": str(out) if out else None,
+        "seed": seed,
+        "approach": trial.approach,
+        "grip": trial.grip,
+    }
     if as_json:
         typer.echo(json.dumps(summary))
     elif not quiet:

@@ -285,6 +285,12 @@ Approach = Literal["side", "top"]
 """How the arm presents the hand (docs/method.md, "Approach"): ``side`` with the palm upright
 beside the object (the paper's), ``top`` palm down over the object."""
 
+Grip = Literal["wrap", "tips"]
+"""How the hand closes, picked per trial like the approach (docs/method.md, "Grip"): ``wrap``
+(the paper's: each finger flexes on to its pad's contact or its limit) or ``tips`` (for an
+object too big to wrap, the digits in ``hand.tips_tip_stop`` also stop at their fingertip's
+first touch)."""
+
 
 @dataclass(frozen=True)
 class HandParams:
@@ -294,6 +300,24 @@ class HandParams:
     """The pre-grasp angles that replace the digits' own ``pregrasp_deg`` when the hand comes
     down palm first over the object (approach ``top``); empty: this hand has no top approach.
     A joint given here must belong to a digit in ``fingers``."""
+
+    tips_tip_stop: dict[str, bool] = field(default_factory=dict)
+    """The digits' ``tip_stop`` under the ``tips`` grip, in place of their own, by digit name
+    (``ff`` .. ``th``); a digit not named keeps its own. Empty: this hand has no ``tips`` grip."""
+
+    def for_grip(self, grip: Grip) -> HandParams:
+        """This hand with the grip's tip stops: ``tips`` sets each digit's ``tip_stop`` from
+        ``tips_tip_stop`` (ValueError if that is empty, or names a digit not in ``fingers``)."""
+        if grip == "wrap":
+            return self
+        if not self.tips_tip_stop:
+            raise ValueError("not set: this rig has no tips grip (use --grip wrap)")
+        fingers = dict(self.fingers)
+        for f, stop in self.tips_tip_stop.items():
+            if f not in fingers:  # validate() reports it when the profile loads
+                raise ValueError(f"{f}: no such digit in hand.fingers")
+            fingers[f] = dataclasses.replace(fingers[f], tip_stop=stop)
+        return dataclasses.replace(self, fingers=fingers)
 
     def for_approach(self, approach: Approach) -> HandParams:
         """This hand with the approach's pre-grasp pose: ``top`` sets each joint of
@@ -326,6 +350,14 @@ class HandParams:
                         f"top_pregrasp_deg.{j}",
                         f"{v:g} lies outside the joint's limits "
                         f"[{lim.lower_deg:g}, {lim.upper_deg:g}]",
+                    )
+                )
+        for f in self.tips_tip_stop:
+            if f not in self.fingers:
+                problems.append(
+                    (
+                        f"tips_tip_stop.{f}",
+                        f"no such digit in hand.fingers; use: {', '.join(self.fingers)}",
                     )
                 )
         if not self.fingers:
@@ -377,6 +409,7 @@ def _digit_of(joint: str) -> str:
 
 __all__ = [
     "Approach",
+    "Grip",
     "SHADOW_JOINTS",
     "ContactParams",
     "ControlParams",

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Protocol
 
-from graspctl.control.params import Approach
+from graspctl.control.params import Approach, Grip
 from graspctl.errors import CalibrationError, RigError
 
 if TYPE_CHECKING:
@@ -98,6 +98,25 @@ def resolve_approach(
         _module(profile), "default_approach", None
     )
     return "side" if chooser is None or obj is None else chooser(obj)
+
+
+def resolve_grip(
+    profile: RigProfile,
+    obj: ObjectProfile | None,
+    approach: Approach,
+    requested: Grip | Literal["auto"],
+) -> Grip:
+    """``auto``: the backend's choice for this object by its size class and the approach (the
+    simulator's operator rule, graspctl.rig.sim.approach.default_grip) where the hand has a
+    ``tips`` grip; a backend without one, a hand without one, or no object: ``wrap``."""
+    if requested != "auto":
+        return requested
+    if not profile.hand.tips_tip_stop:
+        return "wrap"
+    chooser: Callable[[ObjectProfile, Approach], Grip] | None = getattr(
+        _module(profile), "default_grip", None
+    )
+    return "wrap" if chooser is None or obj is None else chooser(obj, approach)
 
 
 def build_rig(profile: RigProfile, obj: ObjectProfile | None, options: RigOptions) -> Rig:

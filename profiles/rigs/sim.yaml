@@ -92,6 +92,14 @@ hand:
   # the table-level arc into the object's near side, against the first finger coming down on
   # its far side. Swept on the tuna can only (random seeds, docs/sensors.md).
   top_pregrasp_deg: {rh_THJ4: 70.0, rh_THJ5: -60.0}
+  # Grip "tips" (an object too big to wrap, picked by its size class like the approach; docs/
+  # method.md, "Grip"): the first three fingers also stop at their fingertip's first touch
+  # instead of flexing on and pushing it off the palm. Not the little finger: side-on its tip
+  # meets the table at J3 ~22 deg. The dev set's heavy tin, soft ball and foam block side-on,
+  # seeds 399323, 279401, 982011, 789366, 180344, 364411, 961422, 927564: 4 -> 8, 2 -> 7 and
+  # 1 -> 3 of 8 first try. Not for every object: the jello box's fingertips meet its broad face
+  # first, and stopped there it fell in the lift (docs/sensors.md, "Known gaps").
+  tips_tip_stop: {ff: true, mf: true, rf: true}
   # Shadow Dexterous Hand joint ranges (Shadow documentation; docs/sensors.md). Every one of the
   # 21 joints needs its limits, also those no finger drives: the controller clamps every target.
   joint_limits:

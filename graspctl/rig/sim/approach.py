@@ -46,10 +46,16 @@ import math
 
 import numpy as np
 
-from graspctl.control.params import Approach
+from graspctl.control.params import Approach, Grip
 from graspctl.profiles import ObjectProfile
-from graspctl.rig.sim.scene import PALM_FACE_M, Placement, palm_to_world, quarter_turn_residual
-from graspctl.rig.sim.shapes import footprint_size_m
+from graspctl.rig.sim.scene import (
+    PALM_FACE_M,
+    Placement,
+    palm_to_world,
+    presented_yaw,
+    quarter_turn_residual,
+)
+from graspctl.rig.sim.shapes import footprint_size_m, footprint_support_m
 
 LOW_OBJECT_HEIGHT_M = 0.045
 """Objects no taller than this are grasped from the top (the side-on knuckles start at 20 mm
@@ -113,6 +119,28 @@ def default_approach(obj: ObjectProfile) -> Approach:
     if shape.kind in FLAT_TOP_KINDS and _no_taller(obj, SMALL_OBJECT_HEIGHT_M):
         return "top"
     return "side"
+
+
+LARGE_OBJECT_DEPTH_M = 0.085
+"""Side-on, an object at least this deep from the palm (its footprint along the palm normal, in
+the pose the arm presents it) is too big for the wrap, and is gripped ``tips``. The fingers are
+96 mm long. They closed round the 66-80 mm bottle, apple, tomato and wine glass, but the 90-130
+mm heavy tin, soft ball and foam block were met on their near half and pushed off the palm, or
+the fingers curled past them to their limits (docs/sensors.md, "Known gaps"). Set between the
+80 mm glass and the 90 mm tin and soft toy."""
+
+
+def default_grip(obj: ObjectProfile, approach: Approach) -> Grip:
+    """The grip an operator picks by eye with the approach: ``tips`` side-on for an object too
+    big for the hand to close round (:data:`LARGE_OBJECT_DEPTH_M` or more deep from the palm),
+    else ``wrap``. Palm down the fingers reach past the object's top to its far side, where a
+    fingertip that touches first is expected, so palm down is always ``wrap``."""
+    if approach != "side":
+        return "wrap"
+    yaw = presented_yaw(obj, 0.0)  # the pose the arm turns it to, without the residual
+    c, s = math.cos(yaw), math.sin(yaw)
+    depth = footprint_support_m(obj.shape, -c, s) + footprint_support_m(obj.shape, c, -s)
+    return "tips" if depth >= LARGE_OBJECT_DEPTH_M - 1e-9 else "wrap"
 
 
 def _no_taller(obj: ObjectProfile, limit_m: float) -> bool:

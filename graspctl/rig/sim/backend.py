@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from graspctl.control.params import Approach
+from graspctl.control.params import Approach, Grip
 from graspctl.errors import ProfileError, RigError
 from graspctl.profiles import ObjectProfile, RigProfile, load_object
 from graspctl.rig.base import Rig, TactileRig
@@ -36,6 +36,13 @@ def default_approach(obj: ObjectProfile) -> Approach:
     from graspctl.rig.sim.approach import default_approach as by_size
 
     return by_size(obj)
+
+
+def default_grip(obj: ObjectProfile, approach: Approach) -> Grip:
+    """The simulated operator's grip for this object's size class and the approach."""
+    from graspctl.rig.sim.approach import default_grip as by_size
+
+    return by_size(obj, approach)
 
 
 def build_tactile(profile: RigProfile, options: RigOptions) -> TactileRig:
