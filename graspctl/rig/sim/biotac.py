@@ -36,9 +36,9 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from graspctl.frames import N_ELECTRODES
+from graspctl.rig.sim import pac_filters
 from graspctl.rig.sim.products import ordered_matmul
 
 FloatArray = npt.NDArray[np.float64]
@@ -151,19 +151,16 @@ class BioTacBank:
         self._drift_gain = np.array([0.25, 0.3] + [0.35] * N_ELECTRODES)
         # PAC: first-order high-pass (10 Hz) of the fluid pressure, state carried across batches
         # (applied as one matrix product per block, see _hp_matrix).
-        nyq = pac_rate_hz / 2
-        b, a = signal.butter(1, PAC_HP_HZ / nyq, btype="highpass")
+        b, a, zi0, sos = pac_filters.designs(pac_rate_hz, PAC_HP_HZ, VIB_BAND_HZ)
         self._hp_b, self._hp_a = b, a
-        self._hp_zi0 = float(signal.lfilter_zi(b, a)[0])
+        self._hp_zi0 = zi0
         self._hp_z: FloatArray | None = None
         self._hp_cache: dict[int, FloatArray] = {}
         self._paug = np.empty((_HP_BLOCK + 1, n))
         # Stick-slip texture: band-limited noise (VIB_BAND_HZ), unit rms, precomputed; stored
         # already times the full-slip amplitude per newton, in counts.
-        lo, hi = VIB_BAND_HZ
-        sos = signal.butter(2, [lo / nyq, min(hi, 0.9 * nyq) / nyq], btype="band", output="sos")
         m = int(40 * pac_rate_hz)
-        vib = signal.sosfilt(sos, rng.normal(size=(m, n)), axis=0)
+        vib = pac_filters.bandpass_columns(sos, rng.normal(size=(m, n)))
         vib /= np.sqrt(np.mean(vib**2))
         self._vib = _NoiseTable(vib * (VIB_PA_PER_N / PAC_PA_PER_COUNT), rng)
         # PAC noise, stored with each sensor's idle level added.
