@@ -352,7 +352,7 @@ class HandParams:
                         f"[{lim.lower_deg:g}, {lim.upper_deg:g}]",
                     )
                 )
-        for f in self.tips_tip_stop:
+        for f in self.tips_tip_stop if self.fingers else ():  # no fingers: said once below
             if f not in self.fingers:
                 problems.append(
                     (
