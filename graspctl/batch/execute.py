@@ -87,6 +87,7 @@ def execute_trial(job: TrialJob, stop: threading.Event) -> dict[str, Any]:
             calibration_dir=Path(cal),
             max_duration_s=spec.max_duration_s,
             approach=spec.approach,
+            grip=spec.grip,
         )
         with open_trial(setup) as trial:
             res = trial.run(stop=stop)
@@ -98,6 +99,7 @@ def execute_trial(job: TrialJob, stop: threading.Event) -> dict[str, Any]:
         "approach": approach,
         "approach_option": spec.approach,
         "grip": grip,
+        "grip_option": spec.grip,
         "set": dict(spec.setting),
         "max_duration_s": spec.max_duration_s,
     } | res.summary()

@@ -24,7 +24,7 @@ from typing import Any, Literal
 import yaml
 
 from graspctl.config import from_data
-from graspctl.control.params import Approach
+from graspctl.control.params import Approach, Grip
 from graspctl.errors import ProfileError
 from graspctl.profiles import RigProfile, profile_to_data
 
@@ -46,6 +46,9 @@ class TrialSpec:
     approach: Approach | Literal["auto"] = "auto"
     """``--approach``: auto lets the rig pick by the object's size class (the result line's
     ``approach`` is the one it ran with)."""
+    grip: Grip | Literal["auto"] = "auto"
+    """``--grip``: auto lets the rig pick by the object's size class and the approach (the
+    result line's ``grip`` is the one it ran with)."""
 
     def key(self) -> str:
         """Canonical identity, equal for equal trials across runs (what ``--resume`` matches)."""
@@ -56,6 +59,7 @@ class TrialSpec:
             dict(self.setting),
             self.max_duration_s,
             self.approach,
+            self.grip,
         )
 
     @property
@@ -66,6 +70,7 @@ class TrialSpec:
     def log_relpath(self) -> Path:
         """Where this trial's log goes inside the output folder."""
         forced = "" if self.approach == "auto" else f"_{self.approach}"
+        forced += "" if self.grip == "auto" else f"_{self.grip}"
         name = f"{self.object_label}_s{self.seed}{forced}.mcap"
         return Path(setting_slug(self.setting)) / name if self.setting else Path(name)
 
@@ -77,6 +82,7 @@ def trial_key(
     setting: Mapping[str, Any],
     max_duration_s: float | None,
     approach: str = "auto",
+    grip: str = "auto",
 ) -> str:
     key: dict[str, Any] = {
         "rig": rig,
@@ -87,6 +93,8 @@ def trial_key(
     }
     if approach != "auto":  # results files from before --approach keep their keys
         key["approach"] = approach
+    if grip != "auto":  # and those from before --grip theirs
+        key["grip"] = grip
     return json.dumps(key, sort_keys=True)
 
 
@@ -100,6 +108,7 @@ def row_key(row: Mapping[str, Any]) -> str | None:
             dict(row.get("set") or {}),
             row.get("max_duration_s"),
             str(row.get("approach_option", "auto")),
+            str(row.get("grip_option", "auto")),
         )
     except (KeyError, TypeError, ValueError):
         return None
@@ -251,10 +260,11 @@ def plan_trials(
     settings: Sequence[Setting],
     max_duration_s: float | None = None,
     approach: Approach | Literal["auto"] = "auto",
+    grip: Grip | Literal["auto"] = "auto",
 ) -> list[TrialSpec]:
     """Every trial, setting-major then object then seed (the order tables are printed in)."""
     return [
-        TrialSpec(rig_name, obj, seed, setting, max_duration_s, approach)
+        TrialSpec(rig_name, obj, seed, setting, max_duration_s, approach, grip)
         for setting in settings
         for obj in objects
         for seed in seeds

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from graspctl.cli.common import ApproachChoice, guarded, stop_on_signals
+from graspctl.cli.common import ApproachChoice, GripChoice, guarded, stop_on_signals
 from graspctl.errors import ProfileError
 
 if TYPE_CHECKING:
@@ -146,6 +146,16 @@ def batch_cmd(
             "object's size class, as `graspctl grasp` does); each result line says which ran.",
         ),
     ] = ApproachChoice.auto,
+    grip: Annotated[
+        GripChoice,
+        typer.Option(
+            case_sensitive=False,
+            help="How the hand closes in every trial: wrap, tips (the rig profile's "
+            "hand.tips_tip_stop digits also stop at their fingertip's first touch), or auto "
+            "(by each object's size class, as `graspctl grasp` does); each result line says "
+            "which ran.",
+        ),
+    ] = GripChoice.auto,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print per-trial results as JSON.")
     ] = False,
@@ -164,7 +174,11 @@ def batch_cmd(
     names = _objects(objects)
     if approach is ApproachChoice.top:
         rig.for_approach("top")  # a rig without a top pre-grasp: one line now, not one a trial
-    specs = plan_trials(rig_name, names, seed_list, settings, max_duration, approach.value)
+    if grip is GripChoice.tips:
+        rig.for_grip("tips")  # the same for a hand without tip stops to grip with
+    specs = plan_trials(
+        rig_name, names, seed_list, settings, max_duration, approach.value, grip.value
+    )
     options = BatchOptions(
         out_dir=out_dir,
         resume=resume,

@@ -171,6 +171,31 @@ def test_approach_is_the_trials_and_part_of_what_resume_matches(tmp_path: Path) 
     assert r.exit_code == 2 and "Traceback" not in r.output
 
 
+def test_grip_is_the_trials_and_part_of_what_resume_matches(tmp_path: Path) -> None:
+    out = tmp_path / "grip"
+    args = ["--objects", "softball", "--seeds", "3", "--max-duration", "0.6", "--workers", "1",
+            "--out-dir", str(out)]  # fmt: skip
+    _batch(*args)
+    _batch(*args, "--grip", "wrap", "--resume")  # a new trial, not one already done
+    rows = _lines(out)
+    assert [(r["grip_option"], r["grip"]) for r in rows] == [("auto", "tips"), ("wrap", "wrap")]
+    assert len({r["log"] for r in rows}) == 2 and all((out / r["log"]).is_file() for r in rows)
+    r = _batch(*args, "--grip", "wrap", "--resume")
+    assert "1 of 1 trials already done" in r.output
+    r = runner.invoke(app, ["batch", "--objects", "softball", "--grip", "fist"])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    # a sim rig whose hand has no tip stops to grip with: one line, before any trial
+    sim = (Path(__file__).resolve().parents[2] / "profiles" / "rigs" / "sim.yaml").read_text()
+    kept = [x for x in sim.splitlines() if not x.lstrip().startswith("tips_tip_stop:")]
+    assert len(kept) == len(sim.splitlines()) - 1
+    (tmp_path / "sim_wrap_only.yaml").write_text("\n".join(kept) + "\n")
+    no_tips = ["batch", "--rig", str(tmp_path / "sim_wrap_only.yaml"), "--objects", "softball",
+               "--seeds", "3", "--workers", "1"]  # fmt: skip
+    r = runner.invoke(app, [*no_tips, "--grip", "tips"])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    assert "hand.tips_tip_stop: not set" in r.output
+
+
 def test_ctrl_c_stops_all_workers_and_keeps_what_finished(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     cmd = [sys.executable, "-m", "graspctl", "batch", "--objects", "bottle,apple",

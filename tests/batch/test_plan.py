@@ -112,6 +112,13 @@ def test_plan_order_keys_and_log_names(rig: RigProfile) -> None:
     assert row_key(row) == s.key()
     assert row_key({**row, "max_duration_s": None}) != s.key()
     assert row_key({"outcome": "x"}) is None
+    # a forced grip is part of the key and the log's name; auto keeps the keys of older files
+    wrap = TrialSpec("sim", "bottle", 3, grip="wrap")
+    assert wrap.log_relpath().as_posix() == "bottle_s3_wrap.mcap"
+    assert wrap.key() != TrialSpec("sim", "bottle", 3).key()
+    plain = {"rig": "sim", "object": "bottle", "seed": 3, "set": {}, "max_duration_s": None}
+    assert row_key({**plain, "grip_option": "wrap"}) == wrap.key()
+    assert row_key(plain) == TrialSpec("sim", "bottle", 3).key()
 
 
 def test_setting_slug_is_safe_and_bounded() -> None:
