@@ -137,6 +137,7 @@ class GraspController:
         self._arm_target = 0.0
         self._arm_start: float | None = None
         self._lift_start_ns: int | None = None
+        self._last_tighten: tuple[int, str] | None = None  # (stamp, finger) of the last tighten
         self._pause_until: int | None = None
         self._stamp = 0
         self._obs: Observation | None = None
@@ -584,6 +585,16 @@ class GraspController:
         lp = self.control.lift
         if lp.pause_on_slip_s > 0 and self._phase is Phase.LIFT:
             self._pause_until = self._stamp + int(round(lp.pause_on_slip_s * 1e9))
+        last = self._last_tighten
+        refractory = lp.compensation_refractory_s
+        if (
+            refractory > 0
+            and last is not None
+            and last[1] != fi.name
+            and self._stamp - last[0] < refractory * 1e9
+        ):
+            self._ev(events, "compensation_skipped", fi.name, reason="refractory", after=last[1])
+            return
         if self._at_ceiling(fi):
             self._ev(
                 events,
@@ -600,6 +611,7 @@ class GraspController:
         before = fi.j0_target
         fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))
         fi.n_tightens += 1
+        self._last_tighten = (self._stamp, fi.name)
         self._ev(
             events,
             "tighten",
@@ -664,6 +676,7 @@ class GraspController:
             for fi in self._fingers.values():
                 fi.reset_attempt()
             self._lift_start_ns = None
+            self._last_tighten = None
             self._lift_check = None
             self._pause_until = None
             self._ev(events, "retry", None, attempt=self._attempt)

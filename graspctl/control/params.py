@@ -184,6 +184,12 @@ class LiftParams:
     compensation_gain_deg: float = field(default=2.0, metadata=rng(0, 45))
     """Tightening step (deg of J0) per unit of |slope change| / threshold."""
     compensation_max_step_deg: float = field(default=4.0, metadata=rng(0, 45))
+    compensation_refractory_s: float = field(default=0.0, metadata=rng(0, 10))
+    """After a finger tightens, a slip event on another finger within this long is logged but
+    not compensated (event ``compensation_skipped``); 0: every event tightens (the paper). A
+    tighten pushes the object against the other fingertips, which slide a little (under 2 mm)
+    and report it, and tightening those in turn set off a cascade (docs/slip.md, "Tightening
+    cascades")."""
     pause_on_slip_s: float = field(default=0.0, metadata=rng(0, 10))
     height_tolerance_m: float = field(default=0.001, metadata=rng(0, 0.1))
     """The lift is done when the arm is within this of its target height."""

@@ -598,3 +598,39 @@ def test_a_load_dip_after_the_lift_check_is_not_a_failure() -> None:
     outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
     assert [e.detail["check"] for e in events(outs, "grasp_failure")] == []
     assert "hold" in [e.detail["phase"] for e in events(outs, "phase")]
+
+
+@pytest.mark.parametrize("refractory_s", [0.0, 0.5])
+def test_a_slip_just_after_another_fingers_tighten_is_logged_not_compensated(
+    refractory_s: float,
+) -> None:
+    """lift.compensation_refractory_s: after one finger tightens, the others' slip events for
+    that long are logged (slip, compensation_skipped) without a tighten; the finger that
+    tightened may tighten again; 0 compensates every event (the paper)."""
+    c = fast_control()
+    c = dataclasses.replace(
+        c,
+        wrap=dataclasses.replace(c.wrap, squeeze_deg=3.0),
+        lift=dataclasses.replace(c.lift, compensation_refractory_s=refractory_s),
+    )
+    scripts = good_scripts(
+        ff=FingerScript(fsr_block_deg=30, tip_block_deg=60, slip_at_height_m=0.01),
+        mf=FingerScript(fsr_block_deg=40, tip_block_deg=50, slip_at_height_m=0.01),
+    )
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    slips, tight = events(outs, "slip"), events(outs, "tighten")
+    skipped = events(outs, "compensation_skipped")
+    assert {e.finger for e in slips} == {"ff", "mf"}
+    if refractory_s == 0:
+        assert skipped == [] and len(tight) == len(slips)
+        return
+    assert skipped and len(tight) + len(skipped) == len(slips)
+    window = int(refractory_s * 1e9)
+    for s in skipped:
+        before = [t for t in tight if t.stamp_ns <= s.stamp_ns]
+        last = max(before, key=lambda t: t.stamp_ns)
+        assert last.finger != s.finger and s.stamp_ns - last.stamp_ns < window
+        assert s.detail == {"reason": "refractory", "after": last.finger}
+    # a tighten never follows another finger's within the window
+    for a, b in zip(tight, tight[1:], strict=False):
+        assert b.finger == a.finger or b.stamp_ns - a.stamp_ns >= window
