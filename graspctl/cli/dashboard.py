@@ -86,6 +86,8 @@ def describe(ev: ControlEvent, slope_unit: str = "S/s") -> str:
     if k in ("contact_limit", "wrap_limit"):
         at = d.get("joint_deg", d.get("j0_deg"))
         return f"{k} {f} ({d.get('reason', '?')}) at {_f(at, '.1f')} deg"
+    if k == "compensation_skipped":
+        return f"compensation_skipped {f}: just after {d.get('after', '?')}'s tighten"
     if k == "force_ceiling":
         return (
             f"force_ceiling {f}: {_f(d.get('fsr_force_n'), '.1f')} N, "

@@ -140,8 +140,9 @@ def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
 class ControlEvent:
     stamp_ns: int
     kind: str
-    """'phase', 'fsr_contact', 'contact_limit', 'tip_contact', 'wrap_limit', 'slip', 'tighten',
-    'force_ceiling', 'fault', 'outcome'."""
+    """'phase', 'fsr_contact', 'contact_limit', 'limit_without_pad', 'tip_contact',
+    'wrap_limit', 'slip_watch', 'slip', 'tighten', 'compensation_skipped', 'force_ceiling',
+    'grasp_failure', 'retry', 'fault', 'outcome'."""
     finger: str | None
     detail: Mapping[str, float | str | int]
 

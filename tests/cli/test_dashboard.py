@@ -150,6 +150,8 @@ def test_events_say_which_phase_finger_and_outcome() -> None:
     d.update(*_out(3.1, Phase.LIFT, events=(_slip(3.1, "rf"),)))
     d.update(*_out(3.1, Phase.LIFT, events=(ControlEvent(int(3.1 * NS), "tighten", "rf",
               {"requested_deg": 2.0, "applied_deg": 2.0, "j0_target_deg": 61.5}),)))  # fmt: skip
+    d.update(*_out(3.2, Phase.LIFT, events=(ControlEvent(int(3.2 * NS), "compensation_skipped",
+              "mf", {"reason": "refractory", "after": "rf"}),)))  # fmt: skip
     d.update(*_out(9.0, Phase.DONE, events=(ControlEvent(int(9 * NS), "outcome", None,
               {"outcome": "success", "reason": "contact kept on 4 fingers"}),)))  # fmt: skip
     text = _text(d)
@@ -157,6 +159,7 @@ def test_events_say_which_phase_finger_and_outcome() -> None:
     slip_line = next(x for x in text.splitlines() if "slip rf" in x)
     assert "lift" in slip_line and "-1.60" in slip_line and "S/s" in slip_line
     assert "tighten rf: J0 +2.0 deg (to 61.5)" in text
+    assert "compensation_skipped mf: just after rf's tighten" in text
     assert "outcome SUCCESS: contact kept on 4 fingers" in text
 
 
