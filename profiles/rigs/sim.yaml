@@ -57,15 +57,14 @@ control:
          pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2,
          ringing_dose: 2.0e+4, ringing_floor: 100.0, ringing_immediate: true,
          from_rest: false, onset_dose: 2000.0}
-  # compensation_refractory_s: a slip on another finger within 0.15 s of a tighten is logged,
-  # not compensated. Each tighten pushed the object against the other fingertips, their
-  # micro-slides (< 2 mm) read as slip, and tightening those cascaded (bottle, seed 796729: 10
-  # false alarms in one stable hold, 3 with it). On 240 paired trials (the ten at 284693,
-  # 590143, 486065, 871323, 579224, 204483, 95579, 301813, 891350, 86541; the ten and the
-  # held-out set at 340510, 590006, 154131, 566464, 796729) no outcome changed, stable-hold
-  # false alarms went 16 -> 9 in 94 holds, and a third fewer tightens (docs/slip.md).
+  # compensation_refractory_s off. At 0.15 s (a slip on another finger that soon after a
+  # tighten logged, not compensated) it stopped a tightening cascade (bottle, seed 796729: 10
+  # false alarms in one stable hold, 3 with it) and changed no outcome on 240 paired trials of
+  # the ten and the held-out set (stable-hold false alarms 16 -> 9 in 94 holds), but on the
+  # dev set it lost a heavy tin that slid on every finger at once: one finger tightened per
+  # 0.15 s was too slow (docs/slip.md, "Tightening cascades").
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
-         compensation_max_step_deg: 4.0, compensation_refractory_s: 0.15, pause_on_slip_s: 0.0,
+         compensation_max_step_deg: 4.0, compensation_refractory_s: 0.0, pause_on_slip_s: 0.0,
          height_tolerance_m: 0.001, timeout_s: 30.0}
   hold: {duration_s: 10.0, min_fingers_in_contact: 2}
   # PDC ceiling off (4095): the simulated PDC saturates 1260-1540 counts above its baseline
