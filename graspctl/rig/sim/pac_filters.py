@@ -31,32 +31,22 @@ ENV = "GRASPCTL_SIM_KERNEL"
 
 STORED_RATE_HZ = 2000.0
 """The PAC rate whose designs are stored (``sim.pac_rate_hz``'s default)."""
-_STORED: dict[tuple[float, float, float, float], tuple[F64, F64, float, F64]] = {}
-
-
-def _stored() -> dict[tuple[float, float, float, float], tuple[F64, F64, float, F64]]:
-    if not _STORED:
-        # scipy.signal.butter(1, 10 / 1000, btype="highpass"), its lfilter_zi's first element,
-        # and butter(2, [60 / 1000, 600 / 1000], btype="band", output="sos") (scipy 1.17).
-        _STORED[(STORED_RATE_HZ, 10.0, 60.0, 600.0)] = (
-            np.array([0.9845337085968967, -0.9845337085968967]),
-            np.array([1.0, -0.9690674171937933]),
-            -0.9845337085968976,
-            np.array(
-                [
-                    [
-                        0.33068254757914384,
-                        0.6613650951582877,
-                        0.33068254757914384,
-                        1.0,
-                        0.30916770969652696,
-                        0.22759240143970497,
-                    ],
-                    [1.0, -2.0, 1.0, 1.0, -1.7352600307482615, 0.7707287329332915],
-                ]
-            ),
-        )
-    return _STORED
+# scipy.signal.butter(1, 10 / 1000, btype="highpass"), its lfilter_zi's first element, and
+# butter(2, [60 / 1000, 600 / 1000], btype="band", output="sos") (scipy 1.17), as plain floats:
+# (rate, high-pass edge, band edges) -> (b, a, zi0, sos). Arrays are made per call (copies).
+_Design = tuple[list[float], list[float], float, list[list[float]]]
+_STORED: dict[tuple[float, float, float, float], _Design] = {
+    (STORED_RATE_HZ, 10.0, 60.0, 600.0): (
+        [0.9845337085968967, -0.9845337085968967],
+        [1.0, -0.9690674171937933],
+        -0.9845337085968976,
+        [
+            [0.33068254757914384, 0.6613650951582877, 0.33068254757914384, 1.0,
+             0.30916770969652696, 0.22759240143970497],
+            [1.0, -2.0, 1.0, 1.0, -1.7352600307482615, 0.7707287329332915],
+        ],
+    ),
+}  # fmt: skip
 
 
 def designs(
@@ -66,10 +56,10 @@ def designs(
     and the band-pass's second-order sections (its upper edge capped at 0.9 of Nyquist)."""
     lo, hi = band_hz
     key = (float(pac_rate_hz), float(highpass_hz), float(lo), float(hi))
-    got = _stored().get(key)
+    got = _STORED.get(key)
     if got is not None:
         b, a, zi0, sos = got
-        return b.copy(), a.copy(), zi0, sos.copy()
+        return np.array(b), np.array(a), zi0, np.array(sos)
     from scipy import signal  # a rate nothing ships with: the design itself
 
     nyq = pac_rate_hz / 2
