@@ -155,43 +155,41 @@ def test_set_sweep_runs_the_grid(tmp_path: Path) -> None:
     assert "--set: control.slip.threshold: -1" in r.output and "Traceback" not in r.output
 
 
-def test_approach_is_the_trials_and_part_of_what_resume_matches(tmp_path: Path) -> None:
-    out = tmp_path / "approach"
-    args = ["--objects", "tuna_can", "--seeds", "3", "--max-duration", "0.6", "--workers", "1",
+@pytest.mark.parametrize(
+    ("option", "obj", "auto_ran", "forced", "bad"),
+    [("approach", "tuna_can", "top", "side", "diagonal"), ("grip", "softball", "tips", "wrap", "fist")],
+)  # fmt: skip
+def test_a_forced_choice_is_the_trials_and_part_of_what_resume_matches(
+    tmp_path: Path, option: str, obj: str, auto_ran: str, forced: str, bad: str
+) -> None:
+    """--approach and --grip: auto picks by size class; a forced one is its own trial (a new
+    line and log, not one --resume skips); each line says what was asked and what ran."""
+    out = tmp_path / option
+    args = ["--objects", obj, "--seeds", "3", "--max-duration", "0.6", "--workers", "1",
             "--out-dir", str(out)]  # fmt: skip
     _batch(*args)
-    _batch(*args, "--approach", "side", "--resume")  # a new trial, not one already done
+    _batch(*args, f"--{option}", forced, "--resume")  # a new trial, not one already done
     rows = _lines(out)
-    assert [(r["approach_option"], r["approach"]) for r in rows] == [("auto", "top"),
-                                                                     ("side", "side")]  # fmt: skip
+    assert [(r[f"{option}_option"], r[option]) for r in rows] == [
+        ("auto", auto_ran),
+        (forced, forced),
+    ]
     assert len({r["log"] for r in rows}) == 2 and all((out / r["log"]).is_file() for r in rows)
-    r = _batch(*args, "--approach", "side", "--resume")
+    r = _batch(*args, f"--{option}", forced, "--resume")
     assert "1 of 1 trials already done" in r.output
-    r = runner.invoke(app, ["batch", "--objects", "tuna_can", "--approach", "diagonal"])
+    r = runner.invoke(app, ["batch", "--objects", obj, f"--{option}", bad])
     assert r.exit_code == 2 and "Traceback" not in r.output
 
 
-def test_grip_is_the_trials_and_part_of_what_resume_matches(tmp_path: Path) -> None:
-    out = tmp_path / "grip"
-    args = ["--objects", "softball", "--seeds", "3", "--max-duration", "0.6", "--workers", "1",
-            "--out-dir", str(out)]  # fmt: skip
-    _batch(*args)
-    _batch(*args, "--grip", "wrap", "--resume")  # a new trial, not one already done
-    rows = _lines(out)
-    assert [(r["grip_option"], r["grip"]) for r in rows] == [("auto", "tips"), ("wrap", "wrap")]
-    assert len({r["log"] for r in rows}) == 2 and all((out / r["log"]).is_file() for r in rows)
-    r = _batch(*args, "--grip", "wrap", "--resume")
-    assert "1 of 1 trials already done" in r.output
-    r = runner.invoke(app, ["batch", "--objects", "softball", "--grip", "fist"])
-    assert r.exit_code == 2 and "Traceback" not in r.output
-    # a sim rig whose hand has no tip stops to grip with: one line, before any trial
+def test_grip_tips_on_a_hand_without_tip_stops_is_one_line_before_any_trial(
+    tmp_path: Path,
+) -> None:
     sim = (Path(__file__).resolve().parents[2] / "profiles" / "rigs" / "sim.yaml").read_text()
     kept = [x for x in sim.splitlines() if not x.lstrip().startswith("tips_tip_stop:")]
     assert len(kept) == len(sim.splitlines()) - 1
     (tmp_path / "sim_wrap_only.yaml").write_text("\n".join(kept) + "\n")
-    no_tips = ["batch", "--rig", str(tmp_path / "sim_wrap_only.yaml"), "--objects", "softball",
-               "--seeds", "3", "--workers", "1"]  # fmt: skip
-    r = runner.invoke(app, [*no_tips, "--grip", "tips"])
+    r = runner.invoke(app, ["batch", "--rig", str(tmp_path / "sim_wrap_only.yaml"), "--objects",
+                            "softball", "--seeds", "3", "--workers", "1", "--grip", "tips"])  # fmt: skip
     assert r.exit_code == 2 and "Traceback" not in r.output
     assert "hand.tips_tip_stop: not set" in r.output
 
