@@ -100,6 +100,15 @@ class SimParams:
     """Seed of the simulated FSR pads' part-to-part variation. The pads are hardware: fixed
     across trials (the trial seed randomises the object), so one calibration serves them all."""
     noise: bool = True
+    hold_pull_n_per_s: float = field(default=0.0, metadata=rng(0, 1000))
+    """A pull test: a downward force on the object, growing at this rate, from
+    ``hold_pull_delay_s`` after the arm has first come to rest lifted (``PULL_ARM_HEIGHT_M``
+    up) to the trial's end, as a lab hangs a growing weight from a held object. It makes drops
+    happen, so that the slip detector's warning before a drop can be measured
+    (docs/slip.md, "Pull test"). 0 (the default): no pull. Only the simulator has it; the
+    controller feels it through the sensors only."""
+    hold_pull_delay_s: float = field(default=1.0, metadata=rng(0, 60))
+    """How long the lifted object is held still before the pull starts."""
 
 
 @dataclass(frozen=True)

@@ -97,6 +97,11 @@ FSR_TABLE_MAX_N = 200.0
 """FSR lookup table range; beyond it the pad reads as at this force (long saturated by then)."""
 FSR_UPDATE_NS = 100_000_000
 """The FSR hysteresis and creep (time constants of seconds) advance once per this long."""
+PULL_ARM_HEIGHT_M = 0.05
+"""The pull test (``sim.hold_pull_n_per_s``) arms once the lift has come to rest at least this
+high: the hold, not the lift's start or a re-grasp's return to the table."""
+PULL_STEP_NS = 10_000_000
+"""The pull test's force is updated once per this long (one control tick at 100 Hz)."""
 
 
 _ALL_TARGETS = operator.itemgetter(*ALL_JOINTS)
@@ -151,6 +156,10 @@ class _Engine:
         self.arm_move: tuple[float, float, float] | None = None
         self.arm_stopping = False  # arm_move is a HOLD's deceleration to rest
         sim = rig.sim
+        # The pull test: its rate, delay, and the stamp it starts from once armed.
+        self.pull_rate_n_per_s = sim.hold_pull_n_per_s
+        self.pull_delay_ns = int(round(sim.hold_pull_delay_s * 1e9))
+        self.pull_from_ns: int | None = None
         self.dt_ns = int(round(m.opt.timestep * 1e9))
         self.steps = 0
         # Independent, seeded streams per sensor so that adding one never shifts another.
@@ -274,6 +283,15 @@ class _Engine:
         return self.steps * self.dt_ns
 
     def advance_to(self, t_ns: int) -> None:
+        if self.pull_rate_n_per_s > 0.0:
+            # The pull's force is set once per slice of PULL_STEP_NS, whatever the call spans.
+            self._pull()
+            while self.steps * self.dt_ns + PULL_STEP_NS < t_ns:
+                self._advance_arm_to(self.steps * self.dt_ns + PULL_STEP_NS)
+                self._pull()
+        self._advance_arm_to(t_ns)
+
+    def _advance_arm_to(self, t_ns: int) -> None:
         if self.arm_move is not None:
             # The lift's speed is set per slice of ARM_RAMP_NS (5 physics steps at 2 ms).
             while self.arm_move is not None and self.steps * self.dt_ns + ARM_RAMP_NS < t_ns:
@@ -282,6 +300,23 @@ class _Engine:
             if self.arm_move is not None:
                 self._ramp_arm()
         self._advance(t_ns)
+
+    def _pull(self) -> None:
+        """The pull test's force on the object for the coming tick (a step every tick: at a
+        few N/s that is a few hundredths of a newton, far below the grip's own ripple)."""
+        now = self.steps * self.dt_ns
+        if self.pull_from_ns is None:
+            lifted = self.qpos.item(self.arm_z_q) >= PULL_ARM_HEIGHT_M
+            if lifted and self.arm_move is None:
+                self.pull_from_ns = now + self.pull_delay_ns
+            return
+        if now > self.pull_from_ns:
+            force = self.pull_rate_n_per_s * (now - self.pull_from_ns) / 1e9
+            self.d.xfrc_applied[self.obj_body, 2] = -force
+
+    def pull_force_n(self) -> float:
+        """The pull test's force on the object now (0 before it starts or without one)."""
+        return -float(self.d.xfrc_applied[self.obj_body, 2])
 
     def _ramp_arm(self) -> None:
         """The lift's velocity for the next slice: speed up at the acceleration, slow down so it
@@ -766,6 +801,11 @@ class SimRig(Connection):
         return self._engine
 
     # simulator extras
+    def pull_force_n(self) -> float:
+        """The pull test's downward force on the object now (``sim.hold_pull_n_per_s``; 0
+        before it starts and without one)."""
+        return self._eng().pull_force_n()
+
     @property
     def physics(self) -> tuple[Any, Any]:
         """``(mujoco.MjModel, mujoco.MjData)`` of the running scene (for rendering, tests)."""
