@@ -31,6 +31,7 @@ from graspctl.analysis.slopes import channel_signal
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import SlipEvent, slip_events, window_slopes
 from graspctl.control.slip_cues import FingerSlip
+from graspctl.control.slip_drift import DriftDetector, electrode_pattern
 from graspctl.control.slip_onset import OnsetDetector
 from graspctl.control.slip_ringing import (
     RingingDetector,
@@ -51,6 +52,10 @@ class Watch:
     """Stamp of the phase change that ended the hold (frames up to it were fed); None: the log
     ends first."""
     fingers: tuple[str, ...]
+    hold_ns: int | None = None
+    """Stamp of the hold's start (the load cue watches from it); None: no hold."""
+    tightens_ns: tuple[int, ...] = ()
+    """Stamps of the tightens within the watch (the load cue re-takes its reference)."""
 
 
 def watches(events: Sequence[LoggedEvent]) -> tuple[list[Watch], str]:
@@ -79,7 +84,13 @@ def watches(events: Sequence[LoggedEvent]) -> tuple[list[Watch], str]:
             ),
             None,
         )
-        out.append(Watch(origin, end, fingers))
+        inside = [e for e in evs if e.stamp_ns >= origin and (end is None or e.stamp_ns <= end)]
+        hold = next(
+            (e.stamp_ns for e in inside if e.kind == "phase" and e.detail.get("phase") == "hold"),
+            None,
+        )
+        tightens = tuple(e.stamp_ns for e in inside if e.kind == "tighten")
+        out.append(Watch(origin, end, fingers, hold, tightens))
     return out, ""
 
 
@@ -187,13 +198,44 @@ def _detect_watch(
         onset = (
             _onset(s, np.flatnonzero(use), sp, tare, baseline[f], w) if sp.onset_dose > 0 else []
         )
-        return first_per_window(own, rung, onset) if rung or onset else own
+        own = first_per_window(own, rung, onset) if rung or onset else own
+        return _with_drift(own, s, np.flatnonzero(use), sp, tare, baseline[f], w)
     idx = np.flatnonzero(use)
     if idx.size == 0:
         return []
     # The very object the controller runs, fed the logged frames (exactly its inputs).
     det = FingerSlip(f, sp, tare, baseline[f], w.origin_ns)
-    return det.push_frames(s.frames(int(idx[0]), int(idx[-1]) + 1))
+    own = det.push_frames(s.frames(int(idx[0]), int(idx[-1]) + 1))
+    return _with_drift(own, s, idx, sp, tare, baseline[f], w)
+
+
+def _with_drift(
+    own: list[SlipEvent],
+    s: BioTacSeries,
+    idx: np.ndarray,
+    sp: SlipParams,
+    tare: TareParams,
+    b: TareBaseline,
+    w: Watch,
+) -> list[SlipEvent]:
+    """``own`` and the hold's load cue on frames ``idx``, one event per window, as FingerSlip
+    merges them live: the cue started at the hold's stamp and re-referenced at each tighten's,
+    each taking effect from the first frame stamped after it (:mod:`graspctl.control.
+    slip_drift`)."""
+    if sp.drift_threshold <= 0 or w.hold_ns is None or idx.size == 0:
+        return own
+    det = DriftDetector(s.finger, sp.window_s, sp.drift_threshold, sp.drift_settle_s, w.origin_ns)
+    calls = [(w.hold_ns, det.start)] + [(t, det.regrip) for t in w.tightens_ns if t >= w.hold_ns]
+    calls.sort(key=lambda c: c[0])
+    moved: list[SlipEvent] = []
+    i = 0
+    for fr in s.frames(int(idx[0]), int(idx[-1]) + 1):
+        t = int(fr.stamp_ns)
+        while i < len(calls) and calls[i][0] < t:
+            calls[i][1](calls[i][0])
+            i += 1
+        moved.extend(det.push_one(t, electrode_pattern(fr, b, tare)))
+    return first_per_window(own, moved) if moved else own
 
 
 def _ringing(s: BioTacSeries, idx: np.ndarray, sp: SlipParams, origin: int) -> list[SlipEvent]:

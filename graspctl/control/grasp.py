@@ -232,6 +232,10 @@ class GraspController:
                     if fi.tip_stopped:
                         self._targets[j] = self._clamp(j, pos[j] + squeeze)
                     self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + squeeze))
+        elif phase is Phase.HOLD:
+            for fi in self._fingers.values():
+                if fi.detector is not None:
+                    fi.detector.start_hold(self._stamp)
         elif phase is Phase.LIFT:
             self._lift_start_ns = self._stamp
             h0 = self._obs.arm.height_m if self._obs is not None else self._arm_target
@@ -612,6 +616,9 @@ class GraspController:
         fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))
         fi.n_tightens += 1
         self._last_tighten = (self._stamp, fi.name)
+        for other in self._fingers.values():  # the squeeze moves every finger's pattern
+            if other.detector is not None:
+                other.detector.regrip(self._stamp)
         self._ev(
             events,
             "tighten",

@@ -167,6 +167,16 @@ class SlipParams:
     """The lift-onset cue's fall in the first window, S/s (the channel's units per second)."""
     onset_confirm_slope: float = field(default=2.0, metadata=rng(0, 1e9))
     """The lift-onset cue's fall in the second window, S/s."""
+    drift_threshold: float = field(default=0.0, metadata=rng(0, 1e9))
+    """The hold's load cue beside any method (graspctl.control.slip_drift), 0: off. From the
+    hold's start, and again after every tighten, a finger's electrode pattern (normalised as
+    ``pattern_shift`` has it) is taken as a reference once ``drift_settle_s`` has passed; a
+    later window whose mean pattern lies farther than this from it (norm over the electrodes)
+    means the load on the finger has changed: the grip is tightened before a slide, as the
+    load grows (docs/slip.md, "Pull test")."""
+    drift_settle_s: float = field(default=0.2, metadata=rng(0, 10))
+    """How long after the hold's start or a tighten the load cue waits before it takes its
+    reference (the tightened finger and the object settle meanwhile)."""
     ringing_floor: float = field(default=100.0, metadata=rng(0, 1e12))
     """A frame rings when the mean squared first difference of its PAC samples is above this,
     counts^2 (the simulated sensor's noise alone gives about 8, p99 12 in still windows)."""

@@ -1,0 +1,169 @@
+"""The hold's load cue: a held finger's electrode pattern moving away from where the hold left it.
+
+The slip rules (:mod:`graspctl.control.slip`, :mod:`graspctl.control.slip_cues`) look for the
+release of a slide that has begun. A load that grows on a still grip (a weight hung on a held
+object, a pull, something poured in) gives them nothing until the friction gives way, and then
+the object can be gone within 0.1-0.3 s: on the simulated rig's pull test 13 of 33 drops of
+the paper's ten came less than 200 ms after the first alarm (docs/slip.md, "Pull test"). The
+BioTac's electrodes see the load before that: the tangential force shears the skin, which moves
+the electrode pattern steadily as the load grows, while a still grip leaves it in place (Wettels
+et al., "Biomimetic tactile sensor array", Advanced Robotics 22, 2008; the simulated sensor's
+shear term, docs/sensors.md). People grip the same way: grip force follows the load force,
+before any slip (Johansson & Westling, Exp. Brain Res. 56, 1984).
+
+This cue takes a reference pattern (the mean of one window) from the hold's start, and again
+after every tighten of the hand, once ``settle_s`` has passed (the squeeze itself moves the
+pattern); each later window whose mean pattern lies farther than ``threshold`` from the
+reference (the norm over the electrodes, in the normalised units of ``pattern_shift``:
+``(E_tare - E) / window_counts`` each) reports an event and starts over, as after a tighten:
+it fires once per change of load beyond the threshold, not at every window after it. Windows are the watch's (from its
+origin, ``window_s`` long); a window is judged when the first sample at or after its end
+arrives, and its event is stamped at its end, as the other cues'.
+
+:meth:`DriftDetector.start` and :meth:`DriftDetector.regrip` take effect from the first sample
+stamped after the instant given: the controller calls them in the tick of the phase change or
+the tighten, after frames of that tick may already have been fed, and the analysis of a log
+replays them the same way from the logged events.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from graspctl.control.params import TareParams
+from graspctl.control.slip import SlipEvent, window_ns
+from graspctl.control.tare import ELECTRODE_SIGN, TareBaseline
+from graspctl.frames import BioTacFrame
+
+CHANNEL = "drift"
+"""The channel name the load cue's events carry."""
+
+
+def electrode_pattern(
+    frame: BioTacFrame, baseline: TareBaseline, tare: TareParams
+) -> npt.NDArray[np.float64]:
+    """A frame's normalised electrode deformation ``(E_tare - E) / window_counts`` per
+    electrode (the pattern ``pattern_shift`` compares); empty where the frame has none or a
+    count other than its tare's."""
+    e = frame.electrodes
+    if e.shape[0] == 0 or e.shape != baseline.electrodes_mean.shape:
+        return np.empty(0)
+    out: npt.NDArray[np.float64] = e.astype(np.float64) - baseline.electrodes_mean
+    out *= ELECTRODE_SIGN / tare.window_counts
+    return out
+
+
+class DriftDetector:
+    """Online load cue for one finger (module docstring): frames one at a time, in time order,
+    each as its stamp and its normalised electrode pattern."""
+
+    def __init__(
+        self, finger: str, window_s: float, threshold: float, settle_s: float, origin_ns: int
+    ) -> None:
+        if threshold <= 0:
+            raise ValueError("drift threshold must be positive")
+        self.finger = finger
+        self.threshold = float(threshold)
+        self.settle_ns = int(round(settle_s * 1e9))
+        self.origin_ns = int(origin_ns)
+        self._w = window_ns(window_s)
+        self._watching = False
+        """Started (the hold has begun)."""
+        self._pending: int | None = None
+        """A start or regrip instant not yet in effect (it is, from the first later sample)."""
+        self._from_k: int | None = None
+        """The reference window's index (None: not watching)."""
+        self._ref: npt.NDArray[np.float64] | None = None
+        self._k: int | None = None
+        """The window being filled."""
+        self._sum: npt.NDArray[np.float64] | None = None
+        self._n = 0
+
+    def start(self, t_ns: int) -> None:
+        """Watch from ``t_ns`` (the hold's start): a reference once the settling time is over."""
+        self._watching = True
+        self._pending = int(t_ns)
+
+    def regrip(self, t_ns: int) -> None:
+        """The hand tightened at ``t_ns``: a new reference once it has settled (only where the
+        cue is watching already: a tighten in the lift does not start it)."""
+        if self._watching:
+            self._pending = int(t_ns)
+
+    def _restart(self, t_ns: int) -> None:
+        # The first whole window starting at or after t + settle is the reference.
+        self._from_k = -(-(t_ns + self.settle_ns - self.origin_ns) // self._w)
+        self._ref = None
+        self._k = None
+        self._sum = None
+        self._n = 0
+
+    def push_one(self, t_ns: int, pattern: npt.NDArray[np.float64]) -> list[SlipEvent]:
+        """One frame's pattern; the event if this frame closed a window that fired."""
+        if self._pending is not None and t_ns > self._pending:
+            self._restart(self._pending)
+            self._pending = None
+        if self._from_k is None:
+            return []
+        k = (t_ns - self.origin_ns) // self._w
+        if k < self._from_k:
+            return []
+        out: list[SlipEvent] = []
+        if self._k is not None and k != self._k:
+            if k < self._k:
+                raise ValueError(
+                    f"{self.finger}/{CHANNEL}: sample at {t_ns} ns falls in a window that is "
+                    "already closed (samples must be time-ordered)"
+                )
+            out = self._close()
+        if out:  # the closed window fired: a new reference after the settling time
+            self._restart(out[0].stamp_ns)
+            assert self._from_k is not None
+            if k < self._from_k:
+                return out
+        if self._k != k:
+            self._k, self._sum, self._n = k, None, 0
+        if pattern.size and np.all(np.isfinite(pattern)):
+            if self._sum is None:
+                self._sum = pattern.astype(np.float64, copy=True)
+            elif self._sum.shape == pattern.shape:
+                self._sum += pattern
+            else:
+                return out  # a frame of another electrode count: not part of this window
+            self._n += 1
+        return out
+
+    def _close(self) -> list[SlipEvent]:
+        assert self._k is not None
+        k, n, total = self._k, self._n, self._sum
+        self._k, self._sum, self._n = None, None, 0
+        if n == 0 or total is None:
+            return []
+        mean = total / n
+        if self._ref is None:
+            self._ref = mean
+            return []
+        if mean.shape != self._ref.shape:
+            return []
+        d = float(np.linalg.norm(mean - self._ref))
+        if not d > self.threshold:
+            return []
+        start = self.origin_ns + k * self._w
+        return [
+            SlipEvent(
+                finger=self.finger,
+                channel=CHANNEL,
+                stamp_ns=start + self._w,
+                window_start_ns=start,
+                slope_prev=0.0,
+                slope=d,
+                delta=d,
+                strength=max(1.0, d / self.threshold) if math.isfinite(d) else 1.0,
+            )
+        ]
+
+
+__all__ = ["CHANNEL", "DriftDetector", "electrode_pattern"]
