@@ -63,3 +63,18 @@ def test_a_strong_pull_drops_a_held_bottle_that_holds_without_it(tmp_path: Path)
     assert drop is not None and hold
     # dropped in the hold, after the delay: not in the lift
     assert drop > hold[0] + 1_000_000_000
+
+
+def test_the_load_cue_fires_under_a_pull_and_the_log_replay_agrees(tmp_path: Path) -> None:
+    from graspctl.analysis.params import log_params
+    from graspctl.analysis.replay import replay_slip
+
+    log = tmp_path / "drift.mcap"
+    _trial(log, "sim.hold_pull_n_per_s=4", "control.slip.drift_threshold=0.5")
+    lg = open_log(log)
+    evs = lg.events()
+    hold = next(e.stamp_ns for e in evs if e.kind == "phase" and e.detail["phase"] == "hold")
+    drift = [e for e in evs if e.kind == "slip" and e.detail["channel"] == "drift"]
+    assert drift and all(e.stamp_ns > hold for e in drift)
+    res = replay_slip(lg, log_params(lg.metadata, str(log)))
+    assert res.agrees and res.matched == len([e for e in evs if e.kind == "slip"])
