@@ -58,7 +58,8 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
     base_logged = base
     # Each variant names its own cues: none of the profile's extra cues carry over (the sim
     # profile's onset cue and immediate ringing did, silently, once they were on in it).
-    base = r(base, ringing_dose=0.0, ringing_immediate=False, onset_dose=0.0, from_rest=False)
+    base = r(base, ringing_dose=0.0, ringing_immediate=False, onset_dose=0.0, from_rest=False,
+             drift_threshold=0.0)  # fmt: skip
     out = {
         "paper (slope, both)": r(base, method="slope", channel="pdc", direction="both",
                                  confirm_windows=0, confirm_slope=0.0, threshold=1.0),
@@ -96,6 +97,10 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
         out[f"slope f+c, ring 2e4 now, onset {dose:.0e}"] = r(ring, ringing_immediate=True,
                                                                onset_dose=dose)  # fmt: skip
     out["profile (as logged)"] = base_logged
+    # The hold's load cue (docs/slip.md, "Pull test"): the logged profile with it off and at
+    # two thresholds. Offline it restarts at the logged tightens, which were the live ones.
+    for thr in (0.0, 0.5, 0.75):
+        out[f"profile, drift {thr:g}"] = r(base_logged, drift_threshold=thr)
     return out
 
 
