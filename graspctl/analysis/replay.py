@@ -31,7 +31,7 @@ from graspctl.analysis.slopes import channel_signal
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import SlipEvent, slip_events, window_slopes
 from graspctl.control.slip_cues import FingerSlip
-from graspctl.control.slip_drift import DriftDetector, electrode_pattern
+from graspctl.control.slip_drift import DriftDetector
 from graspctl.control.slip_onset import OnsetDetector
 from graspctl.control.slip_ringing import (
     RingingDetector,
@@ -224,7 +224,10 @@ def _with_drift(
     slip_drift`)."""
     if sp.drift_threshold <= 0 or w.hold_ns is None or idx.size == 0:
         return own
-    det = DriftDetector(s.finger, sp.window_s, sp.drift_threshold, sp.drift_settle_s, w.origin_ns)
+    det = DriftDetector(
+        s.finger, sp.window_s, sp.drift_threshold, sp.drift_settle_s, w.origin_ns,
+        b.electrodes_mean, tare.window_counts,
+    )  # fmt: skip
     calls = [(w.hold_ns, det.start)] + [(t, det.regrip) for t in w.tightens_ns if t >= w.hold_ns]
     calls.sort(key=lambda c: c[0])
     moved: list[SlipEvent] = []
@@ -234,7 +237,7 @@ def _with_drift(
         while i < len(calls) and calls[i][0] < t:
             calls[i][1](calls[i][0])
             i += 1
-        moved.extend(det.push_one(t, electrode_pattern(fr, b, tare)))
+        moved.extend(det.push_one(t, fr.electrodes))
     return first_per_window(own, moved) if moved else own
 
 

@@ -52,7 +52,7 @@ from graspctl.control.slip import (
     window_runs,
     window_slopes,
 )
-from graspctl.control.slip_drift import DriftDetector, electrode_pattern
+from graspctl.control.slip_drift import DriftDetector
 from graspctl.control.slip_onset import OnsetDetector
 from graspctl.control.slip_ringing import (
     RingingDetector,
@@ -433,7 +433,13 @@ class FingerSlip:
         """The lift-onset cue beside the method (``onset_dose`` > 0), or None."""
         self.drift = (
             DriftDetector(
-                finger, params.window_s, params.drift_threshold, params.drift_settle_s, origin_ns
+                finger,
+                params.window_s,
+                params.drift_threshold,
+                params.drift_settle_s,
+                origin_ns,
+                baseline.electrodes_mean,
+                tare.window_counts,
             )
             if params.drift_threshold > 0
             else None
@@ -485,11 +491,7 @@ class FingerSlip:
         own = self._push_cues(seq[0] if len(seq) == 1 else seq)
         moved: list[SlipEvent] = []
         for fr in seq:
-            moved.extend(
-                self.drift.push_one(
-                    int(fr.stamp_ns), electrode_pattern(fr, self.baseline, self.tare)
-                )
-            )
+            moved.extend(self.drift.push_one(int(fr.stamp_ns), fr.electrodes))
         if not moved:
             return own
         taken = {e.window_start_ns for e in own} | self._alarmed

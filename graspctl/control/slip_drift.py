@@ -29,39 +29,35 @@ replays them the same way from the logged events.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from graspctl.control.params import TareParams
 from graspctl.control.slip import SlipEvent, window_ns
-from graspctl.control.tare import ELECTRODE_SIGN, TareBaseline
-from graspctl.frames import BioTacFrame
+from graspctl.control.tare import ELECTRODE_SIGN
 
 CHANNEL = "drift"
 """The channel name the load cue's events carry."""
 
 
-def electrode_pattern(
-    frame: BioTacFrame, baseline: TareBaseline, tare: TareParams
-) -> npt.NDArray[np.float64]:
-    """A frame's normalised electrode deformation ``(E_tare - E) / window_counts`` per
-    electrode (the pattern ``pattern_shift`` compares); empty where the frame has none or a
-    count other than its tare's."""
-    e = frame.electrodes
-    if e.shape[0] == 0 or e.shape != baseline.electrodes_mean.shape:
-        return np.empty(0)
-    out: npt.NDArray[np.float64] = e.astype(np.float64) - baseline.electrodes_mean
-    out *= ELECTRODE_SIGN / tare.window_counts
-    return out
-
-
 class DriftDetector:
     """Online load cue for one finger (module docstring): frames one at a time, in time order,
-    each as its stamp and its normalised electrode pattern."""
+    each as its stamp and its electrodes. With ``electrodes_mean`` (the tare's) they are raw
+    counts, summed per window and normalised once, when the window closes (the mean of the
+    normalised patterns, at one subtraction a window instead of one a frame); without it they
+    are patterns already. A frame whose electrodes are of another count than the window's
+    first is left out of it; a NaN in a window keeps that window from firing."""
 
     def __init__(
-        self, finger: str, window_s: float, threshold: float, settle_s: float, origin_ns: int
+        self,
+        finger: str,
+        window_s: float,
+        threshold: float,
+        settle_s: float,
+        origin_ns: int,
+        electrodes_mean: npt.NDArray[np.float64] | None = None,
+        window_counts: float = 1.0,
     ) -> None:
         if threshold <= 0:
             raise ValueError("drift threshold must be positive")
@@ -70,6 +66,8 @@ class DriftDetector:
         self.settle_ns = int(round(settle_s * 1e9))
         self.origin_ns = int(origin_ns)
         self._w = window_ns(window_s)
+        self._mean = None if electrodes_mean is None else np.asarray(electrodes_mean, np.float64)
+        self._scale = ELECTRODE_SIGN / float(window_counts)
         self._watching = False
         """Started (the hold has begun)."""
         self._pending: int | None = None
@@ -101,8 +99,10 @@ class DriftDetector:
         self._sum = None
         self._n = 0
 
-    def push_one(self, t_ns: int, pattern: npt.NDArray[np.float64]) -> list[SlipEvent]:
-        """One frame's pattern; the event if this frame closed a window that fired."""
+    def push_one(
+        self, t_ns: int, pattern: npt.NDArray[np.floating[Any] | np.integer[Any]]
+    ) -> list[SlipEvent]:
+        """One frame's electrodes; the event if this frame closed a window that fired."""
         if self._pending is not None and t_ns > self._pending:
             self._restart(self._pending)
             self._pending = None
@@ -126,7 +126,7 @@ class DriftDetector:
                 return out
         if self._k != k:
             self._k, self._sum, self._n = k, None, 0
-        if pattern.size and np.all(np.isfinite(pattern)):
+        if pattern.size:
             if self._sum is None:
                 self._sum = pattern.astype(np.float64, copy=True)
             elif self._sum.shape == pattern.shape:
@@ -143,6 +143,11 @@ class DriftDetector:
         if n == 0 or total is None:
             return []
         mean = total / n
+        if self._mean is not None:
+            if mean.shape != self._mean.shape:
+                return []
+            mean -= self._mean
+            mean *= self._scale
         if self._ref is None:
             self._ref = mean
             return []
@@ -166,4 +171,4 @@ class DriftDetector:
         ]
 
 
-__all__ = ["CHANNEL", "DriftDetector", "electrode_pattern"]
+__all__ = ["CHANNEL", "DriftDetector"]

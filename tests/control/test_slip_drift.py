@@ -9,7 +9,7 @@ import pytest
 
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip_cues import FingerSlip
-from graspctl.control.slip_drift import DriftDetector, electrode_pattern
+from graspctl.control.slip_drift import DriftDetector
 from graspctl.control.tare import TareBaseline
 from graspctl.frames import BioTacFrame
 
@@ -104,17 +104,23 @@ def _frames(pats: np.ndarray, base: np.ndarray) -> list[BioTacFrame]:
     return out
 
 
-def test_finger_slip_runs_the_cue_from_the_hold_and_its_pattern_is_the_tare_normalised_one() -> (
-    None
-):
+def test_finger_slip_runs_the_cue_from_the_hold_on_tare_normalised_electrodes() -> None:
     base = np.full(24, 3000.0)
     b = TareBaseline("ff", 2540.0, 1.0, base, np.ones(24), float("nan"), 2500.0, 50)
     tare = TareParams()
     pats = _still(400, 5)
     pats[200:, :6] += np.linspace(0, 1.5, 200)[:, None]
     frames = _frames(pats, base)
-    got = electrode_pattern(frames[0], b, tare)
-    assert np.allclose(got, pats[0], atol=1 / tare.window_counts)
+    # raw counts with the tare's mean give what the patterns themselves give
+    raw = DriftDetector("ff", 0.1, 0.5, 0.2, 0, base, tare.window_counts)
+    norm = DriftDetector("ff", 0.1, 0.5, 0.2, 0)
+    raw.start(0)
+    norm.start(0)
+    a = [e for fr in frames for e in raw.push_one(fr.stamp_ns, fr.electrodes)]
+    rounded = (base - np.array([fr.electrodes for fr in frames], float)) / tare.window_counts
+    b_ev = [e for fr, p in zip(frames, rounded, strict=True) for e in norm.push_one(fr.stamp_ns, p)]
+    assert a and [e.stamp_ns for e in a] == [e.stamp_ns for e in b_ev]
+    assert [e.delta for e in a] == pytest.approx([e.delta for e in b_ev], rel=1e-9)
     sp = dataclasses.replace(SlipParams(), method="pattern_shift", pattern_threshold=1e9)
     assert FingerSlip("ff", sp, tare, b, 0).drift is None  # off by default
     on = dataclasses.replace(sp, drift_threshold=0.5)
