@@ -487,11 +487,15 @@ class FingerSlip:
         other cues' first: the load cue's events are stamped at their window's end, as the
         method's, and an immediate ringing event of the window came before)."""
         assert self.drift is not None
-        seq = [frames] if isinstance(frames, BioTacFrame) else list(frames)
-        own = self._push_cues(seq[0] if len(seq) == 1 else seq)
-        moved: list[SlipEvent] = []
-        for fr in seq:
-            moved.extend(self.drift.push_one(int(fr.stamp_ns), fr.electrodes))
+        if isinstance(frames, BioTacFrame):  # the controller's usual tick: one frame
+            own = self._push_cues(frames)
+            moved = self.drift.push_one(int(frames.stamp_ns), frames.electrodes)
+        else:
+            seq = list(frames)
+            own = self._push_cues(seq[0] if len(seq) == 1 else seq)
+            moved = []
+            for fr in seq:
+                moved.extend(self.drift.push_one(int(fr.stamp_ns), fr.electrodes))
         if not moved:
             return own
         taken = {e.window_start_ns for e in own} | self._alarmed

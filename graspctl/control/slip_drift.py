@@ -77,8 +77,8 @@ class DriftDetector:
         self._ref: npt.NDArray[np.float64] | None = None
         self._k: int | None = None
         """The window being filled."""
-        self._sum: npt.NDArray[np.float64] | None = None
-        self._n = 0
+        self._rows: list[npt.NDArray[np.floating[Any] | np.integer[Any]]] = []
+        """Its frames' electrodes."""
 
     def start(self, t_ns: int) -> None:
         """Watch from ``t_ns`` (the hold's start): a reference once the settling time is over."""
@@ -96,8 +96,7 @@ class DriftDetector:
         self._from_k = -(-(t_ns + self.settle_ns - self.origin_ns) // self._w)
         self._ref = None
         self._k = None
-        self._sum = None
-        self._n = 0
+        self._rows = []
 
     def push_one(
         self, t_ns: int, pattern: npt.NDArray[np.floating[Any] | np.integer[Any]]
@@ -106,9 +105,13 @@ class DriftDetector:
         if self._pending is not None and t_ns > self._pending:
             self._restart(self._pending)
             self._pending = None
+        k = (t_ns - self.origin_ns) // self._w
+        if k == self._k:  # the window being filled (nine frames in ten): keep the frame
+            if pattern.size:
+                self._rows.append(pattern)
+            return []
         if self._from_k is None:
             return []
-        k = (t_ns - self.origin_ns) // self._w
         if k < self._from_k:
             return []
         out: list[SlipEvent] = []
@@ -125,24 +128,24 @@ class DriftDetector:
             if k < self._from_k:
                 return out
         if self._k != k:
-            self._k, self._sum, self._n = k, None, 0
+            self._k = k
+            self._rows = []
         if pattern.size:
-            if self._sum is None:
-                self._sum = pattern.astype(np.float64, copy=True)
-            elif self._sum.shape == pattern.shape:
-                self._sum += pattern
-            else:
-                return out  # a frame of another electrode count: not part of this window
-            self._n += 1
+            self._rows.append(pattern)  # summed when the window closes: one call a window
         return out
 
     def _close(self) -> list[SlipEvent]:
         assert self._k is not None
-        k, n, total = self._k, self._n, self._sum
-        self._k, self._sum, self._n = None, None, 0
-        if n == 0 or total is None:
+        k, rows = self._k, self._rows
+        self._k, self._rows = None, []
+        if rows:
+            shape = rows[0].shape
+            rows = [r for r in rows if r.shape == shape]  # one electrode count a window
+        if not rows:
             return []
-        mean = total / n
+        mean: npt.NDArray[np.float64] = np.add.reduce(np.asarray(rows, dtype=np.float64)) / len(
+            rows
+        )
         if self._mean is not None:
             if mean.shape != self._mean.shape:
                 return []
@@ -153,7 +156,8 @@ class DriftDetector:
             return []
         if mean.shape != self._ref.shape:
             return []
-        d = float(np.linalg.norm(mean - self._ref))
+        diff = mean - self._ref
+        d = math.sqrt(float(diff @ diff))
         if not d > self.threshold:
             return []
         start = self.origin_ns + k * self._w
