@@ -163,6 +163,18 @@ def test_events_say_which_phase_finger_and_outcome() -> None:
     assert "outcome SUCCESS: contact kept on 4 fingers" in text
 
 
+def test_the_load_cue_and_ringing_events_read_as_what_they_are() -> None:
+    from graspctl.cli.dashboard import describe
+
+    drift = ControlEvent(int(12 * NS), "slip", "th", {"channel": "drift", "slope_prev": 0.0,
+                         "slope": 0.91, "delta": 0.91})  # fmt: skip
+    assert describe(drift) == (
+        "load th: electrode pattern moved 0.91 from its hold reference (tightening before a slide)"
+    )
+    rung = ControlEvent(int(3 * NS), "slip", "lf", {"channel": "pac_ringing", "delta": 20097.5})
+    assert describe(rung) == "slip lf: PAC ringing, dose 2.01e+04 counts^2 s"
+
+
 @pytest.mark.parametrize(("in_hold", "left"), [(0.0, "10.0 s left"), (6.3, " 3.7 s left")])
 def test_hold_countdown(in_hold: float, left: str) -> None:
     control = ControlParams(hold=HoldParams(duration_s=10.0))
