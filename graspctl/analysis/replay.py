@@ -225,7 +225,8 @@ def _with_drift(
     if sp.drift_threshold <= 0 or w.hold_ns is None or idx.size == 0:
         return own
     det = DriftDetector(
-        s.finger, sp.window_s, sp.drift_threshold, sp.drift_settle_s, w.origin_ns,
+        s.finger, sp.window_s, sp.drift_threshold, sp.drift_settle_s, sp.drift_lag_s,
+        w.origin_ns,
         b.electrodes_mean, tare.window_counts,
     )  # fmt: skip
     calls = [(w.hold_ns, det.start)] + [(t, det.regrip) for t in w.tightens_ns if t >= w.hold_ns]

@@ -169,14 +169,17 @@ class SlipParams:
     """The lift-onset cue's fall in the second window, S/s."""
     drift_threshold: float = field(default=0.0, metadata=rng(0, 1e9))
     """The hold's load cue beside any method (graspctl.control.slip_drift), 0: off. From the
-    hold's start, and again after every tighten, a finger's electrode pattern (normalised as
-    ``pattern_shift`` has it) is taken as a reference once ``drift_settle_s`` has passed; a
-    later window whose mean pattern lies farther than this from it (norm over the electrodes)
-    means the load on the finger has changed: the grip is tightened before a slide, as the
-    load grows (docs/slip.md, "Pull test")."""
+    hold's start, and again after every tighten, once ``drift_settle_s`` has passed, each
+    window's mean electrode pattern (normalised as ``pattern_shift`` has it) is compared with
+    the one ``drift_lag_s`` before it; farther than this (norm over the electrodes) means the
+    load on the finger is changing: the grip is tightened before a slide, as the load grows
+    (docs/slip.md, "Pull test")."""
     drift_settle_s: float = field(default=0.2, metadata=rng(0, 10))
-    """How long after the hold's start or a tighten the load cue waits before it takes its
-    reference (the tightened finger and the object settle meanwhile)."""
+    """How long after the hold's start or a tighten the load cue waits before its first
+    window (the tightened finger and the object settle meanwhile)."""
+    drift_lag_s: float = field(default=1.0, metadata=rng(0.01, 600))
+    """How far back the load cue's reference window lies (until that long has passed since
+    it started: its first window). A lag longer than the hold is a fixed reference."""
     ringing_floor: float = field(default=100.0, metadata=rng(0, 1e12))
     """A frame rings when the mean squared first difference of its PAC samples is above this,
     counts^2 (the simulated sensor's noise alone gives about 8, p99 12 in still windows)."""

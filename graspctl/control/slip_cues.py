@@ -437,6 +437,7 @@ class FingerSlip:
                 params.window_s,
                 params.drift_threshold,
                 params.drift_settle_s,
+                params.drift_lag_s,
                 origin_ns,
                 baseline.electrodes_mean,
                 tare.window_counts,

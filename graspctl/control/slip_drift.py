@@ -1,4 +1,4 @@
-"""The hold's load cue: a held finger's electrode pattern moving away from where the hold left it.
+"""The hold's load cue: a held finger's electrode pattern moving while the grip stands still.
 
 The slip rules (:mod:`graspctl.control.slip`, :mod:`graspctl.control.slip_cues`) look for the
 release of a slide that has begun. A load that grows on a still grip (a weight hung on a held
@@ -11,14 +11,19 @@ et al., "Biomimetic tactile sensor array", Advanced Robotics 22, 2008; the simul
 shear term, docs/sensors.md). People grip the same way: grip force follows the load force,
 before any slip (Johansson & Westling, Exp. Brain Res. 56, 1984).
 
-This cue takes a reference pattern (the mean of one window) from the hold's start, and again
-after every tighten of the hand, once ``settle_s`` has passed (the squeeze itself moves the
-pattern); each later window whose mean pattern lies farther than ``threshold`` from the
-reference (the norm over the electrodes, in the normalised units of ``pattern_shift``:
-``(E_tare - E) / window_counts`` each) reports an event and starts over, as after a tighten:
-it fires once per change of load beyond the threshold, not at every window after it. Windows are the watch's (from its
-origin, ``window_s`` long); a window is judged when the first sample at or after its end
-arrives, and its event is stamped at its end, as the other cues'.
+This cue watches from the hold's start, and starts over after every tighten of the hand, once
+``settle_s`` has passed (the squeeze itself moves the pattern). Each closed window's mean
+pattern is compared with the one ``lag_s`` before it (with the first window since the start
+until that long has passed): a window farther than ``threshold`` from it (the norm over the
+electrodes, in the normalised units of ``pattern_shift``: ``(E_tare - E) / window_counts``
+each) reports an event and the cue starts over, as after a tighten: it fires once per change
+of load beyond the threshold, not at every window after it. The reference slides because a
+still grip is not quite still: on the simulated rig a palm-down thumb's pattern crept
+steadily, 0.44 in a 10 s hold, and a fixed reference would meet any threshold in a longer
+hold; over 1 s the creep is a tenth of that, a 4 N/s pull's move several times it
+(docs/slip.md, "Pull test"). Windows are the watch's (from its origin, ``window_s`` long); a
+window is judged when the first sample at or after its end arrives, and its event is stamped
+at its end, as the other cues'.
 
 :meth:`DriftDetector.start` and :meth:`DriftDetector.regrip` take effect from the first sample
 stamped after the instant given: the controller calls them in the tick of the phase change or
@@ -29,6 +34,7 @@ replays them the same way from the logged events.
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -55,6 +61,7 @@ class DriftDetector:
         window_s: float,
         threshold: float,
         settle_s: float,
+        lag_s: float,
         origin_ns: int,
         electrodes_mean: npt.NDArray[np.float64] | None = None,
         window_counts: float = 1.0,
@@ -66,6 +73,8 @@ class DriftDetector:
         self.settle_ns = int(round(settle_s * 1e9))
         self.origin_ns = int(origin_ns)
         self._w = window_ns(window_s)
+        self._lag = max(1, int(round(lag_s * 1e9 / self._w)))
+        """The reference's distance back, in windows."""
         self._mean = None if electrodes_mean is None else np.asarray(electrodes_mean, np.float64)
         self._scale = ELECTRODE_SIGN / float(window_counts)
         self._watching = False
@@ -74,7 +83,9 @@ class DriftDetector:
         """A start or regrip instant not yet in effect (it is, from the first later sample)."""
         self._from_k: int | None = None
         """The reference window's index (None: not watching)."""
-        self._ref: npt.NDArray[np.float64] | None = None
+        self._refs: deque[tuple[int, npt.NDArray[np.float64]]] = deque()
+        """Window means since the start, (index, mean), the reference first: the latest that
+        is at least ``lag`` windows back, or the first one until there is such."""
         self._k: int | None = None
         """The window being filled."""
         self._rows: list[npt.NDArray[np.floating[Any] | np.integer[Any]]] = []
@@ -94,7 +105,7 @@ class DriftDetector:
     def _restart(self, t_ns: int) -> None:
         # The first whole window starting at or after t + settle is the reference.
         self._from_k = -(-(t_ns + self.settle_ns - self.origin_ns) // self._w)
-        self._ref = None
+        self._refs.clear()
         self._k = None
         self._rows = []
 
@@ -151,12 +162,14 @@ class DriftDetector:
                 return []
             mean -= self._mean
             mean *= self._scale
-        if self._ref is None:
-            self._ref = mean
+        refs = self._refs
+        while len(refs) > 1 and refs[1][0] <= k - self._lag:
+            refs.popleft()
+        ref = refs[0][1] if refs else None
+        refs.append((k, mean))
+        if ref is None or mean.shape != ref.shape:
             return []
-        if mean.shape != self._ref.shape:
-            return []
-        diff = mean - self._ref
+        diff = mean - ref
         d = math.sqrt(float(diff @ diff))
         if not d > self.threshold:
             return []

@@ -33,14 +33,14 @@ def _still(n: int, seed: int, noise: float = 0.025) -> np.ndarray:
 
 
 def test_a_still_grip_never_fires_a_growing_load_does_after_its_reference() -> None:
-    det = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
+    det = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
     det.start(0)
     assert _feed(det, _still(1000, 1)) == []  # 10 s of noise
     ramp = _still(300, 2)
     ramp[:, :6] += np.linspace(0, 1.5, 300)[:, None]  # shear moving six electrodes
-    det = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
+    det = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
     assert _feed(det, ramp) == []  # never started (the lift): nothing
-    det = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
+    det = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
     det.start(0)
     got = _feed(det, ramp)
     # reference: the window 0.2-0.3 s; norm of 6 electrodes' shift reaches 0.5 at a shift of
@@ -53,10 +53,23 @@ def test_a_still_grip_never_fires_a_growing_load_does_after_its_reference() -> N
     assert len(got) >= 3 and np.all(gaps >= 400 * MS)
 
 
+def test_the_sliding_reference_ignores_a_slow_creep_a_fixed_one_does_not() -> None:
+    # A palm-down thumb's creep on the simulated rig: ~0.044 a second along one direction.
+    creep = _still(3000, 6)
+    creep[:, :4] += np.linspace(0, 30 * 0.044 / 2, 3000)[:, None]  # norm 0.044/s over 30 s
+    sliding = DriftDetector("ff", 0.1, 0.45, 0.2, 1.0, origin_ns=0)
+    fixed = DriftDetector("ff", 0.1, 0.45, 0.2, 600.0, origin_ns=0)
+    sliding.start(0)
+    fixed.start(0)
+    assert _feed(sliding, creep) == []
+    got = _feed(fixed, creep)
+    assert got and 10e9 < got[0][0] < 12e9  # 0.45 of creep after ~10 s
+
+
 def test_a_regrip_drops_the_reference_so_the_squeeze_itself_does_not_fire() -> None:
     pats = _still(200, 3)
     pats[100:] += 0.6  # the squeeze after a tighten at 1.0 s moves every electrode
-    det = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
+    det = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
     det.start(0)
     fired = []
     for i, p in enumerate(pats):
@@ -64,11 +77,11 @@ def test_a_regrip_drops_the_reference_so_the_squeeze_itself_does_not_fire() -> N
             det.regrip(i * TICK - 5 * MS)  # the tick before this frame
         fired += det.push_one(i * TICK, p)
     assert fired == []
-    det = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
+    det = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
     det.start(0)
     assert [e.stamp_ns for e in (x for i, p in enumerate(pats) for x in det.push_one(i * TICK, p))]
     # a regrip before start (a tighten in the lift) does not start the cue
-    det = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
+    det = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
     det.regrip(0)
     assert _feed(det, pats) == []
 
@@ -76,8 +89,8 @@ def test_a_regrip_drops_the_reference_so_the_squeeze_itself_does_not_fire() -> N
 def test_start_takes_effect_from_the_first_sample_after_it() -> None:
     pats = _still(200, 4)
     pats[:, :6] += np.linspace(0, 1.5, 200)[:, None]
-    a = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
-    b = DriftDetector("ff", 0.1, 0.5, 0.2, origin_ns=0)
+    a = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
+    b = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, origin_ns=0)
     a.start(300 * MS)
     got_b = []
     for i, p in enumerate(pats):
@@ -88,7 +101,7 @@ def test_start_takes_effect_from_the_first_sample_after_it() -> None:
         got_b += b.push_one(i * TICK, p)
     assert _feed(a, pats) == [(e.stamp_ns, e.strength) for e in got_b] != []
     with pytest.raises(ValueError):
-        DriftDetector("ff", 0.1, 0.0, 0.2, origin_ns=0)
+        DriftDetector("ff", 0.1, 0.0, 0.2, 1.0, origin_ns=0)
 
 
 def _frames(pats: np.ndarray, base: np.ndarray) -> list[BioTacFrame]:
@@ -112,8 +125,8 @@ def test_finger_slip_runs_the_cue_from_the_hold_on_tare_normalised_electrodes() 
     pats[200:, :6] += np.linspace(0, 1.5, 200)[:, None]
     frames = _frames(pats, base)
     # raw counts with the tare's mean give what the patterns themselves give
-    raw = DriftDetector("ff", 0.1, 0.5, 0.2, 0, base, tare.window_counts)
-    norm = DriftDetector("ff", 0.1, 0.5, 0.2, 0)
+    raw = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, 0, base, tare.window_counts)
+    norm = DriftDetector("ff", 0.1, 0.5, 0.2, 1.0, 0)
     raw.start(0)
     norm.start(0)
     a = [e for fr in frames for e in raw.push_one(fr.stamp_ns, fr.electrodes)]
