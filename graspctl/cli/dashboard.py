@@ -68,8 +68,8 @@ def describe(ev: ControlEvent, slope_unit: str = "S/s") -> str:
         return f"outcome {str(d.get('outcome', '?')).upper()}: {d.get('reason', '')}".rstrip(": ")
     if k == "slip" and d.get("channel") == "drift":
         return (
-            f"load {f}: electrode pattern moved {_f(d.get('delta'), '.2f')} from its hold "
-            "reference (tightening before a slide)"
+            f"load {f}: electrode pattern moved {_f(d.get('delta'), '.2f')} on a still grip "
+            "(tightening before a slide)"
         )
     if k == "slip" and d.get("channel") == "pac_ringing":
         return f"slip {f}: PAC ringing, dose {_f(d.get('delta'), '.3g')} counts^2 s"

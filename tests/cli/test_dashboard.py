@@ -169,7 +169,7 @@ def test_the_load_cue_and_ringing_events_read_as_what_they_are() -> None:
     drift = ControlEvent(int(12 * NS), "slip", "th", {"channel": "drift", "slope_prev": 0.0,
                          "slope": 0.91, "delta": 0.91})  # fmt: skip
     assert describe(drift) == (
-        "load th: electrode pattern moved 0.91 from its hold reference (tightening before a slide)"
+        "load th: electrode pattern moved 0.91 on a still grip (tightening before a slide)"
     )
     rung = ControlEvent(int(3 * NS), "slip", "lf", {"channel": "pac_ringing", "delta": 20097.5})
     assert describe(rung) == "slip lf: PAC ringing, dose 2.01e+04 counts^2 s"
