@@ -20,7 +20,7 @@ tightens the finger, and the frames after it are those of the tightened grip.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,7 +31,7 @@ from graspctl.analysis.slopes import channel_signal
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import SlipEvent, slip_events, window_slopes
 from graspctl.control.slip_cues import FingerSlip
-from graspctl.control.slip_drift import DriftDetector
+from graspctl.control.slip_drift import hand_drift
 from graspctl.control.slip_onset import OnsetDetector
 from graspctl.control.slip_ringing import (
     RingingDetector,
@@ -40,6 +40,7 @@ from graspctl.control.slip_ringing import (
     pac_ringing,
 )
 from graspctl.control.tare import HandBaseline, TareBaseline, channel_sample
+from graspctl.frames import BioTacFrame
 from graspctl.recording.reader import BioTacSeries, GraspctlLog, LoggedEvent
 
 
@@ -170,11 +171,16 @@ class LoggedTrial:
         """The slip events the controller's detectors report with ``sp`` on these frames."""
         out: list[SlipEvent] = []
         for w in self.watches:
+            moved: dict[str, list[SlipEvent]] = {}
+            for ev in _drift_watch(self.series, self.baseline, w, sp, tare):
+                moved.setdefault(ev.finger, []).append(ev)
             for f in w.fingers:
                 s = self.series.get(f)
                 if s is None:
                     continue
-                out.extend(_detect_watch(s, self.baseline, w, sp, tare))
+                own = _detect_watch(s, self.baseline, w, sp, tare)
+                # one alarm a finger a window, the finger's own detector's first (as live)
+                out.extend(first_per_window(own, moved[f]) if f in moved else own)
         return out
 
 
@@ -198,48 +204,63 @@ def _detect_watch(
         onset = (
             _onset(s, np.flatnonzero(use), sp, tare, baseline[f], w) if sp.onset_dose > 0 else []
         )
-        own = first_per_window(own, rung, onset) if rung or onset else own
-        return _with_drift(own, s, np.flatnonzero(use), sp, tare, baseline[f], w)
+        return first_per_window(own, rung, onset) if rung or onset else own
     idx = np.flatnonzero(use)
     if idx.size == 0:
         return []
     # The very object the controller runs, fed the logged frames (exactly its inputs).
     det = FingerSlip(f, sp, tare, baseline[f], w.origin_ns)
-    own = det.push_frames(s.frames(int(idx[0]), int(idx[-1]) + 1))
-    return _with_drift(own, s, idx, sp, tare, baseline[f], w)
+    return det.push_frames(s.frames(int(idx[0]), int(idx[-1]) + 1))
 
 
-def _with_drift(
-    own: list[SlipEvent],
-    s: BioTacSeries,
-    idx: np.ndarray,
+def _drift_watch(
+    series: Mapping[str, BioTacSeries],
+    baseline: HandBaseline,
+    w: Watch,
     sp: SlipParams,
     tare: TareParams,
-    b: TareBaseline,
-    w: Watch,
 ) -> list[SlipEvent]:
-    """``own`` and the hold's load cue on frames ``idx``, one event per window, as FingerSlip
-    merges them live: the cue started at the hold's stamp and re-referenced at each tighten's,
-    each taking effect from the first frame stamped after it (:mod:`graspctl.control.
-    slip_drift`)."""
-    if sp.drift_threshold <= 0 or w.hold_ns is None or idx.size == 0:
-        return own
-    det = DriftDetector(
-        s.finger, sp.window_s, sp.drift_threshold, sp.drift_settle_s, sp.drift_lag_s,
-        w.origin_ns,
-        b.electrodes_mean, tare.window_counts,
+    """The hold's load cue over one watch, as the controller runs it
+    (:mod:`graspctl.control.slip_drift`): the watched fingers' frames from the hold's start,
+    tick by tick (frames of one stamp together, then the judgement), started at the logged
+    hold start and restarted at each logged tighten, each taking effect from the first frame
+    stamped after it."""
+    if sp.drift_threshold <= 0 or w.hold_ns is None:
+        return []
+    fingers = [f for f in w.fingers if f in series and f in baseline]
+    if not fingers:
+        return []
+    hd = hand_drift(
+        {f: baseline[f].electrodes_mean for f in fingers}, sp.window_s, sp.drift_threshold,
+        sp.drift_settle_s, sp.drift_lag_s, w.origin_ns, tare.window_counts,
     )  # fmt: skip
-    calls = [(w.hold_ns, det.start)] + [(t, det.regrip) for t in w.tightens_ns if t >= w.hold_ns]
-    calls.sort(key=lambda c: c[0])
-    moved: list[SlipEvent] = []
-    i = 0
-    for fr in s.frames(int(idx[0]), int(idx[-1]) + 1):
-        t = int(fr.stamp_ns)
-        while i < len(calls) and calls[i][0] < t:
-            calls[i][1](calls[i][0])
+    hd.start(w.hold_ns)
+    restarts = sorted(t for t in w.tightens_ns if t >= w.hold_ns)
+    frames: list[tuple[int, int, BioTacFrame]] = []
+    for order, f in enumerate(fingers):
+        s = series[f]
+        use = s.stamp_ns > w.hold_ns
+        if w.end_ns is not None:
+            use &= s.stamp_ns <= w.end_ns
+        idx = np.flatnonzero(use)
+        if idx.size:
+            frames.extend(
+                (int(fr.stamp_ns), order, fr) for fr in s.frames(int(idx[0]), int(idx[-1]) + 1)
+            )
+    frames.sort(key=lambda x: (x[0], x[1]))
+    out: list[SlipEvent] = []
+    i = r = 0
+    while i < len(frames):
+        stamp = frames[i][0]
+        while r < len(restarts) and restarts[r] < stamp:
+            hd.regrip(restarts[r])
+            r += 1
+        while i < len(frames) and frames[i][0] == stamp:
+            fr = frames[i][2]
+            hd.push(fr.finger, stamp, fr.electrodes)
             i += 1
-        moved.extend(det.push_one(t, fr.electrodes))
-    return first_per_window(own, moved) if moved else own
+        out.extend(hd.judge())
+    return out
 
 
 def _ringing(s: BioTacSeries, idx: np.ndarray, sp: SlipParams, origin: int) -> list[SlipEvent]:

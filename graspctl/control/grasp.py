@@ -71,6 +71,7 @@ from graspctl.control.finger import enforce_lead, finger_states, sense
 from graspctl.control.params import ControlParams, HandParams
 from graspctl.control.slip import SlipEvent
 from graspctl.control.slip_cues import FingerSlip
+from graspctl.control.slip_drift import HandDrift, hand_drift
 from graspctl.control.state import (
     ControlEvent,
     ControllerState,
@@ -138,6 +139,8 @@ class GraspController:
         self._arm_start: float | None = None
         self._lift_start_ns: int | None = None
         self._last_tighten: tuple[int, str] | None = None  # (stamp, finger) of the last tighten
+        self._hand_drift: HandDrift | None = None  # the hold's load cue (slip.drift_threshold)
+        self._slip_windows: dict[str, set[int]] = {}  # windows each finger's detector alarmed
         self._pause_until: int | None = None
         self._stamp = 0
         self._obs: Observation | None = None
@@ -202,6 +205,9 @@ class GraspController:
             self._ev(events, "phase", None, previous=self._phase.value, phase=phase.value)
         self._phase = phase
         self._phase_started = self._stamp
+        if phase in (Phase.RELEASE, Phase.LIFT):
+            self._hand_drift = None  # a hold's cue; each attempt's lift has new detectors
+            self._slip_windows = {}
         if phase is Phase.RELEASE:
             self._arm_target = self._arm_start if self._arm_start is not None else 0.0
             for fi in self._fingers.values():
@@ -233,9 +239,7 @@ class GraspController:
                         self._targets[j] = self._clamp(j, pos[j] + squeeze)
                     self._targets[j] = self._clamp(j, min(self._targets[j], pos[j] + squeeze))
         elif phase is Phase.HOLD:
-            for fi in self._fingers.values():
-                if fi.detector is not None:
-                    fi.detector.start_hold(self._stamp)
+            self._start_hand_drift()
         elif phase is Phase.LIFT:
             self._lift_start_ns = self._stamp
             h0 = self._obs.arm.height_m if self._obs is not None else self._arm_target
@@ -565,7 +569,36 @@ class GraspController:
             fi = fingers[f]
             assert fi.detector is not None
             for ev in fi.detector.push_frames(frames):
+                self._slip_windows.setdefault(f, set()).add(ev.window_start_ns)
                 self._on_slip(fi, ev, events)
+        hd = self._hand_drift
+        if hd is not None:
+            for f, frames in by_finger.items():
+                for fr in (frames,) if isinstance(frames, BioTacFrame) else frames:
+                    hd.push(f, int(fr.stamp_ns), fr.electrodes)
+            for ev in hd.judge():
+                # one alarm a finger a window: a window its own detector alarmed keeps that one
+                if ev.window_start_ns not in self._slip_windows.get(ev.finger, ()):
+                    self._on_slip(fingers[ev.finger], ev, events)
+
+    def _start_hand_drift(self) -> None:
+        """The hold's load cue over the watched fingers (graspctl.control.slip_drift), from
+        this tick; none with ``slip.drift_threshold`` 0."""
+        sp = self.control.slip
+        if sp.drift_threshold <= 0 or self._baseline is None or self._lift_start_ns is None:
+            return
+        watched = {
+            f: self._baseline[f].electrodes_mean
+            for f, fi in self._fingers.items()
+            if fi.detector is not None
+        }
+        if not watched:
+            return
+        self._hand_drift = hand_drift(
+            watched, sp.window_s, sp.drift_threshold, sp.drift_settle_s, sp.drift_lag_s,
+            self._lift_start_ns, self.control.tare.window_counts,
+        )  # fmt: skip
+        self._hand_drift.start(self._stamp)
 
     def _at_ceiling(self, fi: _Finger) -> bool:
         sp = self.control.safety
@@ -616,9 +649,8 @@ class GraspController:
         fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))
         fi.n_tightens += 1
         self._last_tighten = (self._stamp, fi.name)
-        for other in self._fingers.values():  # the squeeze moves every finger's pattern
-            if other.detector is not None:
-                other.detector.regrip(self._stamp)
+        if self._hand_drift is not None:  # the squeeze moves every finger's pattern
+            self._hand_drift.regrip(self._stamp)
         self._ev(
             events,
             "tighten",

@@ -52,7 +52,6 @@ from graspctl.control.slip import (
     window_runs,
     window_slopes,
 )
-from graspctl.control.slip_drift import DriftDetector
 from graspctl.control.slip_onset import OnsetDetector
 from graspctl.control.slip_ringing import (
     RingingDetector,
@@ -431,23 +430,6 @@ class FingerSlip:
             else None
         )
         """The lift-onset cue beside the method (``onset_dose`` > 0), or None."""
-        self.drift = (
-            DriftDetector(
-                finger,
-                params.window_s,
-                params.drift_threshold,
-                params.drift_settle_s,
-                params.drift_lag_s,
-                origin_ns,
-                baseline.electrodes_mean,
-                tare.window_counts,
-            )
-            if params.drift_threshold > 0
-            else None
-        )
-        """The hold's load cue beside the method (``drift_threshold`` > 0), or None; it watches
-        from :meth:`start_hold` on."""
-        self._drift_on = False
         self._alarmed: set[int] = set()
         """Windows an event was reported for (``ringing_immediate``: one event per window)."""
 
@@ -463,49 +445,10 @@ class FingerSlip:
     def last_delta(self) -> float | None:
         return self.detector.last_delta
 
-    def start_hold(self, t_ns: int) -> None:
-        """The hold began at ``t_ns`` (the controller's tick): the load cue watches from the
-        next frame on (:meth:`DriftDetector.start`)."""
-        if self.drift is not None:
-            self.drift.start(t_ns)
-            self._drift_on = True
-
-    def regrip(self, t_ns: int) -> None:
-        """The hand tightened at ``t_ns``: the load cue takes a new reference after settling."""
-        if self.drift is not None:
-            self.drift.regrip(t_ns)
-
     def push_frames(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
         """Feed frames (time-ordered); the slip events of every window they closed (with the
-        ringing, onset or load cue, one per window: :func:`~graspctl.control.slip_ringing.
+        ringing or onset cue, one per window: :func:`~graspctl.control.slip_ringing.
         first_per_window`; an immediate ringing event as its frame comes)."""
-        if self._drift_on:
-            return self._with_drift(frames)
-        return self._push_cues(frames)
-
-    def _with_drift(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
-        """:meth:`_push_cues` and the load cue on the same frames, one event per window (the
-        other cues' first: the load cue's events are stamped at their window's end, as the
-        method's, and an immediate ringing event of the window came before)."""
-        assert self.drift is not None
-        if isinstance(frames, BioTacFrame):  # the controller's usual tick: one frame
-            own = self._push_cues(frames)
-            moved = self.drift.push_one(int(frames.stamp_ns), frames.electrodes)
-        else:
-            seq = list(frames)
-            own = self._push_cues(seq[0] if len(seq) == 1 else seq)
-            moved = []
-            for fr in seq:
-                moved.extend(self.drift.push_one(int(fr.stamp_ns), fr.electrodes))
-        if not moved:
-            return own
-        taken = {e.window_start_ns for e in own} | self._alarmed
-        moved = [e for e in moved if e.window_start_ns not in taken]
-        if self.params.ringing_immediate:
-            self._alarmed.update(e.window_start_ns for e in moved)
-        return sorted(own + moved, key=lambda e: e.stamp_ns)
-
-    def _push_cues(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
         ringing = self.ringing
         if self.onset is None or self.onset.done:
             if ringing is None:

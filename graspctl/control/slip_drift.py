@@ -1,4 +1,4 @@
-"""The hold's load cue: a held finger's electrode pattern moving while the grip stands still.
+"""The hold's load cue: the held fingers' electrode patterns moving while the grip stands still.
 
 The slip rules (:mod:`graspctl.control.slip`, :mod:`graspctl.control.slip_cues`) look for the
 release of a slide that has begun. A load that grows on a still grip (a weight hung on a held
@@ -11,30 +11,36 @@ et al., "Biomimetic tactile sensor array", Advanced Robotics 22, 2008; the simul
 shear term, docs/sensors.md). People grip the same way: grip force follows the load force,
 before any slip (Johansson & Westling, Exp. Brain Res. 56, 1984).
 
-This cue watches from the hold's start, and starts over after every tighten of the hand, once
-``settle_s`` has passed (the squeeze itself moves the pattern). Each closed window's mean
-pattern is compared with the one ``lag_s`` before it (with the first window since the start
-until that long has passed): a window farther than ``threshold`` from it (the norm over the
-electrodes, in the normalised units of ``pattern_shift``: ``(E_tare - E) / window_counts``
-each) reports an event and the cue starts over, as after a tighten: it fires once per change
-of load beyond the threshold, not at every window after it. The reference slides because a
-still grip is not quite still: on the simulated rig a palm-down thumb's pattern crept
-steadily, 0.44 in a 10 s hold, and a fixed reference would meet any threshold in a longer
-hold; over 1 s the creep is a tenth of that, a 4 N/s pull's move several times it
-(docs/slip.md, "Pull test"). Windows are the watch's (from its origin, ``window_s`` long); a
-window is judged when the first sample at or after its end arrives, and its event is stamped
-at its end, as the other cues'.
+Per finger (:class:`FingerDrift`): from the hold's start, and again after every tighten of the
+hand, once ``settle_s`` has passed (the squeeze itself moves the pattern), each closed window's
+mean pattern is compared with the one ``lag_s`` before it (with the first window since the
+start until that long has passed): the distance is the norm over the electrodes, in the
+normalised units of ``pattern_shift`` (``(E_tare - E) / window_counts`` each). The reference
+slides because a still grip is not quite still: on the simulated rig a palm-down thumb's pattern
+crept steadily, 0.44 in a 10 s hold, and a fixed reference would meet any threshold in a longer
+hold; over 1 s the creep is a tenth of that.
 
-:meth:`DriftDetector.start` and :meth:`DriftDetector.regrip` take effect from the first sample
-stamped after the instant given: the controller calls them in the tick of the phase change or
-the tighten, after frames of that tick may already have been fed, and the analysis of a log
-replays them the same way from the logged events.
+For the hand (:class:`HandDrift`): a load on the object is shared by the fingers holding it, so
+the cue pools them: once every finger that is reporting has closed window k, the root of the sum
+of their squared distances is compared with ``threshold``. The stillest holds' creep is one
+finger's, so pooling raised the noise floor little (0.26 -> 0.27 over 233 holds) and the
+warnings before drops a good deal (55 -> 62 of 74 at 0.45, offline; docs/slip.md). Past the
+threshold it reports one event, on the finger that moved most, and every finger starts over,
+as after a tighten: it fires once per change of load, not at every window after it.
+
+Windows are the watch's (from its origin, ``window_s`` long); a finger's window is closed when
+its first sample at or after the window's end arrives, and an event is stamped at its window's
+end, as the other cues'. :meth:`HandDrift.start` and :meth:`HandDrift.regrip` take effect from
+each finger's first sample stamped after the instant given: the controller calls them in the
+tick of the phase change or the tighten, after frames of that tick may already have been fed,
+and the analysis of a log replays them the same way from the logged events.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -46,120 +52,102 @@ from graspctl.control.tare import ELECTRODE_SIGN
 CHANNEL = "drift"
 """The channel name the load cue's events carry."""
 
+Electrodes = npt.NDArray[np.floating[Any] | np.integer[Any]]
 
-class DriftDetector:
-    """Online load cue for one finger (module docstring): frames one at a time, in time order,
-    each as its stamp and its electrodes. With ``electrodes_mean`` (the tare's) they are raw
-    counts, summed per window and normalised once, when the window closes (the mean of the
-    normalised patterns, at one subtraction a window instead of one a frame); without it they
-    are patterns already. A frame whose electrodes are of another count than the window's
-    first is left out of it; a NaN in a window keeps that window from firing."""
+
+class FingerDrift:
+    """One finger's part of the load cue (module docstring): frames one at a time, in time
+    order, each as its stamp and its electrodes; out come the closed windows' distances from
+    their reference. With ``electrodes_mean`` (the tare's) the electrodes are raw counts, kept
+    per window and normalised once, when it closes; without it they are patterns already. A
+    frame whose electrodes are of another count than the window's first is left out of it."""
 
     def __init__(
         self,
-        finger: str,
         window_s: float,
-        threshold: float,
         settle_s: float,
         lag_s: float,
         origin_ns: int,
         electrodes_mean: npt.NDArray[np.float64] | None = None,
         window_counts: float = 1.0,
     ) -> None:
-        if threshold <= 0:
-            raise ValueError("drift threshold must be positive")
-        self.finger = finger
-        self.threshold = float(threshold)
         self.settle_ns = int(round(settle_s * 1e9))
         self.origin_ns = int(origin_ns)
-        self._w = window_ns(window_s)
-        self._lag = max(1, int(round(lag_s * 1e9 / self._w)))
+        self.window_ns = window_ns(window_s)
+        self._lag = max(1, int(round(lag_s * 1e9 / self.window_ns)))
         """The reference's distance back, in windows."""
         self._mean = None if electrodes_mean is None else np.asarray(electrodes_mean, np.float64)
         self._scale = ELECTRODE_SIGN / float(window_counts)
         self._watching = False
         """Started (the hold has begun)."""
         self._pending: int | None = None
-        """A start or regrip instant not yet in effect (it is, from the first later sample)."""
+        """A start or restart instant not yet in effect (it is, from the first later sample)."""
         self._from_k: int | None = None
-        """The reference window's index (None: not watching)."""
+        """The first window since the (re)start (None: not watching)."""
         self._refs: deque[tuple[int, npt.NDArray[np.float64]]] = deque()
         """Window means since the start, (index, mean), the reference first: the latest that
         is at least ``lag`` windows back, or the first one until there is such."""
         self._k: int | None = None
         """The window being filled."""
-        self._rows: list[npt.NDArray[np.floating[Any] | np.integer[Any]]] = []
+        self._rows: list[Electrodes] = []
         """Its frames' electrodes."""
 
     def start(self, t_ns: int) -> None:
-        """Watch from ``t_ns`` (the hold's start): a reference once the settling time is over."""
+        """Watch from ``t_ns`` (the hold's start), once the settling time is over."""
         self._watching = True
         self._pending = int(t_ns)
 
     def regrip(self, t_ns: int) -> None:
-        """The hand tightened at ``t_ns``: a new reference once it has settled (only where the
-        cue is watching already: a tighten in the lift does not start it)."""
+        """Start over from ``t_ns`` (a tighten, or the cue's own event), once it has settled;
+        only where the finger is watched already: a tighten in the lift does not start it."""
         if self._watching:
             self._pending = int(t_ns)
 
     def _restart(self, t_ns: int) -> None:
-        # The first whole window starting at or after t + settle is the reference.
-        self._from_k = -(-(t_ns + self.settle_ns - self.origin_ns) // self._w)
+        # The first whole window starting at or after t + settle comes first.
+        self._from_k = -(-(t_ns + self.settle_ns - self.origin_ns) // self.window_ns)
         self._refs.clear()
         self._k = None
         self._rows = []
 
-    def push_one(
-        self, t_ns: int, pattern: npt.NDArray[np.floating[Any] | np.integer[Any]]
-    ) -> list[SlipEvent]:
-        """One frame's electrodes; the event if this frame closed a window that fired."""
+    def push_one(self, t_ns: int, electrodes: Electrodes) -> tuple[int, float] | None:
+        """One frame's electrodes; ``(window index, distance)`` if the frame closed a window
+        (the distance NaN for the first one, which has nothing to compare with)."""
         if self._pending is not None and t_ns > self._pending:
             self._restart(self._pending)
             self._pending = None
-        k = (t_ns - self.origin_ns) // self._w
+        k = (t_ns - self.origin_ns) // self.window_ns
         if k == self._k:  # the window being filled (nine frames in ten): keep the frame
-            if pattern.size:
-                self._rows.append(pattern)
-            return []
-        if self._from_k is None:
-            return []
-        if k < self._from_k:
-            return []
-        out: list[SlipEvent] = []
-        if self._k is not None and k != self._k:
+            if electrodes.size:
+                self._rows.append(electrodes)
+            return None
+        if self._from_k is None or k < self._from_k:
+            return None
+        closed = None
+        if self._k is not None:
             if k < self._k:
                 raise ValueError(
-                    f"{self.finger}/{CHANNEL}: sample at {t_ns} ns falls in a window that is "
-                    "already closed (samples must be time-ordered)"
+                    f"{CHANNEL}: sample at {t_ns} ns falls in a window that is already closed "
+                    "(samples must be time-ordered)"
                 )
-            out = self._close()
-        if out:  # the closed window fired: a new reference after the settling time
-            self._restart(out[0].stamp_ns)
-            assert self._from_k is not None
-            if k < self._from_k:
-                return out
-        if self._k != k:
-            self._k = k
-            self._rows = []
-        if pattern.size:
-            self._rows.append(pattern)  # summed when the window closes: one call a window
-        return out
+            closed = self._close()
+        self._k = k
+        self._rows = [electrodes] if electrodes.size else []
+        return closed
 
-    def _close(self) -> list[SlipEvent]:
+    def _close(self) -> tuple[int, float] | None:
         assert self._k is not None
         k, rows = self._k, self._rows
-        self._k, self._rows = None, []
         if rows:
             shape = rows[0].shape
             rows = [r for r in rows if r.shape == shape]  # one electrode count a window
         if not rows:
-            return []
-        mean: npt.NDArray[np.float64] = np.add.reduce(np.asarray(rows, dtype=np.float64)) / len(
-            rows
-        )
+            return None
+        stacked = np.asarray(rows, dtype=np.float64)
+        mean: npt.NDArray[np.float64] = np.add.reduce(stacked) / len(rows)
         if self._mean is not None:
             if mean.shape != self._mean.shape:
-                return []
+                return None
             mean -= self._mean
             mean *= self._scale
         refs = self._refs
@@ -168,24 +156,96 @@ class DriftDetector:
         ref = refs[0][1] if refs else None
         refs.append((k, mean))
         if ref is None or mean.shape != ref.shape:
-            return []
+            return (k, math.nan)
         diff = mean - ref
-        d = math.sqrt(float(diff @ diff))
-        if not d > self.threshold:
+        return (k, math.sqrt(float(diff @ diff)))
+
+
+class HandDrift:
+    """The load cue over the held fingers (module docstring). Feed every finger's frames of a
+    tick (:meth:`push`), then :meth:`judge`: the events of the windows every reporting finger
+    has closed."""
+
+    def __init__(self, fingers: Mapping[str, FingerDrift], threshold: float) -> None:
+        if threshold <= 0:
+            raise ValueError("drift threshold must be positive")
+        self.fingers = dict(fingers)
+        self.threshold = float(threshold)
+        self._d: dict[int, dict[str, float]] = {}
+        """Closed windows not judged yet: index -> finger -> distance."""
+        self._closed: dict[str, int] = {}
+        """Each finger's last closed window since the (re)start."""
+
+    def start(self, t_ns: int) -> None:
+        for fd in self.fingers.values():
+            fd.start(t_ns)
+
+    def regrip(self, t_ns: int) -> None:
+        """The hand tightened at ``t_ns``: every finger starts over once it has settled."""
+        for fd in self.fingers.values():
+            fd.regrip(t_ns)
+
+    def push(self, finger: str, t_ns: int, electrodes: Electrodes) -> None:
+        fd = self.fingers.get(finger)
+        if fd is None:
+            return
+        got = fd.push_one(t_ns, electrodes)
+        if got is not None:
+            k, d = got
+            self._d.setdefault(k, {})[finger] = d
+            self._closed[finger] = k
+
+    def judge(self) -> list[SlipEvent]:
+        """The events of the windows every finger that has closed one since the (re)start has
+        closed too; at most one (the cue starts over after it)."""
+        if not self._d:
             return []
-        start = self.origin_ns + k * self._w
-        return [
-            SlipEvent(
-                finger=self.finger,
-                channel=CHANNEL,
-                stamp_ns=start + self._w,
-                window_start_ns=start,
-                slope_prev=0.0,
-                slope=d,
-                delta=d,
-                strength=max(1.0, d / self.threshold) if math.isfinite(d) else 1.0,
-            )
-        ]
+        ready = min(self._closed.values())
+        for k in sorted(x for x in self._d if x <= ready):
+            ds = {f: d for f, d in self._d.pop(k).items() if math.isfinite(d)}
+            if not ds:
+                continue
+            pooled = math.sqrt(math.fsum(d * d for d in ds.values()))
+            if not pooled > self.threshold:
+                continue
+            finger = max(ds, key=lambda f: ds[f])
+            any_fd = next(iter(self.fingers.values()))
+            start = any_fd.origin_ns + k * any_fd.window_ns
+            end = start + any_fd.window_ns
+            self._d.clear()
+            self._closed.clear()
+            for fd in self.fingers.values():
+                fd.regrip(end)  # starts over, as a tighten would make it
+            return [
+                SlipEvent(
+                    finger=finger,
+                    channel=CHANNEL,
+                    stamp_ns=end,
+                    window_start_ns=start,
+                    slope_prev=0.0,
+                    slope=pooled,
+                    delta=pooled,
+                    strength=max(1.0, pooled / self.threshold),
+                )
+            ]
+        return []
 
 
-__all__ = ["CHANNEL", "DriftDetector"]
+def hand_drift(
+    baselines: Mapping[str, npt.NDArray[np.float64]],
+    window_s: float,
+    threshold: float,
+    settle_s: float,
+    lag_s: float,
+    origin_ns: int,
+    window_counts: float,
+) -> HandDrift:
+    """A :class:`HandDrift` over the fingers of ``baselines`` (finger -> tare electrode mean)."""
+    fingers = {
+        f: FingerDrift(window_s, settle_s, lag_s, origin_ns, mean, window_counts)
+        for f, mean in baselines.items()
+    }
+    return HandDrift(fingers, threshold)
+
+
+__all__ = ["CHANNEL", "FingerDrift", "HandDrift", "hand_drift"]
