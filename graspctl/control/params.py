@@ -169,11 +169,12 @@ class SlipParams:
     """The lift-onset cue's fall in the second window, S/s."""
     drift_threshold: float = field(default=0.0, metadata=rng(0, 1e9))
     """The hold's load cue beside any method (graspctl.control.slip_drift), 0: off. From the
-    hold's start, and again after every tighten, once ``drift_settle_s`` has passed, each
-    window's mean electrode pattern (normalised as ``pattern_shift`` has it) is compared with
-    the one ``drift_lag_s`` before it; farther than this (norm over the electrodes) means the
-    load on the finger is changing: the grip is tightened before a slide, as the load grows
-    (docs/slip.md, "Pull test")."""
+    hold's start, and again after every tighten, once ``drift_settle_s`` has passed, each held
+    finger's mean electrode pattern of a window (normalised as ``pattern_shift`` has it) is
+    compared with its own ``drift_lag_s`` before; the fingers' moves pooled (root of the sum of
+    squares of the norms) farther than this mean the load on the grip is changing: the finger
+    that moved most is tightened before a slide, as the load grows (docs/slip.md, "Pull
+    test")."""
     drift_settle_s: float = field(default=0.2, metadata=rng(0, 10))
     """How long after the hold's start or a tighten the load cue waits before its first
     window (the tightened finger and the object settle meanwhile)."""
