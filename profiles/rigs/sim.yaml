@@ -57,13 +57,14 @@ control:
          pattern_threshold: 4.0, vibration_threshold: 3.0e+5, load_floor: 0.5, fusion_votes: 2,
          ringing_dose: 2.0e+4, ringing_floor: 100.0, ringing_immediate: true,
          from_rest: false, onset_dose: 2000.0,
-         # drift_threshold: the hold's load cue, against the pattern 1 s before (docs/slip.md,
-         # "Pull test"). Under a 4 N/s pull it warned >= 200 ms before 29 of 30 drops of the
-         # ten (seeds 26843, 730294, 501559, 937410; off: 20 of 33) and 35 of 43 of the dev
-         # set (127935, 624289, 926402; a fixed reference at 0.75: 30 of 43). The stillest
-         # holds moved 0.26 a second (236 holds of the ten and the dev set); without a pull
-         # it fired in none of 78 trials (925378, 373343, 476663; dev 53872, 69287, 52811).
-         drift_threshold: 0.45, drift_lag_s: 1.0, drift_settle_s: 0.2}
+         # drift_threshold: the hold's load cue, each finger against its pattern 1 s before,
+         # the fingers pooled (docs/slip.md, "Pull test"). Under a 4 N/s pull it warned >= 200
+         # ms before 29 of 30 drops of the ten (seeds 26843, 730294, 501559, 937410; off: 20 of
+         # 33) and 35 of 43 of the dev set (127935, 624289, 926402). The stillest pooled hold
+         # moved 0.27 in a second (233 holds of the ten and dev); at 0.45 one of 78 unpulled
+         # trials alarmed (a dev box, seed 524840), at 0.55 one of 78 (895900, 930726, 308124;
+         # dev 240610, 679060, 57673: a dev cube whose thumb's pattern jumped from the start).
+         drift_threshold: 0.55, drift_lag_s: 1.0, drift_settle_s: 0.2}
   # compensation_refractory_s off. At 0.15 s (a slip on another finger that soon after a
   # tighten logged, not compensated) it stopped a tightening cascade (bottle, seed 796729: 10
   # false alarms in one stable hold, 3 with it) and changed no outcome on 240 paired trials of
