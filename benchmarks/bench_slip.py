@@ -98,8 +98,8 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
                                                                onset_dose=dose)  # fmt: skip
     out["profile (as logged)"] = base_logged
     # The hold's load cue (docs/slip.md, "Pull test"): the logged profile with it off and at
-    # two thresholds. Offline it restarts at the logged tightens, which were the live ones.
-    for thr in (0.0, 0.5, 0.75):
+    # three thresholds (0.55 ships). Offline it restarts at the logged tightens, the live ones.
+    for thr in (0.0, 0.45, 0.55, 0.75):
         out[f"profile, drift {thr:g}"] = r(base_logged, drift_threshold=thr)
     return out
 
