@@ -170,6 +170,10 @@ class HandDrift:
         if threshold <= 0:
             raise ValueError("drift threshold must be positive")
         self.fingers = dict(fingers)
+        grids = {(fd.origin_ns, fd.window_ns) for fd in self.fingers.values()}
+        if len(grids) != 1:
+            raise ValueError("the load cue needs one or more fingers on one window grid")
+        ((self._origin_ns, self._window_ns),) = grids
         self.threshold = float(threshold)
         self._d: dict[int, dict[str, float]] = {}
         """Closed windows not judged yet: index -> finger -> distance."""
@@ -209,9 +213,8 @@ class HandDrift:
             if not pooled > self.threshold:
                 continue
             finger = max(ds, key=lambda f: ds[f])
-            any_fd = next(iter(self.fingers.values()))
-            start = any_fd.origin_ns + k * any_fd.window_ns
-            end = start + any_fd.window_ns
+            start = self._origin_ns + k * self._window_ns
+            end = start + self._window_ns
             self._d.clear()
             self._closed.clear()
             for fd in self.fingers.values():

@@ -122,6 +122,10 @@ def test_start_takes_effect_from_the_first_sample_after_it_and_raw_counts_normal
     assert _feed(r, {"ff": raw}) == got_b
     with pytest.raises(ValueError):
         _hand("ff", threshold=0.0)
+    with pytest.raises(ValueError, match="one window grid"):
+        HandDrift({"ff": FingerDrift(0.1, 0.2, 1.0, 0), "th": FingerDrift(0.1, 0.2, 1.0, 5)}, 0.5)
+    with pytest.raises(ValueError, match="one window grid"):
+        HandDrift({}, 0.5)
 
 
 def test_a_finger_that_stops_reporting_does_not_hold_up_the_others() -> None:
