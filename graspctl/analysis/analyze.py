@@ -408,9 +408,13 @@ def _analyze(log: GraspctlLog, opts: AnalyzeOptions) -> LogAnalysis:
     sc = None
     if truth is not None:
         recorded = [e.stamp_ns for e in events if e.kind == "slip"]
-        if recorded or not any(fs.events for fs in slopes.values()):
+        # A controller that watched for slip (a 'slip_watch' event at a lift start) and raised
+        # none said "no slip": its empty record is what is scored. Only a log without a
+        # watching controller (a foreign or partial one) is scored on the offline events.
+        watched = any(e.kind == "slip_watch" for e in events)
+        if recorded or watched or not any(fs.events for fs in slopes.values()):
             det = recorded
-        else:  # a log without recorded slip events: score the offline events
+        else:  # no controller watched: score the offline events
             det = [e.stamp_ns for fs in slopes.values() for e in fs.events
                    if span[0] <= e.window_start_ns < span[1]]  # fmt: skip
         # Only the lifts and holds, where the controller watches (docs/slip.md); the score keeps

@@ -12,6 +12,7 @@ from graspctl.analysis.analyze import AnalyzeOptions, analyze_log
 from graspctl.analysis.scoring import score, true_episodes
 from graspctl.recording import synth
 from graspctl.recording.reader import ArmSeries, TruthSeries, open_log
+from tests.analysis.conftest import SLIP
 
 NS = 1_000_000_000
 
@@ -138,3 +139,17 @@ def test_a_fingertip_skidding_as_it_lands_is_no_slip_but_the_same_skid_later_is(
     tr_later = dataclasses.replace(_truth(t, zero, skid(4.0), held), normal_force_n=force[:, None])
     (ep,) = true_episodes(tr_later, arm)
     assert ep.source == "contact:ff" and ep.slide_m > 0.003
+
+
+def test_a_watching_controller_that_raised_nothing_is_scored_as_silent(tmp_path: Path) -> None:
+    # The scripted controller watches (a slip_watch event at the lift start) with a threshold
+    # nothing reaches, so the log records no slip; analyze with a low threshold finds events
+    # offline. The score is of what the controller said (nothing), not of those offline events.
+    sc = dataclasses.replace(SLIP, threshold=50.0)
+    p = tmp_path / "silent.mcap"
+    synth.write_log(p, sc)
+    a = analyze_log(p, AnalyzeOptions(threshold=0.5))
+    assert a.slip_events(), "the offline detector at 0.5 should see the slide"
+    assert a.score is not None
+    assert a.score.detections == 0 and a.score.detected == 0
+    assert len(a.score.episodes) == 1  # the slide is still there, and missed
