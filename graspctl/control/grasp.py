@@ -21,7 +21,8 @@ event with its own ``check``:
   ``hold.min_fingers_in_contact`` are confirmed by a base pad, a blocked contact joint, or a tip
   that touched before the finger had curled ``curl_fraction`` of its J0 range (the rest are tips
   on the palm or on each other);
-- ``no_contact``: too few fingers in contact after the wrap;
+- ``no_contact``: too few fingers in contact after the wrap (with none at all, no re-grasp
+  unless ``retry_empty``: it would close on the same empty space);
 - ``not_lifted``: once the arm has risen ``lift_check_m``, fewer fingers are in contact or the
   summed PDC load has fallen below ``load_kept_fraction`` of its lift-start value (the object
   stayed on the table); from there to the end of the lift, fewer fingers in contact (it was
@@ -484,13 +485,20 @@ class GraspController:
             if self._failure("empty_fist", why, events):
                 return
         elif n < need and self._failure(
-            "no_contact", f"{n} finger(s) in contact after the wrap, {need} needed", events
+            "no_contact",
+            f"{n} finger(s) in contact after the wrap, {need} needed",
+            events,
+            # an empty hand re-grasps from the same pose onto the same empty space
+            retry_allowed=n > 0 or self.control.recovery.retry_empty,
         ):
             return
         if n < need:
+            rc = self.control.recovery
+            skipped = n == 0 and not rc.retry_empty and self._attempt <= rc.retries
             self._finish(
                 Outcome.FAILED_TO_CLOSE,
-                f"{n} finger(s) in contact after the wrap, {need} needed",
+                f"{n} finger(s) in contact after the wrap, {need} needed"
+                + ("; no re-grasp: nothing within the hand's reach" if skipped else ""),
                 events,
             )
         else:
@@ -688,11 +696,13 @@ class GraspController:
             max(0.0, fi.pdc_above or 0.0) for fi in self._fingers.values() if self._in_contact(fi)
         )
 
-    def _failure(self, check: str, why: str, events: list[ControlEvent]) -> bool:
-        """Log a recognised failure; start a re-grasp if one is left (True), else carry on as
-        the paper does (False)."""
+    def _failure(
+        self, check: str, why: str, events: list[ControlEvent], retry_allowed: bool = True
+    ) -> bool:
+        """Log a recognised failure; start a re-grasp if one is left and ``retry_allowed``
+        (True), else carry on as the paper does (False)."""
         retries = self.control.recovery.retries
-        retry = self._attempt <= retries
+        retry = retry_allowed and self._attempt <= retries
         self._ev(
             events,
             "grasp_failure",

@@ -235,6 +235,12 @@ class RecoveryParams:
     least this fraction of its value at the lift start."""
     release_s: float = field(default=1.0, metadata=rng(0, 60))
     """Time in the opened pose (arm back at its start height) before the next attempt."""
+    retry_empty: bool = False
+    """Re-grasp after an attempt that ended its wrap with no finger in contact at all. Off: such
+    an attempt ends the trial (failed to close), since the re-grasp starts from the same pose
+    and closes on the same empty space: the object is not where the hand reaches (pushed off in
+    the attempt, or placed out of reach). On the simulated rig none of 46 such re-grasps held
+    (the paper's ten and the dev set, fifteenth session, docs/method.md)."""
 
 
 @dataclass(frozen=True)

@@ -82,9 +82,11 @@ control:
   # alarm). The lead limit bounds each finger's force; the FSR ceiling stays.
   safety: {force_ceiling_n: 15.0, pdc_ceiling_counts: 4095.0, max_lead_deg: 15.0}
   # Failures recognised from touch alone (empty fist, no contact, not lifted) and re-grasps from
-  # the pre-grasp pose; retries: 0 is the paper's behaviour (failures only logged).
+  # the pre-grasp pose; retries: 0 is the paper's behaviour (failures only logged). retry_empty
+  # off: a wrap with no finger in contact at all is not re-grasped (none of 46 such re-grasps
+  # held on the ten and the dev set; docs/method.md, "Failures felt, and re-grasps").
   recovery: {retries: 2, curl_fraction: 0.6, lift_check_m: 0.02, load_kept_fraction: 0.5,
-             release_s: 1.0}
+             release_s: 1.0, retry_empty: false}
 hand:
   fingers:
     ff: {contact_joint: rh_FFJ3, wrap_joints: [rh_FFJ2, rh_FFJ1]}

@@ -6,10 +6,11 @@ empty hand, a tactile stream that stops, a transport fault, and an interrupt.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from pathlib import Path
 
-from graspctl.profiles import ObjectProfile, RigProfile
+from graspctl.profiles import ObjectProfile, RigProfile, load_rig
 from graspctl.recording import open_log
 from graspctl.rig.base import Rig
 from graspctl.rig.factory import RigOptions
@@ -19,7 +20,10 @@ from graspctl.trial import TrialResult
 
 
 def _run(
-    script: FakeScript, log: Path | None = None, stop: threading.Event | None = None
+    script: FakeScript,
+    log: Path | None = None,
+    stop: threading.Event | None = None,
+    rig_profile: RigProfile | None = None,
 ) -> tuple[TrialResult, FakeRig]:
     made: list[FakeRig] = []
 
@@ -27,7 +31,8 @@ def _run(
         made.append(FakeRig(profile, script, seed=options.seed))
         return made[0]
 
-    with open_trial(TrialSetup(log_path=log), rig_factory=factory) as trial:
+    setup = TrialSetup(log_path=log, rig_profile=rig_profile)
+    with open_trial(setup, rig_factory=factory) as trial:
         result = trial.run(stop=stop)
     return result, made[0]
 
@@ -45,9 +50,18 @@ def test_a_grasp_on_the_fake_object_closes_lifts_and_holds(tmp_path: Path) -> No
 
 
 def test_an_empty_hand_fails_to_close() -> None:
+    # Nothing touched: no re-grasp from the same pose, though the sim profile has retries left.
     result, _ = _run(FakeScript(obj=None))
+    assert result.outcome.value == "failed_to_close" and result.attempts == 1
+    assert [(f["check"], f["action"]) for f in result.failures] == [("no_contact", "none")]
+    # With retry_empty the re-grasps happen: every attempt's failure is in the result, in
+    # order, all but the last re-grasping.
+    sim = load_rig("sim")
+    control = dataclasses.replace(
+        sim.control, recovery=dataclasses.replace(sim.control.recovery, retry_empty=True)
+    )
+    result, _ = _run(FakeScript(obj=None), rig_profile=dataclasses.replace(sim, control=control))
     assert result.outcome.value == "failed_to_close"
-    # Every attempt's failure is in the result, in order: all but the last re-grasp.
     fails = result.failures
     assert [f["attempt"] for f in fails] == list(range(1, result.attempts + 1))
     assert result.attempts > 1, "the sim profile's retries should have re-grasped"

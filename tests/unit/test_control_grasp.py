@@ -634,3 +634,21 @@ def test_a_slip_just_after_another_fingers_tighten_is_logged_not_compensated(
     # a tighten never follows another finger's within the window
     for a, b in zip(tight, tight[1:], strict=False):
         assert b.finger == a.finger or b.stamp_ns - a.stamp_ns >= window
+
+
+def test_an_empty_hand_is_not_regrasped_from_the_same_pose() -> None:
+    # No finger touches anything: every contact joint goes to its limit with nothing met.
+    scripts = {f: FingerScript() for f in HAND.fingers}
+    outs = run(GraspController(with_retries(2), HAND), FakePlant(HAND, scripts))
+    final = outs[-1].state
+    assert final.outcome is Outcome.FAILED_TO_CLOSE and final.attempt == 1
+    assert "no re-grasp" in (final.reason or "")
+    checks = [(e.detail["check"], e.detail["action"]) for e in events(outs, "grasp_failure")]
+    assert checks == [("no_contact", "none")]
+    # retry_empty: the re-grasps happen, and each closes on the same empty space.
+    c = with_retries(2)
+    c = dataclasses.replace(c, recovery=dataclasses.replace(c.recovery, retry_empty=True))
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    assert outs[-1].state.attempt == 3
+    checks = [(e.detail["check"], e.detail["action"]) for e in events(outs, "grasp_failure")]
+    assert checks == [("no_contact", "retry")] * 2 + [("no_contact", "none")]
