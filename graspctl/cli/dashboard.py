@@ -79,9 +79,10 @@ def describe(ev: ControlEvent, slope_unit: str = "S/s") -> str:
             f"{slope_unit} (change {_f(d.get('delta'), '+.2f')})"
         )
     if k == "tighten":
+        shared = f", shared from {d['spread_from']}" if d.get("spread_from") else ""
         return (
             f"tighten {f}: J0 +{_f(d.get('applied_deg'), '.1f')} deg "
-            f"(to {_f(d.get('j0_target_deg'), '.1f')})"
+            f"(to {_f(d.get('j0_target_deg'), '.1f')}){shared}"
         )
     if k == "fsr_contact":
         return (

@@ -103,6 +103,10 @@ from graspctl.frames import (
 _EPS = 1e-9  # rad: "at the limit" tolerance for float targets
 
 
+THUMB = "th"
+"""The digit that opposes the four fingers (graspctl.frames.FINGERS)."""
+
+
 class GraspController:
     """Pure grasp controller (paper Algorithms 1-2). One instance per trial."""
 
@@ -140,6 +144,8 @@ class GraspController:
         self._arm_start: float | None = None
         self._lift_start_ns: int | None = None
         self._last_tighten: tuple[int, str] | None = None  # (stamp, finger) of the last tighten
+        self._tick_steps: list[tuple[str, float]] = []
+        """The tightens (finger, step in rad) of the tick being processed: their share spreads."""
         self._hand_drift: HandDrift | None = None  # the hold's load cue (slip.drift_threshold)
         self._slip_windows: dict[str, set[int]] = {}  # windows each finger's detector alarmed
         self._pause_until: int | None = None
@@ -557,6 +563,7 @@ class GraspController:
         assert self._baseline is not None and self._lift_start_ns is not None
         lift0 = self._lift_start_ns
         fingers = self._fingers
+        self._tick_steps.clear()
         # Each watched finger's frames of the tick, fingers in the order of their first frame:
         # its one frame (nearly every tick) on its own, which the detector takes without
         # lists, or a list of them.
@@ -588,6 +595,7 @@ class GraspController:
                 # one alarm a finger a window: a window its own detector alarmed keeps that one
                 if ev.window_start_ns not in self._slip_windows.get(ev.finger, ()):
                     self._on_slip(fingers[ev.finger], ev, events)
+        self._spread_tighten(events)
 
     def _start_hand_drift(self) -> None:
         """The hold's load cue over the watched fingers (graspctl.control.slip_drift), from
@@ -667,6 +675,36 @@ class GraspController:
             applied_deg=math.degrees(fi.j0_target - before),
             j0_target_deg=math.degrees(fi.j0_target),
         )
+        self._tick_steps.append((fi.name, step))
+
+    def _spread_tighten(self, events: list[ControlEvent]) -> None:
+        """The tick's share of its fingers' tightens for the other watched fingers
+        (``compensation_spread`` of the largest step), each within its lead and short of its
+        ceiling: one share a tick however many fingers tightened, so shares never stack. Only
+        among the four fingers, which press the object from one side against the thumb: one
+        of them tightened alone pushes it off its neighbours. The thumb opposes them all, so
+        its tighten is its own and it takes no share."""
+        spread = self.control.lift.compensation_spread
+        steps = [(f, st) for f, st in self._tick_steps if f != THUMB]
+        if spread <= 0 or not steps:
+            return
+        step = spread * max(st for _f, st in steps)
+        sources = ",".join(sorted({f for f, _st in steps}))
+        tightened = {f for f, _st in steps}
+        for g in self._fingers.values():
+            if g.name in tightened or g.name == THUMB or g.detector is None or self._at_ceiling(g):
+                continue
+            before = g.j0_target
+            g.j0_target = g.wrap.clamp(min(g.j0_target + step, g.j0_measured + self._lead))
+            self._ev(
+                events,
+                "tighten",
+                g.name,
+                requested_deg=math.degrees(step),
+                applied_deg=math.degrees(g.j0_target - before),
+                j0_target_deg=math.degrees(g.j0_target),
+                spread_from=sources,
+            )
 
     # --- failures recognised from touch, and re-grasps ---
 

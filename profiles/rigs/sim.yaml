@@ -71,8 +71,17 @@ control:
   # the ten and the held-out set (stable-hold false alarms 16 -> 9 in 94 holds), but on the
   # dev set it lost a heavy tin that slid on every finger at once: one finger tightened per
   # 0.15 s was too slow (docs/slip.md, "Tightening cascades").
+  # compensation_spread: a finger's tighten is shared (half its step, once a tick) by the other
+  # watched fingers of the row, never the thumb, so the row presses the object into the thumb
+  # instead of pushing it off the neighbours (docs/slip.md, "Shared tightening"). Paired runs,
+  # off against on: the ten (seeds 725068, 88688, 584514, 761176, 398995, 417961 and 862113,
+  # 48305, 896819, 185045, 370833, 373365) identical outcomes, stable-hold false alarms 13 -> 9
+  # in 43; five cascade bottles 41 alarms -> 5; dev (377390, 440036, 467240, 174819 and 406637,
+  # 323473, 244815, 78237) -1 then +2 trials; the held-out set afterwards (735370, 622539, 39283)
+  # identical.
   lift: {height_m: 0.12, speed_mps: 0.03, compensation_gain_deg: 2.0,
-         compensation_max_step_deg: 4.0, compensation_refractory_s: 0.0, pause_on_slip_s: 0.0,
+         compensation_max_step_deg: 4.0, compensation_refractory_s: 0.0,
+         compensation_spread: 0.5, pause_on_slip_s: 0.0,
          height_tolerance_m: 0.001, timeout_s: 30.0}
   hold: {duration_s: 10.0, min_fingers_in_contact: 2}
   # PDC ceiling off (4095): the simulated PDC saturates 1260-1540 counts above its baseline

@@ -37,11 +37,13 @@ HAND = RIG.hand
 
 
 def fast_control(**changes: object) -> ControlParams:
-    """The sim profile with a short lift and hold, so a whole grasp takes few ticks."""
+    """The sim profile with a short lift and hold, so a whole grasp takes few ticks, and the
+    paper's slip compensation (each tighten the slipping finger's own: no shared share, which
+    test_compensation_spread_* turns on)."""
     c = RIG.control
     c = dataclasses.replace(
         c,
-        lift=dataclasses.replace(c.lift, height_m=0.03),
+        lift=dataclasses.replace(c.lift, height_m=0.03, compensation_spread=0.0),
         hold=dataclasses.replace(c.hold, duration_s=1.0),
     )
     return dataclasses.replace(c, **changes)  # type: ignore[arg-type]
@@ -652,3 +654,34 @@ def test_an_empty_hand_is_not_regrasped_from_the_same_pose() -> None:
     assert outs[-1].state.attempt == 3
     checks = [(e.detail["check"], e.detail["action"]) for e in events(outs, "grasp_failure")]
     assert checks == [("no_contact", "retry")] * 2 + [("no_contact", "none")]
+
+
+def test_compensation_spread_shares_each_tighten_with_the_watched_fingers() -> None:
+    scripts = good_scripts(
+        ff=FingerScript(fsr_block_deg=30, tip_block_deg=60, slip_at_height_m=0.01)
+    )
+    c = fast_control()
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    assert events(outs, "tighten")
+    assert not [e for e in events(outs, "tighten") if "spread_from" in e.detail]  # the paper's
+    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, compensation_spread=0.5))
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    watched = str(events(outs, "slip_watch")[0].detail["fingers"]).split(",")
+    tight = events(outs, "tighten")
+    own = [e for e in tight if "spread_from" not in e.detail]
+    assert own
+    for t in sorted({o.stamp_ns for o in own}):
+        mine = [o for o in own if o.stamp_ns == t]
+        shared = [e for e in tight if "spread_from" in e.detail and e.stamp_ns == t]
+        # every other watched finger takes half the tick's largest step, once; none unwatched
+        moved = {o.finger for o in mine if o.finger != "th"}
+        if not moved:  # the thumb's tighten is its own
+            assert not shared
+            continue
+        # the fingers' tightens are shared by the other watched fingers, never the thumb
+        assert sorted(e.finger for e in shared) == sorted(set(watched) - moved - {"th"})
+        big = max(float(o.detail["requested_deg"]) for o in mine if o.finger != "th")
+        for e in shared:
+            assert e.detail["requested_deg"] == pytest.approx(0.5 * big)
+            assert float(e.detail["applied_deg"]) <= float(e.detail["requested_deg"]) + 1e-9
+            assert set(str(e.detail["spread_from"]).split(",")) == moved
