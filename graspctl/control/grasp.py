@@ -661,12 +661,18 @@ class GraspController:
         # strength: the deciding cue over its threshold (|delta| / threshold for the slope rule)
         ratio = ev.strength if thr > 0 else math.inf
         step = math.radians(min(lp.compensation_gain_deg * ratio, lp.compensation_max_step_deg))
-        before = fi.j0_target
-        fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))
+        self._tighten(fi, step, events)
         fi.n_tightens += 1
         self._last_tighten = (self._stamp, fi.name)
         if self._hand_drift is not None:  # the squeeze moves every finger's pattern
             self._hand_drift.regrip(self._stamp)
+        self._tick_steps.append((fi.name, step))
+
+    def _tighten(self, fi: _Finger, step: float, events: list[ControlEvent], **detail: str) -> None:
+        """Step the finger's J0 target by ``step`` (rad), within its lead and its range, and
+        record the ``tighten`` event (requested and applied step)."""
+        before = fi.j0_target
+        fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))
         self._ev(
             events,
             "tighten",
@@ -674,8 +680,8 @@ class GraspController:
             requested_deg=math.degrees(step),
             applied_deg=math.degrees(fi.j0_target - before),
             j0_target_deg=math.degrees(fi.j0_target),
+            **detail,
         )
-        self._tick_steps.append((fi.name, step))
 
     def _spread_tighten(self, events: list[ControlEvent]) -> None:
         """The tick's share of its fingers' tightens for the other watched fingers
@@ -694,17 +700,7 @@ class GraspController:
         for g in self._fingers.values():
             if g.name in tightened or g.name == THUMB or g.detector is None or self._at_ceiling(g):
                 continue
-            before = g.j0_target
-            g.j0_target = g.wrap.clamp(min(g.j0_target + step, g.j0_measured + self._lead))
-            self._ev(
-                events,
-                "tighten",
-                g.name,
-                requested_deg=math.degrees(step),
-                applied_deg=math.degrees(g.j0_target - before),
-                j0_target_deg=math.degrees(g.j0_target),
-                spread_from=sources,
-            )
+            self._tighten(g, step, events, spread_from=sources)
 
     # --- failures recognised from touch, and re-grasps ---
 
