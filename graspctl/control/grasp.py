@@ -43,8 +43,8 @@ lead is what sets the grip force, so the lead is also the squeeze. ``wrap.squeez
 deliberate lead on tip contact, and each slip compensation step (Algorithm 2) adds to it, up to
 ``max_lead_deg``. The pre-grasp pose is exempt (it opens the hand).
 
-Slip detection (Algorithm 2) runs in LIFT and HOLD for the fingers in contact when the lift
-starts (each attempt's lift: a retry gets new detectors), one
+Slip detection (Algorithm 2; :mod:`graspctl.control.compensation`) runs in LIFT and HOLD for
+the fingers in contact when the lift starts (each attempt's lift: a retry gets new detectors), one
 :class:`~graspctl.control.slip_cues.FingerSlip` each, by ``control.slip.method`` (the paper's
 slope change on ``control.slip.channel``, or a cue method: docs/slip.md), with its windows
 counted from ``ControllerState.lift_started_ns``. To replay it from a log:
@@ -63,6 +63,7 @@ import struct
 from collections.abc import Mapping
 from typing import Any
 
+from graspctl.control.compensation import SlipCompensation
 from graspctl.control.coupling import WrapJoint
 from graspctl.control.easing import wrap_step_rad
 from graspctl.control.finger import Fault as _Fault
@@ -70,9 +71,8 @@ from graspctl.control.finger import Finger as _Finger
 from graspctl.control.finger import capped as _capped  # noqa: F401 (tests import it here)
 from graspctl.control.finger import enforce_lead, finger_states, sense
 from graspctl.control.params import ControlParams, HandParams
-from graspctl.control.slip import SlipEvent
 from graspctl.control.slip_cues import FingerSlip
-from graspctl.control.slip_drift import HandDrift, hand_drift
+from graspctl.control.slip_drift import HandDrift
 from graspctl.control.state import (
     ControlEvent,
     ControllerState,
@@ -103,11 +103,7 @@ from graspctl.frames import (
 _EPS = 1e-9  # rad: "at the limit" tolerance for float targets
 
 
-THUMB = "th"
-"""The digit that opposes the four fingers (graspctl.frames.FINGERS)."""
-
-
-class GraspController:
+class GraspController(SlipCompensation):
     """Pure grasp controller (paper Algorithms 1-2). One instance per trial."""
 
     def __init__(self, control: ControlParams, hand: HandParams) -> None:
@@ -557,150 +553,6 @@ class GraspController:
             self._finish(
                 Outcome.DROPPED, f"{n} finger(s) in contact after the hold, {need} needed", events
             )
-
-    def _slip(self, obs: Observation, events: list[ControlEvent]) -> None:
-        """Algorithm 2: feed each contacting finger's detector; tighten on slip."""
-        assert self._baseline is not None and self._lift_start_ns is not None
-        lift0 = self._lift_start_ns
-        fingers = self._fingers
-        self._tick_steps.clear()
-        # Each watched finger's frames of the tick, fingers in the order of their first frame:
-        # its one frame (nearly every tick) on its own, which the detector takes without
-        # lists, or a list of them.
-        by_finger: dict[str, BioTacFrame | list[BioTacFrame]] = {}
-        for fr in obs.biotac:
-            f = fr.finger
-            fi = fingers.get(f)
-            if fi is None or fi.detector is None or fr.stamp_ns < lift0:
-                continue
-            got = by_finger.get(f)
-            if got is None:
-                by_finger[f] = fr
-            elif isinstance(got, list):
-                got.append(fr)
-            else:
-                by_finger[f] = [got, fr]
-        for f, frames in by_finger.items():
-            fi = fingers[f]
-            assert fi.detector is not None
-            for ev in fi.detector.push_frames(frames):
-                self._slip_windows.setdefault(f, set()).add(ev.window_start_ns)
-                self._on_slip(fi, ev, events)
-        hd = self._hand_drift
-        if hd is not None:
-            for f, frames in by_finger.items():
-                for fr in (frames,) if isinstance(frames, BioTacFrame) else frames:
-                    hd.push(f, int(fr.stamp_ns), fr.electrodes)
-            for ev in hd.judge():
-                # one alarm a finger a window: a window its own detector alarmed keeps that one
-                if ev.window_start_ns not in self._slip_windows.get(ev.finger, ()):
-                    self._on_slip(fingers[ev.finger], ev, events)
-        self._spread_tighten(events)
-
-    def _start_hand_drift(self) -> None:
-        """The hold's load cue over the watched fingers (graspctl.control.slip_drift), from
-        this tick; none with ``slip.drift_threshold`` 0."""
-        sp = self.control.slip
-        if sp.drift_threshold <= 0 or self._baseline is None or self._lift_start_ns is None:
-            return
-        watched = {
-            f: self._baseline[f].electrodes_mean
-            for f, fi in self._fingers.items()
-            if fi.detector is not None
-        }
-        if not watched:
-            return
-        self._hand_drift = hand_drift(
-            watched, sp.window_s, sp.drift_threshold, sp.drift_settle_s, sp.drift_lag_s,
-            self._lift_start_ns, self.control.tare.window_counts,
-        )  # fmt: skip
-        self._hand_drift.start(self._stamp)
-
-    def _at_ceiling(self, fi: _Finger) -> bool:
-        sp = self.control.safety
-        pdc_high = fi.pdc_above is not None and fi.pdc_above >= sp.pdc_ceiling_counts
-        return fi.fsr_force_n >= sp.force_ceiling_n or pdc_high
-
-    def _on_slip(self, fi: _Finger, ev: SlipEvent, events: list[ControlEvent]) -> None:
-        fi.slip_now = True
-        fi.n_slips += 1
-        self._ev(
-            events,
-            "slip",
-            fi.name,
-            channel=ev.channel,
-            window_start_ns=ev.window_start_ns,
-            window_end_ns=ev.stamp_ns,
-            slope_prev=ev.slope_prev,
-            slope=ev.slope,
-            delta=ev.delta,
-        )
-        lp = self.control.lift
-        if lp.pause_on_slip_s > 0 and self._phase is Phase.LIFT:
-            self._pause_until = self._stamp + int(round(lp.pause_on_slip_s * 1e9))
-        last = self._last_tighten
-        refractory = lp.compensation_refractory_s
-        if (
-            refractory > 0
-            and last is not None
-            and last[1] != fi.name
-            and self._stamp - last[0] < refractory * 1e9
-        ):
-            self._ev(events, "compensation_skipped", fi.name, reason="refractory", after=last[1])
-            return
-        if self._at_ceiling(fi):
-            self._ev(
-                events,
-                "force_ceiling",
-                fi.name,
-                fsr_force_n=fi.fsr_force_n,
-                pdc_above_baseline=fi.pdc_above if fi.pdc_above is not None else 0.0,
-            )
-            return
-        thr = self.control.slip.threshold
-        # strength: the deciding cue over its threshold (|delta| / threshold for the slope rule)
-        ratio = ev.strength if thr > 0 else math.inf
-        step = math.radians(min(lp.compensation_gain_deg * ratio, lp.compensation_max_step_deg))
-        self._tighten(fi, step, events)
-        fi.n_tightens += 1
-        self._last_tighten = (self._stamp, fi.name)
-        if self._hand_drift is not None:  # the squeeze moves every finger's pattern
-            self._hand_drift.regrip(self._stamp)
-        self._tick_steps.append((fi.name, step))
-
-    def _tighten(self, fi: _Finger, step: float, events: list[ControlEvent], **detail: str) -> None:
-        """Step the finger's J0 target by ``step`` (rad), within its lead and its range, and
-        record the ``tighten`` event (requested and applied step)."""
-        before = fi.j0_target
-        fi.j0_target = fi.wrap.clamp(min(fi.j0_target + step, fi.j0_measured + self._lead))
-        self._ev(
-            events,
-            "tighten",
-            fi.name,
-            requested_deg=math.degrees(step),
-            applied_deg=math.degrees(fi.j0_target - before),
-            j0_target_deg=math.degrees(fi.j0_target),
-            **detail,
-        )
-
-    def _spread_tighten(self, events: list[ControlEvent]) -> None:
-        """The tick's share of its fingers' tightens for the other watched fingers
-        (``compensation_spread`` of the largest step), each within its lead and short of its
-        ceiling: one share a tick however many fingers tightened, so shares never stack. Only
-        among the four fingers, which press the object from one side against the thumb: one
-        of them tightened alone pushes it off its neighbours. The thumb opposes them all, so
-        its tighten is its own and it takes no share."""
-        spread = self.control.lift.compensation_spread
-        steps = [(f, st) for f, st in self._tick_steps if f != THUMB]
-        if spread <= 0 or not steps:
-            return
-        step = spread * max(st for _f, st in steps)
-        sources = ",".join(sorted({f for f, _st in steps}))
-        tightened = {f for f, _st in steps}
-        for g in self._fingers.values():
-            if g.name in tightened or g.name == THUMB or g.detector is None or self._at_ceiling(g):
-                continue
-            self._tighten(g, step, events, spread_from=sources)
 
     # --- failures recognised from touch, and re-grasps ---
 
