@@ -26,6 +26,8 @@ if TYPE_CHECKING:  # numpy only for the types: profiles and the CLI import this 
 
 FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "lf", "th")
 """Finger order of the Shadow tactile topic (/rh/tactile)."""
+THUMB = "th"
+"""The digit that opposes the four fingers (the last of :data:`FINGERS`)."""
 
 N_ELECTRODES = 24
 """BioTac SP impedance electrodes (SynTouch product manual)."""

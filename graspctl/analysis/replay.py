@@ -235,7 +235,7 @@ def _drift_watch(
         sp.drift_settle_s, sp.drift_lag_s, w.origin_ns, tare.window_counts,
     )  # fmt: skip
     hd.start(w.hold_ns)
-    restarts = sorted(t for t in w.tightens_ns if t >= w.hold_ns)
+    restarts = sorted({t for t in w.tightens_ns if t >= w.hold_ns})  # a shared one: one stamp
     frames: list[tuple[int, int, BioTacFrame]] = []
     for order, f in enumerate(fingers):
         s = series[f]

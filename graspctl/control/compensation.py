@@ -17,10 +17,7 @@ from graspctl.control.slip import SlipEvent
 from graspctl.control.slip_drift import HandDrift, hand_drift
 from graspctl.control.state import ControlEvent, Observation, Phase
 from graspctl.control.tare import HandBaseline
-from graspctl.frames import BioTacFrame
-
-THUMB = "th"
-"""The digit that opposes the four fingers (graspctl.frames.FINGERS)."""
+from graspctl.frames import THUMB, BioTacFrame
 
 
 class SlipCompensation:
@@ -34,7 +31,6 @@ class SlipCompensation:
     _baseline: HandBaseline | None
     _lift_start_ns: int | None
     _last_tighten: tuple[int, str] | None
-    _tick_steps: list[tuple[str, float]]
     _hand_drift: HandDrift | None
     _slip_windows: dict[str, set[int]]
     _pause_until: int | None
@@ -47,7 +43,7 @@ class SlipCompensation:
         assert self._baseline is not None and self._lift_start_ns is not None
         lift0 = self._lift_start_ns
         fingers = self._fingers
-        self._tick_steps.clear()
+        steps: dict[str, float] = {}  # the tick's tightens: finger -> step (rad)
         # Each watched finger's frames of the tick, fingers in the order of their first frame:
         # its one frame (nearly every tick) on its own, which the detector takes without
         # lists, or a list of them.
@@ -69,7 +65,7 @@ class SlipCompensation:
             assert fi.detector is not None
             for ev in fi.detector.push_frames(frames):
                 self._slip_windows.setdefault(f, set()).add(ev.window_start_ns)
-                self._on_slip(fi, ev, events)
+                self._on_slip(fi, ev, events, steps)
         hd = self._hand_drift
         if hd is not None:
             for f, frames in by_finger.items():
@@ -78,8 +74,9 @@ class SlipCompensation:
             for ev in hd.judge():
                 # one alarm a finger a window: a window its own detector alarmed keeps that one
                 if ev.window_start_ns not in self._slip_windows.get(ev.finger, ()):
-                    self._on_slip(fingers[ev.finger], ev, events)
-        self._spread_tighten(events)
+                    self._on_slip(fingers[ev.finger], ev, events, steps)
+        if steps and self.control.lift.compensation_spread > 0:
+            self._spread_tighten(steps, events)
 
     def _start_hand_drift(self) -> None:
         """The hold's load cue over the watched fingers (graspctl.control.slip_drift), from
@@ -105,7 +102,15 @@ class SlipCompensation:
         pdc_high = fi.pdc_above is not None and fi.pdc_above >= sp.pdc_ceiling_counts
         return fi.fsr_force_n >= sp.force_ceiling_n or pdc_high
 
-    def _on_slip(self, fi: _Finger, ev: SlipEvent, events: list[ControlEvent]) -> None:
+    def _on_slip(
+        self,
+        fi: _Finger,
+        ev: SlipEvent,
+        events: list[ControlEvent],
+        steps: dict[str, float],
+    ) -> None:
+        """Log the slip and tighten the finger (Algorithm 2), its step added to ``steps`` (the
+        largest, if it tightened twice in the tick)."""
         fi.slip_now = True
         fi.n_slips += 1
         self._ev(
@@ -150,7 +155,7 @@ class SlipCompensation:
         self._last_tighten = (self._stamp, fi.name)
         if self._hand_drift is not None:  # the squeeze moves every finger's pattern
             self._hand_drift.regrip(self._stamp)
-        self._tick_steps.append((fi.name, step))
+        steps[fi.name] = max(step, steps.get(fi.name, 0.0))
 
     def _tighten(self, fi: _Finger, step: float, events: list[ControlEvent], **detail: str) -> None:
         """Step the finger's J0 target by ``step`` (rad), within its lead and its range, and
@@ -167,21 +172,19 @@ class SlipCompensation:
             **detail,
         )
 
-    def _spread_tighten(self, events: list[ControlEvent]) -> None:
-        """The tick's share of its fingers' tightens for the other watched fingers
-        (``compensation_spread`` of the largest step), each within its lead and short of its
-        ceiling: one share a tick however many fingers tightened, so shares never stack. Only
+    def _spread_tighten(self, steps: dict[str, float], events: list[ControlEvent]) -> None:
+        """The share of the tick's tightens (``steps``) for the other watched fingers:
+        ``compensation_spread`` of the largest step, once a tick however many fingers
+        tightened (shares never stack), each within its lead and short of its ceiling. Only
         among the four fingers, which press the object from one side against the thumb: one
         of them tightened alone pushes it off its neighbours. The thumb opposes them all, so
         its tighten is its own and it takes no share."""
-        spread = self.control.lift.compensation_spread
-        steps = [(f, st) for f, st in self._tick_steps if f != THUMB]
-        if spread <= 0 or not steps:
+        row = {f: st for f, st in steps.items() if f != THUMB}
+        if not row:
             return
-        step = spread * max(st for _f, st in steps)
-        sources = ",".join(sorted({f for f, _st in steps}))
-        tightened = {f for f, _st in steps}
+        step = self.control.lift.compensation_spread * max(row.values())
+        sources = ",".join(sorted(row))
         for g in self._fingers.values():
-            if g.name in tightened or g.name == THUMB or g.detector is None or self._at_ceiling(g):
+            if g.name in row or g.name == THUMB or g.detector is None or self._at_ceiling(g):
                 continue
             self._tighten(g, step, events, spread_from=sources)

@@ -140,8 +140,6 @@ class GraspController(SlipCompensation):
         self._arm_start: float | None = None
         self._lift_start_ns: int | None = None
         self._last_tighten: tuple[int, str] | None = None  # (stamp, finger) of the last tighten
-        self._tick_steps: list[tuple[str, float]] = []
-        """The tightens (finger, step in rad) of the tick being processed: their share spreads."""
         self._hand_drift: HandDrift | None = None  # the hold's load cue (slip.drift_threshold)
         self._slip_windows: dict[str, set[int]] = {}  # windows each finger's detector alarmed
         self._pause_until: int | None = None
@@ -486,25 +484,17 @@ class GraspController(SlipCompensation):
             )
             if self._failure("empty_fist", why, events):
                 return
-        elif n < need and self._failure(
-            "no_contact",
-            f"{n} finger(s) in contact after the wrap, {need} needed",
-            events,
-            # an empty hand re-grasps from the same pose onto the same empty space
-            retry_allowed=n > 0 or self.control.recovery.retry_empty,
-        ):
+        elif n < need:
+            # an empty hand would re-grasp from the same pose onto the same empty space
+            empty = n == 0 and not self.control.recovery.retry_empty
+            short = f"{n} finger(s) in contact after the wrap, {need} needed"
+            if self._failure("no_contact", short, events, retry_allowed=not empty):
+                return
+            if empty and self._attempt <= self.control.recovery.retries:
+                short += "; no re-grasp: nothing within the hand's reach"
+            self._finish(Outcome.FAILED_TO_CLOSE, short, events)
             return
-        if n < need:
-            rc = self.control.recovery
-            skipped = n == 0 and not rc.retry_empty and self._attempt <= rc.retries
-            self._finish(
-                Outcome.FAILED_TO_CLOSE,
-                f"{n} finger(s) in contact after the wrap, {need} needed"
-                + ("; no re-grasp: nothing within the hand's reach" if skipped else ""),
-                events,
-            )
-        else:
-            self._enter(Phase.LIFT, events)
+        self._enter(Phase.LIFT, events)
 
     def _lift(self, obs: Observation, events: list[ControlEvent]) -> None:
         lp = self.control.lift

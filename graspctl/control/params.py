@@ -205,11 +205,11 @@ class LiftParams:
     and report it, and tightening those in turn set off a cascade (docs/slip.md, "Tightening
     cascades")."""
     compensation_spread: float = field(default=0.0, metadata=rng(0, 1))
-    """Each tighten also steps every other watched finger's J0 by this fraction of its step; 0:
-    only the slipping finger tightens (the paper). One finger tightened alone pushes the object
-    off its neighbours, whose pressure falls as a slip's does, and tightening them in turn
-    repeats it (a cascade, docs/slip.md); a squeeze shared by the hand pushes it into the
-    thumb instead."""
+    """When one of the four fingers tightens, the other watched fingers of the row step their J0
+    by this fraction of the tick's largest step (once a tick; the thumb neither gives nor takes a
+    share); 0: only the slipping finger tightens (the paper). One finger tightened alone pushes
+    the object off its neighbours, whose pressure falls as a slip's does, and tightening them
+    in turn repeats it (a cascade, docs/slip.md); shared, the row presses it into the thumb."""
     pause_on_slip_s: float = field(default=0.0, metadata=rng(0, 10))
     height_tolerance_m: float = field(default=0.001, metadata=rng(0, 0.1))
     """The lift is done when the arm is within this of its target height."""
