@@ -12,7 +12,7 @@ Run: ``.venv/bin/python benchmarks/bench_sim.py [--object bottle] [--seed 0] [--
 Prints both process CPU times (``time.process_time``: steadier than wall time on a shared
 machine) and their ratio (target <= 1.15), and the full trial's CPU time split:
 physics (``mj_step`` and the per-step row copy inside ``wait_until``), sensors (the rig's batched
-sensor pipeline, ``_Engine.process``) and the Python loop (the scripted controller, reading the
+sensor pipeline, ``Engine.process``) and the Python loop (the scripted controller, reading the
 frames, the recording). Timings on a shared machine still wobble: each figure is the median of
 ``--repeat`` runs, and the ratio is taken run by run (full and bare back to back) before the
 median. The sensor pipeline is the compiled one where numba is installed

@@ -19,7 +19,7 @@ from graspctl.frames import FINGERS, SHADOW_ABSENT_PDC, BioTacFrame, FsrFrame, S
 from graspctl.recording.api import BioTacRows
 
 if TYPE_CHECKING:
-    from graspctl.rig.sim.rig import _Engine
+    from graspctl.rig.sim.engine import Engine
 
 _NF = len(FINGERS)
 _new = object.__new__
@@ -48,7 +48,7 @@ def fsr_frame(stamp: int, counts: list[int]) -> FsrFrame:
     return fr
 
 
-def queue_pac(e: _Engine, pac: npt.NDArray[np.int32], p0: int) -> None:
+def queue_pac(e: Engine, pac: npt.NDArray[np.int32], p0: int) -> None:
     """Append this batch's PAC counts (fingers x samples, the first sample's index ``p0``) to
     those not yet in a BioTac frame."""
     pending = e.pac_pending
@@ -60,7 +60,7 @@ def queue_pac(e: _Engine, pac: npt.NDArray[np.int32], p0: int) -> None:
 
 
 def biotac_frames(
-    e: _Engine, stamps: list[int], scal: npt.NDArray[np.int32], elec: npt.NDArray[np.int32]
+    e: Engine, stamps: list[int], scal: npt.NDArray[np.int32], elec: npt.NDArray[np.int32]
 ) -> None:
     """BioTac frames onto ``e.out_bt`` (``scal``: PDC, TDC, TAC, stamps x fingers x 3; ``elec``:
     the electrodes, stamps x fingers x 24); each takes the queued PAC samples up to its stamp.

@@ -1,6 +1,6 @@
 """The simulated rig's sensor pipeline over the compiled loops of :mod:`.kernels`.
 
-:class:`FastPipeline` is :meth:`graspctl.rig.sim.rig._Engine.process` for the loops: it keeps
+:class:`FastPipeline` is :meth:`graspctl.rig.sim.engine.Engine.process` for the loops: it keeps
 the batch bookkeeping (what each batch samples, cached for repeating batches), the noise
 draws (the same tables, in the same order), numpy's exp and log between the loops, and frame
 building; the engine's numpy path stays the reference it must equal (tests/sim/
@@ -23,13 +23,13 @@ from graspctl.rig.sim.kernels import F64, HP_BLOCK, I64, MAX_K
 from graspctl.rig.sim.products import ordered_matmul
 
 if TYPE_CHECKING:
-    from graspctl.rig.sim.rig import _Engine
+    from graspctl.rig.sim.engine import Engine
 
 _NF = len(FINGERS)
 _NE = N_ELECTRODES
 
 
-def pipeline(eng: _Engine) -> FastPipeline | None:
+def pipeline(eng: Engine) -> FastPipeline | None:
     """The compiled pipeline for ``eng``, or None where :func:`load` gives no loops or the
     electrode products with this bank's matrices (their own memory layout) would differ."""
     k = kernels.load()
@@ -100,9 +100,9 @@ class _Plan:
 
 
 class FastPipeline:
-    """``_Engine.process`` over the compiled loops: same state, same numbers (module doc)."""
+    """``Engine.process`` over the compiled loops: same state, same numbers (module doc)."""
 
-    def __init__(self, eng: _Engine, k: dict[str, Any]) -> None:
+    def __init__(self, eng: Engine, k: dict[str, Any]) -> None:
         self.e = eng
         self.a, self.b, self.c, self.mm = (
             k[n] for n in ("_stage_a", "_stage_b", "_stage_c", "_matmul")

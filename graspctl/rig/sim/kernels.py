@@ -1,6 +1,6 @@
 """The simulated rig's sensor pipeline compiled with numba (optional extra ``fast``).
 
-:meth:`graspctl.rig.sim.rig._Engine.process` in numpy costs ~130 numpy calls a control tick, and
+:meth:`graspctl.rig.sim.engine.Engine.process` in numpy costs ~130 numpy calls a control tick, and
 their call overhead (1-10 us each here) was most of the trial's time beside the physics. This
 module computes the same numbers in three compiled loops (run by :mod:`.fast_pipeline`), with
 numpy kept for exactly the operations whose bits a loop would not reproduce:

@@ -26,7 +26,7 @@ Frames and kinematics (Shadow facts; docs/sensors.md):
 - **Arm**: a Cartesian lift (three slide joints with stiff servos; the UR-10 is position-controlled
   and far stiffer than the contacts). The lift uses an integrated-velocity servo whose reference
   saturates at the target height; its velocity ramps at ``sim.arm_acceleration_mps2`` (set per
-  10 ms in :mod:`graspctl.rig.sim.rig`, as a UR's movel accelerates and decelerates). The hand is
+  10 ms in :mod:`graspctl.rig.sim.engine`, as a UR's movel accelerates and decelerates). The hand is
   gravity-compensated (the UR-10 carries it; the Shadow servos hold their own fingers).
 
 World placement (why side-on, fingers horizontal): the palm stands vertical facing the object
