@@ -59,7 +59,7 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
     # Each variant names its own cues: none of the profile's extra cues carry over (the sim
     # profile's onset cue and immediate ringing did, silently, once they were on in it).
     base = r(base, ringing_dose=0.0, ringing_immediate=False, onset_dose=0.0, from_rest=False,
-             drift_threshold=0.0)  # fmt: skip
+             drift_threshold=0.0, drift_rise=0.0)  # fmt: skip
     out = {
         "paper (slope, both)": r(base, method="slope", channel="pdc", direction="both",
                                  confirm_windows=0, confirm_slope=0.0, threshold=1.0),
@@ -100,7 +100,11 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
     # The hold's load cue (docs/slip.md, "Pull test"): the logged profile with it off and at
     # three thresholds (0.55 ships). Offline it restarts at the logged tightens, the live ones.
     for thr in (0.0, 0.45, 0.55, 0.75):
-        out[f"profile, drift {thr:g}"] = r(base_logged, drift_threshold=thr)
+        out[f"profile, drift {thr:g}"] = r(base_logged, drift_threshold=thr, drift_rise=0.0)
+    # and its rise rule (docs/slip.md, "The load cue's rise"; 2.5 ships) at 0.55
+    for rise in (2.0, 2.5, 3.5):
+        out[f"profile, drift 0.55, rise {rise:g}"] = r(base_logged, drift_threshold=0.55,
+                                                        drift_rise=rise)  # fmt: skip
     return out
 
 

@@ -67,9 +67,15 @@ def describe(ev: ControlEvent, slope_unit: str = "S/s") -> str:
     if k == "outcome":
         return f"outcome {str(d.get('outcome', '?')).upper()}: {d.get('reason', '')}".rstrip(": ")
     if k == "slip" and d.get("channel") == "drift":
+        before = d.get("slope_prev")
+        if isinstance(before, (int, float)) and before > 0:  # the rise rule (slip.drift_rise)
+            return (
+                f"load {f}: electrode pattern's move rose {_f(before, '.2f')} -> "
+                f"{_f(d.get('slope'), '.2f')} on a still grip (tightening before a slide)"
+            )
         return (
-            f"load {f}: electrode pattern moved {_f(d.get('delta'), '.2f')} on a still grip "
-            "(tightening before a slide)"
+            f"load {f}: electrode pattern moved {_f(d.get('slope', d.get('delta')), '.2f')} on "
+            "a still grip (tightening before a slide)"
         )
     if k == "slip" and d.get("channel") == "pac_ringing":
         return f"slip {f}: PAC ringing, dose {_f(d.get('delta'), '.3g')} counts^2 s"

@@ -181,6 +181,20 @@ class SlipParams:
     drift_lag_s: float = field(default=1.0, metadata=rng(0.01, 600))
     """How far back the load cue's reference window lies (until that long has passed since
     it started: its first window). A lag longer than the hold is a fixed reference."""
+    drift_rise: float = field(default=0.0, metadata=rng(0, 1e9))
+    """The load cue's rise rule, 0: off (it needs ``drift_threshold`` on). The cue also
+    reports once its pooled distance has been at least this many times its value
+    ``drift_rise_lag_s`` before, and at least ``drift_rise_floor``, in
+    ``drift_rise_windows`` windows in a row: a load on the grip growing faster and faster,
+    which can drop a small object before the pooled distance reaches the threshold
+    (graspctl.control.slip_drift; docs/slip.md, "Pull test"). Must be above 1 when on."""
+    drift_rise_floor: float = field(default=0.15, metadata=rng(0, 1e9))
+    """The least pooled distance the rise rule acts on (the stillest holds' window-to-window
+    noise is about 0.1)."""
+    drift_rise_lag_s: float = field(default=0.5, metadata=rng(0.01, 600))
+    """How far back the rise rule's earlier distance lies."""
+    drift_rise_windows: int = field(default=2, metadata=rng(1, 100))
+    """Consecutive windows the rise rule must hold in (one window's glitch is not a rise)."""
     ringing_floor: float = field(default=100.0, metadata=rng(0, 1e12))
     """A frame rings when the mean squared first difference of its PAC samples is above this,
     counts^2 (the simulated sensor's noise alone gives about 8, p99 12 in still windows)."""
@@ -188,6 +202,10 @@ class SlipParams:
     def validate(self) -> Problems:
         if self.method == "load_compensated" and self.channel == "pac_energy":
             return "channel", "load_compensated needs a contact level: use pdc or electrodes"
+        if 0 < self.drift_rise <= 1:
+            return "drift_rise", "must be 0 (off) or above 1 (a rise: a ratio of distances)"
+        if self.drift_rise > 0 and self.drift_rise_floor <= 0:
+            return "drift_rise_floor", "must be above 0 while drift_rise is on"
         return None
 
 

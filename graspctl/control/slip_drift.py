@@ -28,6 +28,16 @@ warnings before drops a good deal (55 -> 62 of 74 at 0.45, offline; docs/slip.md
 threshold it reports one event, on the finger that moved most, and every finger starts over,
 as after a tighten: it fires once per change of load, not at every window after it.
 
+A load that grows faster and faster (the grip starting to give: the stick region of each
+contact shrinks and the skin's shear runs ahead of the load) can reach a drop before the pooled
+distance reaches ``threshold``: under the simulated pull test small objects held by two or
+three fingers dropped 0.1-0.5 s after the pooled distance over 1 s had tripled, still under
+half the threshold. With a :class:`DriftRise` the cue also reports when the pooled distance has
+been at least ``ratio`` times its value ``lag`` windows before (and at least ``floor``) in
+``windows`` consecutive windows since the last (re)start; a steady creep keeps the ratio near 1,
+and one window's glitch (a single pattern off, seen again ``lag_s`` later as the reference) does
+not last two windows. Its event carries the earlier distance as ``slope_prev``.
+
 Windows are the watch's (from its origin, ``window_s`` long); a finger's window is closed when
 its first sample at or after the window's end arrives, and an event is stamped at its window's
 end, as the other cues'. :meth:`HandDrift.start` and :meth:`HandDrift.regrip` take effect from
@@ -41,6 +51,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -91,6 +102,11 @@ class FingerDrift:
         """The window being filled."""
         self._rows: list[Electrodes] = []
         """Its frames' electrodes."""
+
+    @property
+    def first_window(self) -> int | None:
+        """The first window since the last (re)start that is in effect (None: not watching)."""
+        return self._from_k
 
     def start(self, t_ns: int) -> None:
         """Watch from ``t_ns`` (the hold's start), once the settling time is over."""
@@ -161,14 +177,43 @@ class FingerDrift:
         return (k, math.sqrt(float(diff @ diff)))
 
 
+@dataclass(frozen=True)
+class DriftRise:
+    """The load cue's rise rule (module docstring): in ``windows`` consecutive windows the
+    pooled distance at least ``floor`` and at least ``ratio`` times its value ``lag`` windows
+    before."""
+
+    ratio: float
+    floor: float
+    lag: int
+    windows: int
+
+    def __post_init__(self) -> None:
+        if not (self.ratio > 1.0 and self.floor > 0 and self.lag >= 1 and self.windows >= 1):
+            raise ValueError(
+                "drift rise needs ratio > 1, floor > 0, a lag of at least one window and "
+                "at least one window"
+            )
+
+
 class HandDrift:
     """The load cue over the held fingers (module docstring). Feed every finger's frames of a
     tick (:meth:`push`), then :meth:`judge`: the events of the windows every reporting finger
     has closed."""
 
-    def __init__(self, fingers: Mapping[str, FingerDrift], threshold: float) -> None:
+    def __init__(
+        self, fingers: Mapping[str, FingerDrift], threshold: float, rise: DriftRise | None = None
+    ) -> None:
         if threshold <= 0:
             raise ValueError("drift threshold must be positive")
+        self.rise = rise
+        self._pooled: dict[int, float] = {}
+        """The rise rule's pooled distances since the fingers' last (re)start, by window."""
+        self._starts: tuple[int | None, ...] | None = None
+        """The fingers' first windows when ``_pooled`` began (a change: a restart)."""
+        self._rising = 0
+        """Consecutive windows up to the last pooled one that met the rise rule."""
+        self._last_k: int | None = None
         self.fingers = dict(fingers)
         grids = {(fd.origin_ns, fd.window_ns) for fd in self.fingers.values()}
         if len(grids) != 1:
@@ -205,33 +250,63 @@ class HandDrift:
         if not self._d:
             return []
         ready = min(self._closed.values())
+        if self.rise is not None:
+            starts = tuple(fd.first_window for fd in self.fingers.values())
+            if starts != self._starts:  # some finger started over: distances from new references
+                self._starts = starts
+                self._pooled.clear()
+                self._rising = 0
+                self._last_k = None
         for k in sorted(x for x in self._d if x <= ready):
             ds = {f: d for f, d in self._d.pop(k).items() if math.isfinite(d)}
             if not ds:
                 continue
             pooled = math.sqrt(math.fsum(d * d for d in ds.values()))
-            if not pooled > self.threshold:
-                continue
-            finger = max(ds, key=lambda f: ds[f])
-            start = self._origin_ns + k * self._window_ns
-            end = start + self._window_ns
-            self._d.clear()
-            self._closed.clear()
-            for fd in self.fingers.values():
-                fd.regrip(end)  # starts over, as a tighten would make it
-            return [
-                SlipEvent(
-                    finger=finger,
-                    channel=CHANNEL,
-                    stamp_ns=end,
-                    window_start_ns=start,
-                    slope_prev=0.0,
-                    slope=pooled,
-                    delta=pooled,
-                    strength=max(1.0, pooled / self.threshold),
-                )
-            ]
+            if pooled > self.threshold:
+                return self._fire(k, ds, 0.0, pooled, max(1.0, pooled / self.threshold))
+            before = self._rise(k, pooled)
+            if before is not None:
+                return self._fire(k, ds, before, pooled, 1.0)
         return []
+
+    def _rise(self, k: int, pooled: float) -> float | None:
+        """Window ``k``'s pooled distance into the rise rule; the distance ``lag`` windows
+        before when the rule is met (None: not, or no rule)."""
+        rise = self.rise
+        if rise is None:
+            return None
+        pooled_by_k = self._pooled
+        pooled_by_k[k] = pooled
+        pooled_by_k.pop(k - rise.lag - rise.windows, None)  # older ones are never compared
+        before = pooled_by_k.get(k - rise.lag)
+        met = before is not None and pooled >= rise.floor and pooled >= rise.ratio * before
+        self._rising = (self._rising + 1 if self._last_k == k - 1 else 1) if met else 0
+        self._last_k = k
+        return before if met and self._rising >= rise.windows else None
+
+    def _fire(
+        self, k: int, ds: Mapping[str, float], before: float, pooled: float, strength: float
+    ) -> list[SlipEvent]:
+        """One event for window ``k`` on the finger that moved most; every finger starts over."""
+        finger = max(ds, key=lambda f: ds[f])
+        start = self._origin_ns + k * self._window_ns
+        end = start + self._window_ns
+        self._d.clear()
+        self._closed.clear()
+        for fd in self.fingers.values():
+            fd.regrip(end)  # starts over, as a tighten would make it
+        return [
+            SlipEvent(
+                finger=finger,
+                channel=CHANNEL,
+                stamp_ns=end,
+                window_start_ns=start,
+                slope_prev=before,
+                slope=pooled,
+                delta=pooled - before,
+                strength=strength,
+            )
+        ]
 
 
 def hand_drift(
@@ -242,13 +317,25 @@ def hand_drift(
     lag_s: float,
     origin_ns: int,
     window_counts: float,
+    rise: DriftRise | None = None,
 ) -> HandDrift:
     """A :class:`HandDrift` over the fingers of ``baselines`` (finger -> tare electrode mean)."""
     fingers = {
         f: FingerDrift(window_s, settle_s, lag_s, origin_ns, mean, window_counts)
         for f, mean in baselines.items()
     }
-    return HandDrift(fingers, threshold)
+    return HandDrift(fingers, threshold, rise)
 
 
-__all__ = ["CHANNEL", "FingerDrift", "HandDrift", "hand_drift"]
+def drift_rise(
+    ratio: float, floor: float, lag_s: float, windows: int, window_s: float
+) -> DriftRise | None:
+    """The profile's rise rule (``slip.drift_rise*``), its lag in windows; None when
+    ``ratio`` is 0 (off)."""
+    if ratio <= 0:
+        return None
+    lag = max(1, int(round(lag_s * 1e9 / window_ns(window_s))))
+    return DriftRise(ratio=ratio, floor=floor, lag=lag, windows=windows)
+
+
+__all__ = ["CHANNEL", "DriftRise", "FingerDrift", "HandDrift", "drift_rise", "hand_drift"]

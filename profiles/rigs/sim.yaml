@@ -64,7 +64,12 @@ control:
          # moved 0.27 in a second (233 holds of the ten and dev); at 0.45 one of 78 unpulled
          # trials alarmed (a dev box, seed 524840), at 0.55 one of 78 (895900, 930726, 308124;
          # dev 240610, 679060, 57673: a dev cube whose thumb's pattern jumped from the start).
-         drift_threshold: 0.55, drift_lag_s: 1.0, drift_settle_s: 0.2}
+         drift_threshold: 0.55, drift_lag_s: 1.0, drift_settle_s: 0.2,
+         # drift_rise: the same cue also alarms once its pooled distance has tripled (2.5x) over
+         # 0.5 s, at 0.15 or more, two windows running: small objects held by two or three
+         # fingers dropped under the pull 0.1-0.5 s after such a rise, with the pooled distance
+         # still under half the threshold (docs/slip.md, "Pull test", sixteenth session).
+         drift_rise: 2.5, drift_rise_floor: 0.15, drift_rise_lag_s: 0.5, drift_rise_windows: 2}
   # compensation_refractory_s off. At 0.15 s (a slip on another finger that soon after a
   # tighten logged, not compensated) it stopped a tightening cascade (bottle, seed 796729: 10
   # false alarms in one stable hold, 3 with it) and changed no outcome on 240 paired trials of

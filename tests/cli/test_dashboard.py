@@ -171,6 +171,12 @@ def test_the_load_cue_and_ringing_events_read_as_what_they_are() -> None:
     assert describe(drift) == (
         "load th: electrode pattern moved 0.91 on a still grip (tightening before a slide)"
     )
+    rise = ControlEvent(int(12 * NS), "slip", "ff", {"channel": "drift", "slope_prev": 0.09,
+                        "slope": 0.26, "delta": 0.17})  # fmt: skip
+    assert describe(rise) == (
+        "load ff: electrode pattern's move rose 0.09 -> 0.26 on a still grip (tightening "
+        "before a slide)"
+    )
     rung = ControlEvent(int(3 * NS), "slip", "lf", {"channel": "pac_ringing", "delta": 20097.5})
     assert describe(rung) == "slip lf: PAC ringing, dose 2.01e+04 counts^2 s"
     share = ControlEvent(int(3 * NS), "tighten", "mf", {"requested_deg": 1.0, "applied_deg": 1.0,

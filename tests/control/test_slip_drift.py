@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from graspctl.control.slip_drift import FingerDrift, HandDrift, hand_drift
+from graspctl.control.slip_drift import FingerDrift, HandDrift, drift_rise, hand_drift
 
 MS = 1_000_000
 TICK = 10 * MS
@@ -133,3 +133,71 @@ def test_a_finger_that_stops_reporting_does_not_hold_up_the_others() -> None:
     hd = _hand("ff", "th", "mf")  # mf never reports (an absent sensor)
     hd.start(0)
     assert _feed(hd, {"ff": ff, "th": th})
+
+
+def _rising(
+    n: int, seed: int, t_knee_s: float, rate: float = 0.08, after: float = 0.7
+) -> np.ndarray:
+    """A grip that gives: a slow steady shear at ``rate`` (norm per second), and from
+    ``t_knee_s`` on at ``after`` (the stick region shrinking, the skin's shear running ahead
+    of the load, as the simulated pull test's small objects show it), six electrodes moving."""
+    p = _still(n, seed)
+    t = np.arange(n) * TICK / 1e9
+    move = rate * t + (after - rate) * np.clip(t - t_knee_s, 0.0, None)
+    p[:, :6] += (move / np.sqrt(6))[:, None]
+    return p
+
+
+def _rise_hand(*fingers: str, ratio: float = 2.5, floor: float = 0.15) -> HandDrift:
+    rise = drift_rise(ratio, floor, 0.5, 2, 0.1)
+    return HandDrift({f: FingerDrift(0.1, 0.2, 1.0, 0) for f in fingers}, 0.55, rise)
+
+
+def test_the_rise_rule_fires_on_a_grip_that_gives_before_the_threshold_does() -> None:
+    pats = {"ff": _rising(400, 12, 2.0), "th": _still(400, 13)}
+    plain = _hand("ff", "th", threshold=0.55)
+    plain.start(0)
+    first_plain = _feed(plain, pats)[0][0]
+    hd = _rise_hand("ff", "th")
+    hd.start(0)
+    got = []
+    for i in range(400):
+        for f, p in pats.items():
+            hd.push(f, i * TICK, p[i])
+        got += hd.judge()
+    assert got and got[0].stamp_ns < first_plain  # earlier than the threshold alone
+    ev = got[0]
+    assert ev.finger == "ff" and ev.channel == "drift"
+    assert ev.slope >= 2.5 * ev.slope_prev and ev.slope >= 0.15 and ev.slope < 0.55
+    assert 2.2e9 < ev.stamp_ns < 2.6e9  # after the knee, within a few windows
+    assert first_plain - ev.stamp_ns >= 200 * MS  # the warning the pull test asks for
+
+
+def test_the_rise_rule_ignores_a_steady_creep_a_still_grip_and_a_one_window_glitch() -> None:
+    # a steady shear of 0.3 a second: far above the floor over 1 s, but not rising
+    hd = _rise_hand("ff", "th")
+    hd.start(0)
+    assert _feed(hd, {"ff": _ramp(600, 14, 0.3), "th": _still(600, 15)}) == []
+    hd = _rise_hand("ff", "th")
+    hd.start(0)
+    assert _feed(hd, {"ff": _still(1000, 16), "th": _still(1000, 17)}) == []
+    # one window's patterns off (a glitch): a spike, and the same again when it is the
+    # reference 1 s later; neither lasts two windows
+    glitch = _still(600, 18)
+    glitch[300:310, :6] += 0.2
+    hd = _rise_hand("ff")
+    hd.start(0)
+    assert _feed(hd, {"ff": glitch}) == []
+    one = HandDrift({"ff": FingerDrift(0.1, 0.2, 1.0, 0)}, 0.55, drift_rise(2.5, 0.15, 0.5, 1, 0.1))
+    one.start(0)
+    assert _feed(one, {"ff": glitch})  # with one window enough, the glitch fires
+
+
+def test_the_rise_rule_is_off_at_0_and_checked_when_on() -> None:
+    assert drift_rise(0.0, 0.15, 0.5, 2, 0.1) is None
+    r = drift_rise(2.5, 0.15, 0.5, 2, 0.1)
+    assert r is not None and r.lag == 5 and r.windows == 2
+    with pytest.raises(ValueError):
+        drift_rise(1.0, 0.15, 0.5, 2, 0.1)
+    with pytest.raises(ValueError):
+        drift_rise(2.5, 0.0, 0.5, 2, 0.1)
