@@ -131,6 +131,7 @@ class GraspController(SlipCompensation, TouchRecovery):
         self._stamp = 0
         self._obs: Observation | None = None
         self._attempt = 1
+        self._closed_ns: int | None = None  # when the wrap's last finger stopped (settle_s)
         # (arm height, PDC load) at the lift start; the load is None once checked at lift_check_m
         self._lift_check: tuple[float, float | None] | None = None
 
@@ -211,6 +212,7 @@ class GraspController(SlipCompensation, TouchRecovery):
             for fi in self._fingers.values():
                 fi.status = FingerStatus.MOVING
         elif phase is Phase.WRAP:
+            self._closed_ns = None
             squeeze = min(math.radians(self.control.wrap.squeeze_deg), self._lead)
             pos = self._obs.joints.position_rad if self._obs is not None else {}
             for fi in self._fingers.values():
@@ -452,6 +454,11 @@ class GraspController(SlipCompensation, TouchRecovery):
             wrapping = []
         if wrapping:
             return
+        if wp.settle_s > 0:  # the grip settles before the checks and the lift
+            if self._closed_ns is None:
+                self._closed_ns = self._stamp
+            if (self._stamp - self._closed_ns) * 1e-9 < wp.settle_s - 1e-12:
+                return
         if self._wrap_closed(events):
             self._enter(Phase.LIFT, events)
 

@@ -78,6 +78,10 @@ class WrapParams:
     squeeze_deg: float = field(default=0.0, metadata=rng(0, 45))
     """On tip contact, lead the measured J0 by this much (bounded by safety.max_lead_deg):
     with position servos the lead sets the grip force. 0 keeps the paper's stop-on-contact."""
+    settle_s: float = field(default=0.0, metadata=rng(0, 10))
+    """Once every finger has stopped, hold the grip this long before the checks at the wrap's
+    end and the lift: the last fingers' squeeze builds its force (the servos' and the skin's
+    lag, tens of ms) before the load comes on. 0: lift at once, the paper's."""
 
     def validate(self) -> Problems:
         if self.theta_min_deg > self.theta_max_deg:

@@ -19,7 +19,13 @@ control:
          tau_termination: 0.1, channel: pdc, timeout_s: 10.0,
          # squeeze_deg: stopping at S = tau leaves ~0.1-0.5 N per tip, below the m*g/(2*mu) a
          # lift needs; a lead of about half the servo range (full torque at max_lead_deg) grips.
-         squeeze_deg: 8.0}
+         squeeze_deg: 8.0,
+         # settle_s: the grip held 0.25 s after the last finger stops, before the lift: the
+         # last fingers' squeeze builds first. Paired on the ten and the dev set (seeds
+         # 168280, 531071, 602834 and 240501, 962305, 497752, 523587; 182 trials): the same
+         # successes; slides over 2 mm 120 -> 115, missed 11 -> 6, stable-hold false alarms
+         # 2 in 77 -> 3 in 79 (docs/slip.md, "The grip's settle").
+         settle_s: 0.25}
   # threshold (S/s, unclipped PDC signal): stable 10 s holds of the simulated bottle (seeds 0-2,
   # 5 fingers, 445 window pairs) gave |slope change| p99 0.21-0.30, max 0.45; 1.0 clears that
   # noise floor twice over. Re-measure on a real rig with `graspctl analyze`.

@@ -685,3 +685,23 @@ def test_compensation_spread_shares_each_tighten_with_the_watched_fingers() -> N
             assert e.detail["requested_deg"] == pytest.approx(0.5 * big)
             assert float(e.detail["applied_deg"]) <= float(e.detail["requested_deg"]) + 1e-9
             assert set(str(e.detail["spread_from"]).split(",")) == moved
+
+
+def test_the_grip_settles_before_the_lift_for_wrap_settle_s() -> None:
+    def closing(settle: float) -> tuple[int, int, list[ControlOutput]]:
+        c = fast_control()
+        c = dataclasses.replace(c, wrap=dataclasses.replace(c.wrap, settle_s=settle))
+        outs = run(GraspController(c, HAND), FakePlant(HAND, good_scripts()))
+        assert outs[-1].state.outcome is Outcome.SUCCESS
+        stops = [e.stamp_ns for k in ("tip_contact", "wrap_limit") for e in events(outs, k)]
+        lift = next(e.stamp_ns for e in events(outs, "phase") if e.detail["phase"] == "lift")
+        return max(stops), lift, outs
+
+    last, lift, _ = closing(0.0)
+    assert lift == last  # the paper's: the lift starts in the tick the last finger stops
+    last, lift, outs = closing(0.25)
+    assert lift - last == 250_000_000
+    # meanwhile the arm holds and nothing else happens
+    between = [o for o in outs if last < o.state.stamp_ns < lift]
+    assert between and all(o.arm is not None and o.arm.mode is ArmMode.HOLD for o in between)
+    assert all(o.state.phase is Phase.WRAP and not o.events for o in between)
