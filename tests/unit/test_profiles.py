@@ -135,6 +135,17 @@ def _problems(e: ProfileError) -> list[str]:
             "unknown finger",
         ),
         (lambda d: d["hand"]["fingers"].clear(), "hand.fingers", "at least one finger"),
+        (
+            lambda d: d["control"]["slip"].update(drift_rise=0.8),
+            "control.slip.drift_rise",
+            "above 1",
+        ),
+        (
+            lambda d: d["control"]["slip"].update(drift_rise=2.5, drift_rise_floor=0.0),
+            "control.slip.drift_rise_floor",
+            "above 0",
+        ),
+        (lambda d: d["control"]["wrap"].update(settle_s=-1.0), "control.wrap.settle_s", "range"),
         (lambda d: d["hand"]["fingers"]["ff"].update(wrap_joints=[]), "wrap_joints", "one joint"),
         (lambda d: d["control"]["tare"].update(samples=10**30), "control.tare.samples", "range"),
         (lambda d: d["control"].update(tick_hz=True), "control.tick_hz", "expected a number"),
