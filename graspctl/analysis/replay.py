@@ -31,7 +31,7 @@ from graspctl.analysis.slopes import channel_signal
 from graspctl.control.params import SlipParams, TareParams
 from graspctl.control.slip import SlipEvent, slip_events, window_slopes
 from graspctl.control.slip_cues import FingerSlip
-from graspctl.control.slip_drift import drift_rise, hand_drift
+from graspctl.control.slip_drift import profile_hand_drift
 from graspctl.control.slip_onset import OnsetDetector
 from graspctl.control.slip_ringing import (
     RingingDetector,
@@ -230,14 +230,9 @@ def _drift_watch(
     fingers = [f for f in w.fingers if f in series and f in baseline]
     if not fingers:
         return []
-    rise = drift_rise(
-        sp.drift_rise, sp.drift_rise_floor, sp.drift_rise_lag_s, sp.drift_rise_windows,
-        sp.window_s,
-    )  # fmt: skip
-    hd = hand_drift(
-        {f: baseline[f].electrodes_mean for f in fingers}, sp.window_s, sp.drift_threshold,
-        sp.drift_settle_s, sp.drift_lag_s, w.origin_ns, tare.window_counts, rise,
-    )  # fmt: skip
+    hd = profile_hand_drift(
+        {f: baseline[f].electrodes_mean for f in fingers}, sp, w.origin_ns, tare.window_counts
+    )
     hd.start(w.hold_ns)
     restarts = sorted({t for t in w.tightens_ns if t >= w.hold_ns})  # a shared one: one stamp
     frames: list[tuple[int, int, BioTacFrame]] = []

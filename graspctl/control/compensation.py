@@ -14,7 +14,7 @@ from typing import Any
 from graspctl.control.finger import Finger as _Finger
 from graspctl.control.params import ControlParams
 from graspctl.control.slip import SlipEvent
-from graspctl.control.slip_drift import HandDrift, drift_rise, hand_drift
+from graspctl.control.slip_drift import HandDrift, profile_hand_drift
 from graspctl.control.state import ControlEvent, Observation, Phase
 from graspctl.control.tare import HandBaseline
 from graspctl.frames import THUMB, BioTacFrame
@@ -91,14 +91,9 @@ class SlipCompensation:
         }
         if not watched:
             return
-        rise = drift_rise(
-            sp.drift_rise, sp.drift_rise_floor, sp.drift_rise_lag_s, sp.drift_rise_windows,
-            sp.window_s,
-        )  # fmt: skip
-        self._hand_drift = hand_drift(
-            watched, sp.window_s, sp.drift_threshold, sp.drift_settle_s, sp.drift_lag_s,
-            self._lift_start_ns, self.control.tare.window_counts, rise,
-        )  # fmt: skip
+        self._hand_drift = profile_hand_drift(
+            watched, sp, self._lift_start_ns, self.control.tare.window_counts
+        )
         self._hand_drift.start(self._stamp)
 
     def _at_ceiling(self, fi: _Finger) -> bool:

@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from graspctl.control.params import SlipParams
 from graspctl.control.slip import SlipEvent, window_ns
 from graspctl.control.tare import ELECTRODE_SIGN
 
@@ -338,4 +339,31 @@ def drift_rise(
     return DriftRise(ratio=ratio, floor=floor, lag=lag, windows=windows)
 
 
-__all__ = ["CHANNEL", "DriftRise", "FingerDrift", "HandDrift", "drift_rise", "hand_drift"]
+def profile_hand_drift(
+    baselines: Mapping[str, npt.NDArray[np.float64]],
+    slip: SlipParams,
+    origin_ns: int,
+    window_counts: float,
+) -> HandDrift:
+    """The profile's load cue (``slip.drift_*``, the rise rule included) over the fingers of
+    ``baselines``: what the controller runs in the hold and a log's replay redoes, built in
+    one place so the two cannot differ."""
+    rise = drift_rise(
+        slip.drift_rise, slip.drift_rise_floor, slip.drift_rise_lag_s, slip.drift_rise_windows,
+        slip.window_s,
+    )  # fmt: skip
+    return hand_drift(
+        baselines, slip.window_s, slip.drift_threshold, slip.drift_settle_s, slip.drift_lag_s,
+        origin_ns, window_counts, rise,
+    )  # fmt: skip
+
+
+__all__ = [
+    "CHANNEL",
+    "DriftRise",
+    "FingerDrift",
+    "HandDrift",
+    "drift_rise",
+    "hand_drift",
+    "profile_hand_drift",
+]
