@@ -77,11 +77,8 @@ _sum = np.add.reduce
 a call (this pipeline makes a few dozen numpy calls per 10 ms tick; their overhead is its cost)."""
 SETTLE_S = 0.3
 """Physics run before t = 0 so the object rests on the table and the hand holds its pose."""
-MAX_LIFT_SPEED_MPS = 0.5
 ARM_RAMP_NS = 10_000_000
 """The simulated lift sets its velocity once per this slice while it speeds up or slows down."""
-SAFE_TORQUE_FRACTION = 0.3
-"""make_safe(): servos hold where they are with this fraction of their torque."""
 FSR_TABLE_MAX_N = 200.0
 """FSR lookup table range; beyond it the pad reads as at this force (long saturated by then)."""
 FSR_UPDATE_NS = 100_000_000
@@ -95,7 +92,6 @@ PULL_STEP_NS = 10_000_000
 
 _ALL_TARGETS = operator.itemgetter(*ALL_JOINTS)
 """A targets dict's values in ALL_JOINTS order, as one tuple (one C call, no comprehension)."""
-_ALL_KEYS = frozenset(ALL_JOINTS)
 
 
 def _span(idx: npt.NDArray[np.int_]) -> slice | npt.NDArray[np.int_]:

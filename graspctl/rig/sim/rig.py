@@ -28,14 +28,16 @@ from graspctl.frames import (
 )
 from graspctl.profiles import ObjectProfile, RigProfile
 from graspctl.rig.base import Connection, JointLimit, check_hand_command
-from graspctl.rig.sim.engine import (
-    _ALL_KEYS,
-    MAX_LIFT_SPEED_MPS,
-    SAFE_TORQUE_FRACTION,
-    Engine,
-)
+from graspctl.rig.sim.engine import Engine
 from graspctl.rig.sim.readers import SimClock, SimFsr, SimTactile, SimTruthSource
 from graspctl.rig.sim.scene import ALL_JOINTS, Placement
+
+MAX_LIFT_SPEED_MPS = 0.5
+"""The fastest lift :meth:`SimArm.command_arm` accepts."""
+SAFE_TORQUE_FRACTION = 0.3
+"""make_safe(): servos hold where they are with this fraction of their torque."""
+_ALL_KEYS = frozenset(ALL_JOINTS)
+"""Every joint: a command naming all of them can be remembered as the last one (command())."""
 
 
 class SimHand:
