@@ -36,7 +36,8 @@ of a run may be missing online).
 
 Size: one controller, because the phases share each finger's state and hand over to each other;
 the slip half (:mod:`~graspctl.control.compensation`) and the failure half
-(:mod:`~graspctl.control.recovery`) are mixins on that shared state, its data types live in
+(:mod:`~graspctl.control.recovery`) are mixins on that shared state, as is what it publishes
+each tick (:mod:`~graspctl.control.publish`); its data types live in
 :mod:`graspctl.control.state` and the per-finger loops in :mod:`graspctl.control.finger`.
 """
 
@@ -53,8 +54,10 @@ from graspctl.control.easing import wrap_step_rad
 from graspctl.control.finger import Fault as _Fault
 from graspctl.control.finger import Finger as _Finger
 from graspctl.control.finger import capped as _capped  # noqa: F401 (tests import it here)
-from graspctl.control.finger import enforce_lead, finger_states, sense
+from graspctl.control.finger import enforce_lead, sense
 from graspctl.control.params import ControlParams, HandParams
+from graspctl.control.publish import EPS_RAD as _EPS
+from graspctl.control.publish import TickPublisher
 from graspctl.control.recovery import TouchRecovery
 from graspctl.control.slip_cues import FingerSlip
 from graspctl.control.slip_drift import HandDrift
@@ -74,21 +77,17 @@ from graspctl.control.tare import (
     check_baseline,
     compute_baseline,
 )
-from graspctl.errors import SafetyError, SensorAbsentError
+from graspctl.errors import SensorAbsentError
 from graspctl.frames import (
     FINGERS,
     SHADOW_ABSENT_PDC,
     ArmCommand,
     ArmMode,
     BioTacFrame,
-    HandCommand,
-    frozen_new,
 )
 
-_EPS = 1e-9  # rad: "at the limit" tolerance for float targets
 
-
-class GraspController(SlipCompensation, TouchRecovery):
+class GraspController(SlipCompensation, TouchRecovery, TickPublisher):
     """Pure grasp controller (paper Algorithms 1-2). One instance per trial."""
 
     def __init__(self, control: ControlParams, hand: HandParams) -> None:
@@ -110,9 +109,7 @@ class GraspController(SlipCompensation, TouchRecovery):
         # Every joint some finger needs in the joint state (_ingest checks them all at once).
         self._needed_joints = frozenset(j for fi in self._fingers.values() for j in fi.joints)
         self._targets: dict[str, float] = {}
-        # The last targets that passed _check_targets, as published (a copy) and as their
-        # exact bits with their joint order: a tick whose targets are the same (the controller
-        # holds them most ticks) publishes that copy again without re-checking it.
+        # The last targets published, and their bits (graspctl.control.publish).
         self._published: dict[str, float] = {}
         self._published_key: tuple[tuple[str, ...], bytes] | None = None
         self._pack = struct.Struct("0d")  # the targets' floats as bytes (one per joint count)
@@ -510,82 +507,6 @@ class GraspController(SlipCompensation, TouchRecovery):
             self._finish(outcome, reason, events)
         arm = ArmCommand(self._stamp, ArmMode.STOP)
         return ControlOutput(None, arm, self._state(dict(self._targets)), tuple(events))
-
-    def _output(self, obs: Observation, events: list[ControlEvent]) -> ControlOutput:
-        targets = self._checked_targets()
-        stamp = self._stamp
-        # Built with frames.frozen_new (no __init__): a command, a state and five finger
-        # states a tick (tests/unit/test_control_fast_output.py: equal to the constructors').
-        hand = frozen_new(HandCommand, {"stamp_ns": stamp, "targets_rad": targets})
-        if (self._phase is Phase.LIFT or self._phase is Phase.RELEASE) and not (
-            self._pause_until is not None and stamp < self._pause_until
-        ):
-            mode, speed = ArmMode.MOVE, self.control.lift.speed_mps
-        else:
-            mode, speed = ArmMode.HOLD, 0.0
-        arm = frozen_new(
-            ArmCommand,
-            {
-                "stamp_ns": stamp,
-                "mode": mode,
-                "target_height_m": self._arm_target,
-                "speed_mps": speed,
-            },
-        )
-        return frozen_new(
-            ControlOutput,
-            {"hand": hand, "arm": arm, "state": self._state(targets), "events": tuple(events)},
-        )
-
-    def _checked_targets(self) -> dict[str, float]:
-        """The targets, checked (:meth:`_check_targets`), as one copy for the command and the
-        state. Targets bit for bit those last published (same joints, same order, every float
-        the same, -0.0 told from 0.0) are that copy again: they passed the check already."""
-        t = self._targets
-        pack = self._pack
-        if pack.size != 8 * len(t):
-            pack = self._pack = struct.Struct(f"{len(t)}d")
-        key = (tuple(t), pack.pack(*t.values()))
-        if key == self._published_key:
-            return self._published
-        self._check_targets()
-        self._published = dict(t)
-        self._published_key = key
-        return self._published
-
-    def _check_targets(self) -> None:
-        """Last line of defence: a bug here must not reach the servos."""
-        for j, v in self._targets.items():
-            lo, hi = self._limits[j]
-            if not (lo - _EPS <= v <= hi + _EPS) or not math.isfinite(v):
-                raise SafetyError(f"controller bug: target {j} = {v} rad outside [{lo}, {hi}]")
-        for fi in self._fingers.values():
-            if fi.wrap.coupled:
-                j2, j1 = fi.wrap.names
-                if self._targets[j1] > self._targets[j2] + _EPS:
-                    raise SafetyError(f"controller bug: {j1} > {j2} (J1 <= J2 violated)")
-
-    def _state(self, targets: dict[str, float]) -> ControllerState:
-        """The published state; ``targets`` is the targets' copy it holds (not copied again)."""
-        fingers = finger_states(self._flist, targets, self.control.safety)
-        return frozen_new(
-            ControllerState,
-            {
-                "stamp_ns": self._stamp,
-                "phase": self._phase,
-                "outcome": self._outcome,
-                "fingers": fingers,
-                "arm_target_m": self._arm_target,
-                "phase_started_ns": self._phase_started
-                if self._phase_started is not None
-                else self._stamp,
-                "baseline": self._baseline,
-                "targets_rad": targets,
-                "reason": self._reason,
-                "lift_started_ns": self._lift_start_ns,
-                "attempt": self._attempt,
-            },
-        )
 
 
 __all__ = [
