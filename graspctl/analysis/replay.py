@@ -39,6 +39,7 @@ from graspctl.control.slip_ringing import (
     frame_ringing,
     pac_ringing,
 )
+from graspctl.control.slip_sustain import SustainDetector
 from graspctl.control.tare import HandBaseline, TareBaseline, channel_sample
 from graspctl.frames import BioTacFrame
 from graspctl.recording.reader import BioTacSeries, GraspctlLog, LoggedEvent
@@ -197,14 +198,14 @@ def _detect_watch(
         if w.end_ns is not None:
             keep &= t <= w.end_ns
         own = _detect(t[keep], x[keep], f, sp, w.origin_ns)
-        # The ringing and onset cues beside the slope rule, as FingerSlip runs them (every
-        # frame, in order, those the slope rule drops too: live, the controller feeds it every
-        # frame), one event per window.
-        rung = _ringing(s, np.flatnonzero(use), sp, w.origin_ns) if sp.ringing_dose > 0 else []
+        # The PAC cues (ringing, sustained ringing) and the onset cue beside the slope rule, as
+        # FingerSlip runs them (every frame, in order, those the slope rule drops too: live,
+        # the controller feeds it every frame), one event per window.
+        rung, long = _pac_cues(s, np.flatnonzero(use), sp, w.origin_ns)
         onset = (
             _onset(s, np.flatnonzero(use), sp, tare, baseline[f], w) if sp.onset_dose > 0 else []
         )
-        return first_per_window(own, rung, onset) if rung or onset else own
+        return first_per_window(own, rung, onset, long) if rung or onset or long else own
     idx = np.flatnonzero(use)
     if idx.size == 0:
         return []
@@ -262,18 +263,45 @@ def _drift_watch(
     return out
 
 
-def _ringing(s: BioTacSeries, idx: np.ndarray, sp: SlipParams, origin: int) -> list[SlipEvent]:
-    """The ringing cue's events on frames ``idx`` of a series (:func:`pac_ringing` per frame,
-    the function the live frames go through)."""
-    det = RingingDetector(
-        s.finger, sp.window_s, sp.ringing_floor, sp.ringing_dose, origin, sp.ringing_immediate
+def _pac_cues(
+    s: BioTacSeries, idx: np.ndarray, sp: SlipParams, origin: int
+) -> tuple[list[SlipEvent], list[SlipEvent]]:
+    """The ringing cue's and the sustained-ringing cue's events on frames ``idx`` of a series
+    (:func:`pac_ringing` per frame, the function the live frames go through); none for a cue
+    the profile has off."""
+    ring = (
+        RingingDetector(
+            s.finger, sp.window_s, sp.ringing_floor, sp.ringing_dose, origin, sp.ringing_immediate
+        )
+        if sp.ringing_dose > 0
+        else None
     )
+    sustain = (
+        SustainDetector(
+            s.finger,
+            sp.window_s,
+            sp.sustain_floor,
+            sp.sustain_s,
+            sp.sustain_fraction,
+            sp.sustain_after_s,
+            origin,
+        )  # fmt: skip
+        if sp.sustain_floor > 0
+        else None
+    )
+    rung: list[SlipEvent] = []
+    long: list[SlipEvent] = []
+    if ring is None and sustain is None:
+        return rung, long
     off, rate, pac = s.pac_offsets, s.pac_rate_hz, s.pac
-    out: list[SlipEvent] = []
     for i in idx.tolist():
         e, span = pac_ringing(pac[int(off[i]) : int(off[i + 1])], float(rate[i]))
-        out.extend(det.push_one(int(s.stamp_ns[i]), e, span))
-    return out
+        t = int(s.stamp_ns[i])
+        if ring is not None:
+            rung.extend(ring.push_one(t, e, span))
+        if sustain is not None:
+            long.extend(sustain.push_one(t, e))
+    return rung, long
 
 
 def _onset(

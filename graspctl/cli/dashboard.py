@@ -79,6 +79,10 @@ def describe(ev: ControlEvent, slope_unit: str = "S/s") -> str:
         )
     if k == "slip" and d.get("channel") == "pac_ringing":
         return f"slip {f}: PAC ringing, dose {_f(d.get('delta'), '.3g')} counts^2 s"
+    if k == "slip" and d.get("channel") == "pac_sustain":
+        share = d.get("delta")
+        pct = f"{100 * share:.0f} %" if isinstance(share, (int, float)) else "?"
+        return f"slip {f}: PAC rang loud in {pct} of the last frames (a slide going on)"
     if k == "slip":
         return (
             f"slip {f}: slope {_f(d.get('slope_prev'), '+.2f')} -> {_f(d.get('slope'), '+.2f')} "

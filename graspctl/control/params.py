@@ -171,6 +171,21 @@ class SlipParams:
     """The lift-onset cue's fall in the first window, S/s (the channel's units per second)."""
     onset_confirm_slope: float = field(default=2.0, metadata=rng(0, 1e9))
     """The lift-onset cue's fall in the second window, S/s."""
+    sustain_floor: float = field(default=0.0, metadata=rng(0, 1e12))
+    """The sustained-ringing cue beside any method (graspctl.control.slip_sustain), 0: off. A
+    frame rings loud when the mean squared first difference of its PAC samples is above this,
+    counts^2; the cue fires when at least ``sustain_fraction`` of a finger's frames over the
+    last ``sustain_s`` rang loud, from ``sustain_after_s`` into the watch. Catches a slide
+    that goes on for seconds at a steady rate (a lying rod drawn through the grip by the
+    lift), which changes no slope and rings too unevenly to reach ``ringing_dose`` in one run
+    (docs/slip.md, "Sustained ringing")."""
+    sustain_s: float = field(default=0.3, metadata=rng(0.01, 60))
+    """The sustained-ringing cue's window, s; also the least time between its events."""
+    sustain_fraction: float = field(default=0.9, metadata=rng(0, 1))
+    """The share of the window's frames that must ring loud."""
+    sustain_after_s: float = field(default=0.7, metadata=rng(0, 600))
+    """How long into the watch (from the lift start) the sustained-ringing cue waits: the grip
+    settling as the load comes on rings for up to ~0.3 s."""
     drift_threshold: float = field(default=0.0, metadata=rng(0, 1e9))
     """The hold's load cue beside any method (graspctl.control.slip_drift), 0: off. From the
     hold's start, and again after every tighten, once ``drift_settle_s`` has passed, each held
@@ -210,6 +225,8 @@ class SlipParams:
             return "drift_rise", "must be 0 (off) or above 1 (a rise: a ratio of distances)"
         if self.drift_rise > 0 and self.drift_rise_floor <= 0:
             return "drift_rise_floor", "must be above 0 while drift_rise is on"
+        if self.sustain_floor > 0 and self.sustain_fraction <= 0:
+            return "sustain_fraction", "must be above 0 while sustain_floor is on"
         return None
 
 

@@ -59,6 +59,7 @@ from graspctl.control.slip_ringing import (
     frame_ringing,
     pac_ringing,
 )
+from graspctl.control.slip_sustain import SustainDetector
 from graspctl.control.tare import (
     ELECTRODE_SIGN,
     TareBaseline,
@@ -430,6 +431,20 @@ class FingerSlip:
             else None
         )
         """The lift-onset cue beside the method (``onset_dose`` > 0), or None."""
+        self.sustain = (
+            SustainDetector(
+                finger,
+                params.window_s,
+                params.sustain_floor,
+                params.sustain_s,
+                params.sustain_fraction,
+                params.sustain_after_s,
+                origin_ns,
+            )
+            if params.sustain_floor > 0
+            else None
+        )
+        """The sustained-ringing cue beside the method (``sustain_floor`` > 0), or None."""
         self._alarmed: set[int] = set()
         """Windows an event was reported for (``ringing_immediate``: one event per window)."""
 
@@ -449,35 +464,42 @@ class FingerSlip:
         """Feed frames (time-ordered); the slip events of every window they closed (with the
         ringing or onset cue, one per window: :func:`~graspctl.control.slip_ringing.
         first_per_window`; an immediate ringing event as its frame comes)."""
-        ringing = self.ringing
+        ringing, sustain = self.ringing, self.sustain
         if self.onset is None or self.onset.done:
-            if ringing is None:
+            if ringing is None and sustain is None:
                 return self._push_method(frames)
             if isinstance(frames, BioTacFrame):
-                # The controller's usual tick (one frame a finger, the ringing cue beside the
+                # The controller's usual tick (one frame a finger, the PAC cues beside the
                 # method): the path below without its lists and the calls between.
                 own = self._push_method(frames)
-                rung = ringing.push_one(
-                    int(frames.stamp_ns), *pac_ringing(frames.pac, frames.pac_rate_hz)
-                )
-                return self._fresh(first_per_window(own, rung) if rung else own)
+                t = int(frames.stamp_ns)
+                energy, span = pac_ringing(frames.pac, frames.pac_rate_hz)
+                rung = ringing.push_one(t, energy, span) if ringing is not None else []
+                long = sustain.push_one(t, energy) if sustain is not None else []
+                if not (rung or long):
+                    return self._fresh(own)
+                return self._fresh(first_per_window(own, rung, long))
         seq = [frames] if isinstance(frames, BioTacFrame) else list(frames)
         own = self._push_method(seq[0] if len(seq) == 1 else seq)
-        rung = self.ringing.push_frames(seq) if self.ringing is not None else []
+        rung = ringing.push_frames(seq) if ringing is not None else []
+        held: list[SlipEvent] = []
+        if sustain is not None:
+            for fr in seq:
+                held.extend(sustain.push_one(int(fr.stamp_ns), frame_ringing(fr)[0]))
         fired: list[SlipEvent] = []
         if self.onset is not None and not self.onset.done:
             sp = self.params
             for fr in seq:
                 val = channel_sample(fr, self.baseline, sp.channel, self.tare, sp.clip_signal)
                 fired.extend(self.onset.push_one(int(fr.stamp_ns), val, *frame_ringing(fr)))
-        if not (rung or fired):
+        if not (rung or fired or held):
             return self._fresh(own)
-        return self._fresh(first_per_window(own, rung, fired))
+        return self._fresh(first_per_window(own, rung, fired, held))
 
     def _fresh(self, events: list[SlipEvent]) -> list[SlipEvent]:
         """The events of windows that had none yet: an immediate ringing event comes while its
         window is open, the method's for that window when it closes, in a later call."""
-        if not events or not self.params.ringing_immediate:
+        if not events or not (self.params.ringing_immediate or self.sustain is not None):
             return events  # most ticks: nothing to filter (this runs per finger, every tick)
         out = [e for e in events if e.window_start_ns not in self._alarmed]
         self._alarmed.update(e.window_start_ns for e in out)

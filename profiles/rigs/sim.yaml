@@ -75,7 +75,8 @@ control:
          # 0.5 s, at 0.15 or more, two windows running: small objects held by two or three
          # fingers dropped under the pull 0.1-0.5 s after such a rise, with the pooled distance
          # still under half the threshold (docs/slip.md, "Pull test", sixteenth session).
-         drift_rise: 2.5, drift_rise_floor: 0.15, drift_rise_lag_s: 0.5, drift_rise_windows: 2}
+         drift_rise: 2.5, drift_rise_floor: 0.15, drift_rise_lag_s: 0.5, drift_rise_windows: 2,
+         sustain_floor: 1000.0, sustain_s: 0.3, sustain_fraction: 0.9, sustain_after_s: 0.7}
   # compensation_refractory_s off. At 0.15 s (a slip on another finger that soon after a
   # tighten logged, not compensated) it stopped a tightening cascade (bottle, seed 796729: 10
   # false alarms in one stable hold, 3 with it) and changed no outcome on 240 paired trials of

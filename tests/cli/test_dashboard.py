@@ -179,6 +179,8 @@ def test_the_load_cue_and_ringing_events_read_as_what_they_are() -> None:
     )
     rung = ControlEvent(int(3 * NS), "slip", "lf", {"channel": "pac_ringing", "delta": 20097.5})
     assert describe(rung) == "slip lf: PAC ringing, dose 2.01e+04 counts^2 s"
+    long = ControlEvent(int(3 * NS), "slip", "rf", {"channel": "pac_sustain", "delta": 0.933})
+    assert describe(long) == "slip rf: PAC rang loud in 93 % of the last frames (a slide going on)"
     share = ControlEvent(int(3 * NS), "tighten", "mf", {"requested_deg": 1.0, "applied_deg": 1.0,
                          "j0_target_deg": 40.0, "spread_from": "ff,rf"})  # fmt: skip
     assert describe(share) == "tighten mf: J0 +1.0 deg (to 40.0), shared from ff,rf"
