@@ -285,7 +285,7 @@ def _pac_cues(
             sp.sustain_fraction,
             sp.sustain_after_s,
             origin,
-        )  # fmt: skip
+        )
         if sp.sustain_floor > 0
         else None
     )

@@ -462,8 +462,9 @@ class FingerSlip:
 
     def push_frames(self, frames: BioTacFrame | Iterable[BioTacFrame]) -> list[SlipEvent]:
         """Feed frames (time-ordered); the slip events of every window they closed (with the
-        ringing or onset cue, one per window: :func:`~graspctl.control.slip_ringing.
-        first_per_window`; an immediate ringing event as its frame comes)."""
+        ringing, onset or sustained-ringing cue, one per window: :func:`~graspctl.control.
+        slip_ringing.first_per_window`; an immediate ringing or sustained-ringing event as its
+        frame comes)."""
         ringing, sustain = self.ringing, self.sustain
         if self.onset is None or self.onset.done:
             if ringing is None and sustain is None:
