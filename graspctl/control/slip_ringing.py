@@ -164,16 +164,24 @@ class RingingDetector:
         return [self._event(start + self._w, start, hit)]
 
     def _event(self, stamp_ns: int, start_ns: int, dose: float) -> SlipEvent:
-        return SlipEvent(
-            finger=self.finger,
-            channel=CHANNEL,
-            stamp_ns=stamp_ns,
-            window_start_ns=start_ns,
-            slope_prev=math.nan,
-            slope=math.nan,
-            delta=dose,
-            strength=max(1.0, dose / self.dose),
-        )
+        return pac_event(self.finger, CHANNEL, stamp_ns, start_ns, dose, self.dose)
+
+
+def pac_event(
+    finger: str, channel: str, stamp_ns: int, start_ns: int, value: float, threshold: float
+) -> SlipEvent:
+    """A PAC cue's event: no slopes (NaN), ``delta`` the cue's value, ``strength`` the value
+    over its threshold (at least 1), which the compensation step scales with."""
+    return SlipEvent(
+        finger=finger,
+        channel=channel,
+        stamp_ns=stamp_ns,
+        window_start_ns=start_ns,
+        slope_prev=math.nan,
+        slope=math.nan,
+        delta=value,
+        strength=max(1.0, value / threshold),
+    )
 
 
 def merge_events(primary: Sequence[SlipEvent], extra: Sequence[SlipEvent]) -> list[SlipEvent]:
@@ -209,5 +217,6 @@ __all__ = [
     "first_per_window",
     "frame_ringing",
     "merge_events",
+    "pac_event",
     "pac_ringing",
 ]

@@ -20,10 +20,10 @@ Without PAC samples (an electrodes-only recording) nothing rings and the cue nev
 
 from __future__ import annotations
 
-import math
 from collections import deque
 
 from graspctl.control.slip import SlipEvent, window_ns
+from graspctl.control.slip_ringing import pac_event
 
 CHANNEL = "pac_sustain"
 """The channel name sustained-ringing events carry."""
@@ -86,18 +86,7 @@ class SustainDetector:
             return []
         self._quiet_until = t_ns + self._span_ns
         start = self.origin_ns + (t_ns - self.origin_ns) // self._w * self._w
-        return [
-            SlipEvent(
-                finger=self.finger,
-                channel=CHANNEL,
-                stamp_ns=t_ns,
-                window_start_ns=start,
-                slope_prev=math.nan,
-                slope=math.nan,
-                delta=share,
-                strength=max(1.0, share / self.fraction),
-            )
-        ]
+        return [pac_event(self.finger, CHANNEL, t_ns, start, share, self.fraction)]
 
 
 __all__ = ["CHANNEL", "SustainDetector"]
