@@ -59,7 +59,7 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
     # Each variant names its own cues: none of the profile's extra cues carry over (the sim
     # profile's onset cue and immediate ringing did, silently, once they were on in it).
     base = r(base, ringing_dose=0.0, ringing_immediate=False, onset_dose=0.0, from_rest=False,
-             drift_threshold=0.0, drift_rise=0.0)  # fmt: skip
+             drift_threshold=0.0, drift_rise=0.0, sustain_floor=0.0)  # fmt: skip
     out = {
         "paper (slope, both)": r(base, method="slope", channel="pdc", direction="both",
                                  confirm_windows=0, confirm_slope=0.0, threshold=1.0),
@@ -105,6 +105,12 @@ def variants(base: SlipParams) -> dict[str, SlipParams]:
     for rise in (2.0, 2.5, 3.5):
         out[f"profile, drift 0.55, rise {rise:g}"] = r(base_logged, drift_threshold=0.55,
                                                         drift_rise=rise)  # fmt: skip
+    # The sustained-ringing cue (docs/slip.md, "Sustained ringing"; 1000 from 0.7 s ships): the
+    # logged profile without it, and with it waiting less or more into the lift.
+    out["profile, sustain off"] = r(base_logged, sustain_floor=0.0)
+    for after in (0.0, 0.5, 0.7, 1.0):
+        out[f"profile, sustain 1e3 from {after:g} s"] = r(base_logged, sustain_floor=1e3,
+                                                          sustain_after_s=after)  # fmt: skip
     return out
 
 
