@@ -482,20 +482,24 @@ class FingerSlip:
                 return self._fresh(first_per_window(own, rung, long))
         seq = [frames] if isinstance(frames, BioTacFrame) else list(frames)
         own = self._push_method(seq[0] if len(seq) == 1 else seq)
-        rung = ringing.push_frames(seq) if ringing is not None else []
+        # Each frame's PAC ringing once, for every cue that reads it.
+        rings = [frame_ringing(fr) for fr in seq]
+        rang: list[SlipEvent] = []
         held: list[SlipEvent] = []
-        if sustain is not None:
-            for fr in seq:
-                held.extend(sustain.push_one(int(fr.stamp_ns), frame_ringing(fr)[0]))
+        for fr, (energy, span) in zip(seq, rings, strict=True):
+            if ringing is not None:
+                rang.extend(ringing.push_one(int(fr.stamp_ns), energy, span))
+            if sustain is not None:
+                held.extend(sustain.push_one(int(fr.stamp_ns), energy))
         fired: list[SlipEvent] = []
         if self.onset is not None and not self.onset.done:
             sp = self.params
-            for fr in seq:
+            for fr, ring in zip(seq, rings, strict=True):
                 val = channel_sample(fr, self.baseline, sp.channel, self.tare, sp.clip_signal)
-                fired.extend(self.onset.push_one(int(fr.stamp_ns), val, *frame_ringing(fr)))
-        if not (rung or fired or held):
+                fired.extend(self.onset.push_one(int(fr.stamp_ns), val, *ring))
+        if not (rang or fired or held):
             return self._fresh(own)
-        return self._fresh(first_per_window(own, rung, fired, held))
+        return self._fresh(first_per_window(own, rang, fired, held))
 
     def _fresh(self, events: list[SlipEvent]) -> list[SlipEvent]:
         """The events of windows that had none yet: an immediate ringing event comes while its

@@ -146,6 +146,11 @@ def _problems(e: ProfileError) -> list[str]:
             "above 0",
         ),
         (lambda d: d["control"]["wrap"].update(settle_s=-1.0), "control.wrap.settle_s", "range"),
+        (
+            lambda d: d["control"]["slip"].update(sustain_floor=1e3, sustain_fraction=0.0),
+            "control.slip.sustain_fraction",
+            "above 0",
+        ),
         (lambda d: d["hand"]["fingers"]["ff"].update(wrap_joints=[]), "wrap_joints", "one joint"),
         (lambda d: d["control"]["tare"].update(samples=10**30), "control.tare.samples", "range"),
         (lambda d: d["control"].update(tick_hz=True), "control.tick_hz", "expected a number"),
