@@ -120,6 +120,7 @@ class GraspController(SlipCompensation, TouchRecovery, TickPublisher):
         self._baseline: HandBaseline | None = None
         self._arm_target = 0.0
         self._arm_start: float | None = None
+        self._release_low: tuple[float, int] | None = None
         self._lift_start_ns: int | None = None
         self._last_tighten: tuple[int, str] | None = None  # (stamp, finger) of the last tighten
         self._hand_drift: HandDrift | None = None  # the hold's load cue (slip.drift_threshold)
@@ -194,6 +195,7 @@ class GraspController(SlipCompensation, TouchRecovery, TickPublisher):
             self._slip_windows = {}
         if phase is Phase.RELEASE:
             self._arm_target = self._arm_start if self._arm_start is not None else 0.0
+            self._release_low = None
             for fi in self._fingers.values():
                 fi.status = FingerStatus.IDLE
                 fi.detector = None

@@ -37,6 +37,9 @@ from graspctl.control.finger import Finger as _Finger
 from graspctl.control.params import ControlParams
 from graspctl.control.state import ControlEvent, Observation, Outcome, Phase
 
+_RELEASE_PROGRESS_M = 0.0002
+"""The arm's descent in RELEASE counts as progress in steps of this (0.2 mm; it moves ~30 mm/s)."""
+
 
 class TouchRecovery:
     """The failure checks and re-grasps of the grasp controller (module docstring)."""
@@ -50,6 +53,9 @@ class TouchRecovery:
     _pause_until: int | None
     # (arm height, PDC load) at the lift start; the load is None once checked at lift_check_m
     _lift_check: tuple[float, float | None] | None
+    _stamp: int
+    # RELEASE: the lowest arm height so far and when it was reached (the arm blocked, below)
+    _release_low: tuple[float, int] | None
 
     # --- the controller's ---
 
@@ -192,8 +198,27 @@ class TouchRecovery:
     def _release(self, obs: Observation, events: list[ControlEvent]) -> None:
         """Hand open in the pre-grasp pose, arm back at its start height; then the next attempt
         (the tare baseline is kept: the hand has been in contact since it was taken)."""
-        back = abs(obs.arm.height_m - self._arm_target) <= self.control.lift.height_tolerance_m
-        if back and self._elapsed_s() >= self.control.recovery.release_s:
+        rp = self.control.recovery
+        h = obs.arm.height_m
+        back = abs(h - self._arm_target) <= self.control.lift.height_tolerance_m
+        low = self._release_low
+        if low is None or h < low[0] - _RELEASE_PROGRESS_M:
+            self._release_low = low = (h, self._stamp)
+        # An arm that has come no lower for release_s is blocked: the object that fell from
+        # the hand lies under it (a sim trial waited 40 s there for its timeout). The next
+        # attempt starts where the arm stopped, as a real arm that must not press on.
+        blocked = not back and (self._stamp - low[1]) * 1e-9 >= rp.release_s
+        if (back or blocked) and self._elapsed_s() >= rp.release_s:
+            if blocked:
+                self._ev(
+                    events,
+                    "release_blocked",
+                    None,
+                    arm_height_m=h,
+                    arm_target_m=self._arm_target,
+                    attempt=self._attempt,
+                )
+            self._release_low = None
             self._attempt += 1
             for fi in self._fingers.values():
                 fi.reset_attempt()

@@ -564,6 +564,64 @@ def test_object_not_coming_up_with_the_arm_is_recognised_and_regrasped() -> None
     assert any(a.target_height_m == pytest.approx(0.0) for a in downs)
 
 
+@dataclasses.dataclass
+class BlockedArmPlant(FakePlant):
+    """The arm cannot come lower than ``floor_m`` once it has risen: what fell from the hand
+    lies under it."""
+
+    floor_m: float = 0.004
+    risen: bool = False
+
+    def advance(self) -> None:
+        super().advance()
+        self.risen = self.risen or self.height_m > self.floor_m
+        if self.risen:
+            self.height_m = max(self.height_m, self.floor_m)
+
+
+def test_a_release_whose_arm_is_blocked_above_its_start_goes_on_to_the_next_attempt() -> None:
+    """The failed lift's object lies under the hand: the arm stops 4 mm above its start and
+    never gets within the lift tolerance. The release waits release_s with no descent, logs
+    release_blocked and starts the next attempt there (it waited for the trial's timeout)."""
+    fade = {"slip_at_height_m": 0.01, "slip_counts_per_s": 4000.0, "slip_duration_s": 1.0}
+    scripts = good_scripts(
+        **{
+            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade)  # type: ignore[arg-type]
+            for f in ("ff", "mf", "rf", "th")
+        }  # fmt: skip
+    )
+    c = with_retries(1)
+    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.04))
+    assert c.lift.height_tolerance_m < 0.004
+    outs = run(GraspController(c, HAND), BlockedArmPlant(HAND, scripts))
+    blocked = events(outs, "release_blocked")
+    assert len(blocked) == 1 and blocked[0].detail["arm_height_m"] == pytest.approx(0.004)
+    phases = [e.detail["phase"] for e in events(outs, "phase")]
+    assert phases[:7] == ["tare", "contact", "wrap", "lift", "release", "contact", "wrap"]
+    assert outs[-1].state.attempt == 2 and outs[-1].state.phase is Phase.DONE
+    # It waited release_s after the arm's last descent, not less.
+    i_rel = next(i for i, o in enumerate(outs) if o.state.phase is Phase.RELEASE)
+    i_blk = next(
+        i for i, o in enumerate(outs) if any(e.kind == "release_blocked" for e in o.events)
+    )
+    assert (i_blk - i_rel) * FRAME_NS * 1e-9 >= c.recovery.release_s
+
+
+def test_a_release_that_reaches_its_start_is_not_blocked() -> None:
+    fade = {"slip_at_height_m": 0.01, "slip_counts_per_s": 4000.0, "slip_duration_s": 1.0}
+    scripts = good_scripts(
+        **{
+            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade)  # type: ignore[arg-type]
+            for f in ("ff", "mf", "rf", "th")
+        }  # fmt: skip
+    )
+    c = with_retries(1)
+    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.04))
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    assert events(outs, "release_blocked") == []
+    assert [e.detail["attempt"] for e in events(outs, "retry")] == [2]
+
+
 def test_object_lost_higher_up_in_the_lift_is_recognised_too() -> None:
     """Contacts and load hold past lift_check_m; every pad and tip loses the object at 5 cm
     (fingers that slid up a tall object left on the table): recognised during the lift, not
