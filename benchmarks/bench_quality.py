@@ -17,9 +17,13 @@ Usage::
     nice -n 10 .venv/bin/python benchmarks/bench_quality.py --per-object 2
     .venv/bin/python benchmarks/bench_quality.py --set unseen --seeds 4411,907
     .venv/bin/python benchmarks/bench_quality.py --set dev --per-object 3 --workers 2
+    .venv/bin/python benchmarks/bench_quality.py --set random --random-count 27
 
 ``--set dev`` runs the tuning objects (``profiles/dev``), the place to try a change before it
-meets the held-out set. Trials run in ``--workers`` processes (default: the cores here).
+meets the held-out set. ``--set random`` draws new objects for the run (every shape kind, sizes
+and masses of things a hand picks up; ``random-large``: only ones too big to wrap side-on) from
+an object seed it prints (``--object-seed`` repeats a set; benchmarks/random_objects.py), and
+adds a table by shape class: nobody has tuned on them, as nobody has on the team's own. Trials run in ``--workers`` processes (default: the cores here).
 
 The baseline for ratios is the paper's rig (73.5 % on its ten objects).
 """
@@ -44,8 +48,14 @@ SET_FOLDERS = {"paper": "objects", "unseen": "unseen", "dev": "dev"}
 tuning objects (``profiles/dev``: tune there or on the ten, then measure on the held-out set)."""
 
 
-def _objects(which: str) -> list[tuple[str, str]]:
-    """(set, profile path) of every object in ``which`` ("all": the ten and the held-out set)."""
+def _objects(which: str, scratch: Path, object_seed: int, count: int) -> list[tuple[str, str]]:
+    """(set, profile path) of every object in ``which`` ("all": the ten and the held-out set;
+    the random sets: ``count`` profiles drawn from ``object_seed`` into ``scratch``)."""
+    if which in ("random", "random-large"):
+        from random_objects import write_random_objects
+
+        paths = write_random_objects(scratch, object_seed, count, large=which == "random-large")
+        return [(which, str(p)) for p in paths]
     sets = ("paper", "unseen") if which == "all" else (which,)
     return [
         (st, str(p))
@@ -64,7 +74,9 @@ def _trial(job: tuple[str, str, int, str, Any, str]) -> dict[str, Any]:
                        rig_profile=rig)  # fmt: skip
     with open_trial(setup) as trial:
         res = trial.run()
+        approach, grip = trial.approach, trial.grip
     s = res.summary()
+    s["approach"], s["grip"] = approach, grip
     s["slip"] = _slip_figures(log)
     s["set"] = st
     s["name"] = Path(obj).stem
@@ -106,8 +118,11 @@ def _slip_figures(log_path: Path) -> dict[str, Any] | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--set", choices=("paper", "unseen", "all", "dev"), default="all",
-                    help="all: the ten and the held-out set; dev: the tuning objects")  # fmt: skip
+    ap.add_argument("--set", choices=("paper", "unseen", "all", "dev", "random", "random-large"),
+                    default="all", help="all: the ten and the held-out set; dev: the tuning "
+                    "objects; random, random-large: objects drawn for this run")  # fmt: skip
+    ap.add_argument("--random-count", type=int, default=18, help="objects of a random set")
+    ap.add_argument("--object-seed", type=int, help="a random set's seed (default: drawn)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                     help="trials at once, in separate processes (each trial is deterministic "
                          "for its object and seed, so the figures do not depend on it)")  # fmt: skip
@@ -144,13 +159,19 @@ def main() -> None:
             ) from None
     source = "given" if args.seeds else "drawn for this run"
     print(f"seeds ({source}): {','.join(map(str, seeds))}")
+    object_seed = args.object_seed
+    if args.set.startswith("random"):
+        if args.random_count < 1:
+            raise SystemExit("error: --random-count: give 1 or more")
+        if object_seed is None:
+            object_seed = random.SystemRandom().randrange(1, 1_000_000)
+        print(f"object seed: {object_seed} ({args.random_count} objects)")
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     with tempfile.TemporaryDirectory() as scratch:
         tmp = args.keep or scratch
         Path(tmp).mkdir(parents=True, exist_ok=True)
-        jobs = [
-            (st, obj, seed, args.rig, rig, tmp) for st, obj in _objects(args.set) for seed in seeds
-        ]
+        objects = _objects(args.set, Path(scratch) / "objects", object_seed or 0, args.random_count)
+        jobs = [(st, obj, seed, args.rig, rig, tmp) for st, obj in objects for seed in seeds]
         done: dict[int, dict[str, Any]] = {}
         with ProcessPoolExecutor(max(1, args.workers)) as pool:
             futures = {pool.submit(_trial, job): i for i, job in enumerate(jobs)}
@@ -171,6 +192,8 @@ def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
         "paper": (0.95, 0.85, "first try"),
         "unseen": (0.90, 0.70, "with retry"),
         "dev": (0.90, 0.70, "with retry"),  # no target of its own: the held-out set's
+        "random": (0.90, 0.70, "with retry"),  # objects nobody tuned on: the held-out set's
+        "random-large": (0.90, 0.70, "with retry"),
     }
 
     def ci(k: int, n: int) -> str:
@@ -183,7 +206,7 @@ def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
         return sum(r["outcome"] == "success" for r in rs)
 
     # The interval (Wilson, 95 %) is of the rate the set's target is judged on.
-    print(f"\n{'object':16s} {'set':7s} {'n':>3s} {'first try':>10s} {'with retry':>11s}"
+    print(f"\n{'object':26s} {'set':12s} {'n':>3s} {'first try':>10s} {'with retry':>11s}"
           f"  {'95 % CI (target basis)':>22s}")  # fmt: skip
     per_set: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for name, rs in rows.items():
@@ -192,7 +215,7 @@ def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
         ok = counted(rs, "with retry")
         st = rs[0]["set"]
         per_set[st].extend(rs)
-        print(f"{name:16s} {st:7s} {n:3d} {100 * first / n:9.0f}% {100 * ok / n:10.0f}%"
+        print(f"{name:26s} {st:12s} {n:3d} {100 * first / n:9.0f}% {100 * ok / n:10.0f}%"
               f"  {ci(counted(rs, targets[st][2]), n):>22s}")  # fmt: skip
     for st, rs in per_set.items():
         n = len(rs)
@@ -203,11 +226,33 @@ def _table(rows: dict[str, list[dict[str, Any]]]) -> None:
         print(f"{st:7s} overall: first try {100 * first_rate:.1f} %, with retry {100 * ok_rate:.1f} %"
               f"{vs_paper} ({basis}: 95 % CI {ci(counted(rs, basis), n)}); target >= "
               f"{100 * tot:.0f} % overall, every object >= {100 * low:.0f} % ({basis})")  # fmt: skip
+    _class_table(rows)
     for label, pick in (("all", None), ("paper", "paper"), ("unseen", "unseen"), ("dev", "dev")):
         sl = [r["slip"] for rs in rows.values() for r in rs
               if r["slip"] and (pick is None or r["set"] == pick)]  # fmt: skip
         if sl and (pick is None or len(per_set) > 1):
             _slip_line(label, sl)
+
+
+def _class_table(rows: dict[str, list[dict[str, Any]]]) -> None:
+    """A random set's figures by shape class (the kind its profile names record), with the
+    approach and grip the simulated operator chose for it."""
+    from random_objects import kind_of
+
+    by: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for name, rs in rows.items():
+        if rs[0]["set"].startswith("random"):
+            by[kind_of(name)].extend(rs)
+    if not by:
+        return
+    print(f"\n{'class':16s} {'n':>3s} {'first try':>10s} {'with retry':>11s}  approach/grip")
+    for kind in sorted(by):
+        rs = by[kind]
+        n = len(rs)
+        first = sum(bool(r["first_try_success"]) for r in rs)
+        ok = sum(r["outcome"] == "success" for r in rs)
+        how = sorted({f"{r.get('approach', '?')}/{r.get('grip', '?')}" for r in rs})
+        print(f"{kind:16s} {n:3d} {100 * first / n:9.0f}% {100 * ok / n:10.0f}%  {', '.join(how)}")
 
 
 def _slip_line(label: str, sl: list[dict[str, Any]]) -> None:
