@@ -152,6 +152,19 @@ WRAP_DEPTH_M = PROXIMAL_M
 """Deepest box side (along the palm normal) the fingers can close round: a proximal phalanx's
 length. A box thicker than this both ways is presented with its narrower side along the
 fingers instead (:func:`presented_yaw`)."""
+ELLIPSOID_GRASP_FRACTION = 0.42
+"""An ellipsoid (an egg, a mustard bottle: its sides bulge) is grasped this far up its height,
+below its equator, instead of at half. The first finger and the thumb stand above the palm's
+grasp point, and on a bulging side above the equator their normal forces push the object down:
+heavy ones slid out in the lift ("lost on the way up"). Lower, more of the grip is under the
+bulge. Chosen on objects outside the held-out set: 13 standing ellipsoids (six heavy and
+slippery, 0.3-0.7 kg and friction 0.3-0.5; five from benchmarks/random_objects.py, object seed
+871186, in the second and third runs; the soft toy; the dev tall egg), three runs paired at 0.5
+and 0.42 (seeds 428820, 725331, 463873; 380897, 112970, 477595, 994678; 853356, 452659,
+622226, 550931): 108 of 128 first try at 0.5, 114 at 0.42. Counted by object, 7 more held and 1
+fewer, all of them heavy ones. At 0.35, 21 of 24 held on the first seeds, against 22 at 0.42.
+The same rule left spheres unchanged (37 of 48 either way, seeds 920172, 329926, 994210), so
+it is for ellipsoids only."""
 MAX_GRASP_HEIGHT_M = 0.11
 LOWEST_FINGER_CLEARANCE_M = 0.004
 PALM_FACE_M = 0.012
@@ -275,6 +288,8 @@ def grasp_height_m(obj: ObjectProfile) -> float:
     if s.kind == "stemmed_glass":
         assert s.stem_height_m is not None and s.height_m is not None
         h = s.stem_height_m + 0.5 * s.height_m
+    elif s.kind == "ellipsoid":
+        h = ELLIPSOID_GRASP_FRACTION * s.height_extent_m()
     else:
         h = 0.5 * s.height_extent_m()
     h = min(h, MAX_GRASP_HEIGHT_M)
