@@ -488,6 +488,26 @@ def with_retries(retries: int, **changes: object) -> ControlParams:
     return dataclasses.replace(c, recovery=dataclasses.replace(c.recovery, retries=retries))
 
 
+def lifting(height_m: float) -> ControlParams:
+    """One re-grasp left, and a lift of ``height_m``."""
+    c = with_retries(1)
+    return dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=height_m))
+
+
+def fading_grip(at_height_m: float, duration_s: float) -> dict[str, FingerScript]:
+    """The good grasp on the first, middle and ring fingers and the thumb (pads at 30 deg, tips
+    at 60), each contact fading at 4000 counts/s for ``duration_s`` once the arm is
+    ``at_height_m`` up (the object staying on the table, or a grip settling)."""
+    fade = FingerScript(
+        fsr_block_deg=30,
+        tip_block_deg=60,
+        slip_at_height_m=at_height_m,
+        slip_counts_per_s=4000.0,
+        slip_duration_s=duration_s,
+    )
+    return good_scripts(ff=fade, mf=fade, rf=fade, th=fade)
+
+
 def empty_fist_scripts() -> dict[str, FingerScript]:
     """No object: the fingers flex J3 to its limit (no pad contact) and curl until their tips
     meet the palm at J0 = 150 deg; the thumb touches nothing."""
@@ -583,15 +603,8 @@ def test_a_release_whose_arm_is_blocked_above_its_start_goes_on_to_the_next_atte
     """The failed lift's object lies under the hand: the arm stops 4 mm above its start and
     never gets within the lift tolerance. The release waits release_s with no descent, logs
     release_blocked and starts the next attempt there (it waited for the trial's timeout)."""
-    fade = {"slip_at_height_m": 0.01, "slip_counts_per_s": 4000.0, "slip_duration_s": 1.0}
-    scripts = good_scripts(
-        **{
-            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade)  # type: ignore[arg-type]
-            for f in ("ff", "mf", "rf", "th")
-        }  # fmt: skip
-    )
-    c = with_retries(1)
-    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.04))
+    scripts = fading_grip(at_height_m=0.01, duration_s=1.0)
+    c = lifting(0.04)
     assert c.lift.height_tolerance_m < 0.004
     outs = run(GraspController(c, HAND), BlockedArmPlant(HAND, scripts))
     blocked = events(outs, "release_blocked")
@@ -608,15 +621,8 @@ def test_a_release_whose_arm_is_blocked_above_its_start_goes_on_to_the_next_atte
 
 
 def test_a_release_that_reaches_its_start_is_not_blocked() -> None:
-    fade = {"slip_at_height_m": 0.01, "slip_counts_per_s": 4000.0, "slip_duration_s": 1.0}
-    scripts = good_scripts(
-        **{
-            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade)  # type: ignore[arg-type]
-            for f in ("ff", "mf", "rf", "th")
-        }  # fmt: skip
-    )
-    c = with_retries(1)
-    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.04))
+    scripts = fading_grip(at_height_m=0.01, duration_s=1.0)
+    c = lifting(0.04)
     outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
     assert events(outs, "release_blocked") == []
     assert [e.detail["attempt"] for e in events(outs, "retry")] == [2]
@@ -645,15 +651,8 @@ def test_object_lost_higher_up_in_the_lift_is_recognised_too() -> None:
 def test_a_load_dip_after_the_lift_check_is_not_a_failure() -> None:
     """Past lift_check_m only lost contacts count: a grip whose load falls for a moment (the
     fingers settling) while every finger stays on the object is carried on up."""
-    fade = {"slip_at_height_m": 0.03, "slip_counts_per_s": 4000.0, "slip_duration_s": 0.2}
-    scripts = good_scripts(
-        **{
-            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, **fade)  # type: ignore[arg-type]
-            for f in ("ff", "mf", "rf", "th")
-        }  # fmt: skip
-    )
-    c = with_retries(1)
-    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.06))
+    scripts = fading_grip(at_height_m=0.03, duration_s=0.2)
+    c = lifting(0.06)
     assert c.recovery.lift_check_m < 0.03
     outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
     assert [e.detail["check"] for e in events(outs, "grasp_failure")] == []
