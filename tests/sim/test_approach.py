@@ -59,6 +59,27 @@ def test_a_lying_object_too_thick_to_reach_round_comes_from_the_side() -> None:
     assert ap.default_approach(dataclasses.replace(tin, shape=fat)) == "side"
 
 
+def test_a_box_too_big_to_wrap_from_any_side_comes_from_the_top() -> None:
+    block = load_object(str(DEV / "dev_soft_block.yaml"))  # 110 x 90 x 80 mm
+    assert ap.too_big_to_wrap_any_way(block)
+    assert ap.default_approach(block) == "top"
+    assert ap.default_grip(block, "top") == "wrap"
+    # one side under the limit: the arm can show the palm that side, and it stays side-on
+    box = load_object("electronics_box")  # 60 x 100 x 120 mm
+    assert not ap.too_big_to_wrap_any_way(box)
+    assert ap.default_approach(box) == "side"
+    narrow = dataclasses.replace(block.shape, size_m=(0.11, 0.084, 0.08))
+    assert ap.default_approach(dataclasses.replace(block, shape=narrow)) == "side"
+    # palm down its palm comes nearer its top than a small object's, the fingertips lower
+    face = ap.top_placement(block, sample_placement(block, 3)).palm_pos_m[2] - ap.PALM_FACE_M
+    assert face - block.shape.height_extent_m() == pytest.approx(ap.TOP_LARGE_BOX_CLEARANCE_M)
+    assert ap.TOP_LARGE_BOX_CLEARANCE_M < ap.TOP_PALM_CLEARANCE_M
+    # flat sides only: a cylinder as wide stays side-on, on the tips
+    tin = load_object(str(DEV / "dev_heavy_tin.yaml"))  # 90 mm across
+    assert ap.default_approach(tin) == "side"
+    assert ap.default_grip(tin, "side") == "tips"
+
+
 def test_an_egg_lies_only_when_clearly_longer_than_high() -> None:
     foot = load_object("football")  # 170 x 100 x 100 mm
     assert ap.lies(foot)

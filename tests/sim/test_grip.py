@@ -29,8 +29,10 @@ def test_objects_too_deep_to_wrap_side_on_get_the_tips_grip_the_rest_wrap() -> N
         assert _grip(name) == "wrap", name
     for name in ("softball", "electronics_box", "soft_toy"):
         assert _grip(name) == "tips", name
-    for path in ("dev_heavy_tin", "dev_soft_ball", "dev_soft_block"):
+    for path in ("dev_heavy_tin", "dev_soft_ball"):
         assert _grip(str(DEV / f"{path}.yaml")) == "tips", path
+    # a box too deep whichever face it shows comes palm down, and palm down wraps
+    assert _grip(str(DEV / "dev_soft_block.yaml")) == "wrap"
     # palm down is always wrap, however big (the tuna can is 85 mm across)
     assert _grip("tuna_can") == "wrap"
     assert ap.default_grip(load_object("softball"), "top") == "wrap"

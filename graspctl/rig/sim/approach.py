@@ -98,6 +98,13 @@ TOP_PALM_CLEARANCE_M = 0.055
 """Palm face above a standing object's top: puts the thumb's sweep at table level. 60 mm (set
 before the noslip pass) put the fingertips on the can's rim, where a low-friction can was
 pushed off; 50 mm lost it in the lift."""
+TOP_LARGE_BOX_CLEARANCE_M = 0.040
+"""Palm face above the top of a box too big to wrap (:func:`too_big_to_wrap_any_way`). The
+fingertips then come down its far face lower, and the thumb meets the near face lower, than at
+``TOP_PALM_CLEARANCE_M`` (set on the 35 mm tuna can, whose thumb sweeps at table level). On
+random boxes 85-121 mm both ways, first try: object seed 746774 (seeds 413609, 480210) 40, 55
+and 70 mm 24, 14 and 4 of 28; object seed 400412 (seeds 183783, 582835) 25, 32, 40 and 55 mm
+19, 20, 19 and 12 of 26."""
 TOP_MIN_PALM_HEIGHT_M = 0.090
 """The least height of the palm face above the table over a low object: the thumb's sweep
 (50-100 mm below the palm) then runs at table level; lower, it drives into the table. On the
@@ -108,9 +115,15 @@ TOP_MIN_CLEARANCE_M = 0.02
 """The least room between the palm face and a lying object's top."""
 
 
+BOX_KINDS = ("box", "rounded_box")
+"""Kinds with flat sides: palm down, the fingertips come down on a far face and the thumb on
+the near one."""
+
+
 def default_approach(obj: ObjectProfile) -> Approach:
     """The approach an operator picks by eye: ``top`` for a low object, a small flat-topped
-    one, or one lying on its side no thicker than the hand can reach round; else ``side``."""
+    one, one lying on its side no thicker than the hand can reach round, or a box too big to
+    wrap whichever face it shows the palm (:func:`too_big_to_wrap_any_way`); else ``side``."""
     shape = obj.shape
     if _no_taller(obj, LOW_OBJECT_HEIGHT_M):
         return "top"
@@ -118,7 +131,27 @@ def default_approach(obj: ObjectProfile) -> Approach:
         return "top" if _no_taller(obj, LYING_MAX_HEIGHT_M) else "side"
     if shape.kind in FLAT_TOP_KINDS and _no_taller(obj, SMALL_OBJECT_HEIGHT_M):
         return "top"
+    if shape.kind in BOX_KINDS and too_big_to_wrap_any_way(obj):
+        return "top"
     return "side"
+
+
+def too_big_to_wrap_any_way(obj: ObjectProfile) -> bool:
+    """The footprint's shorter side is :data:`LARGE_OBJECT_DEPTH_M` or more: whichever face the
+    arm shows the palm, the object is too deep for the side-on wrap.
+
+    Side-on such a box is lost: the fingers' middle phalanges (no sensor) meet its near face
+    before any fingertip does and push it off the palm, and the `tips` grip does not change
+    that (docs/sensors.md, "Boxes too big to wrap"). Palm down, the fingertips come down on its
+    far face and the thumb's sweep meets the near one. On boxes 80-121 mm both ways and
+    73-199 mm tall, drawn at random (benchmarks/random_objects.py, `random-large`), first
+    try: side-on 13 of 54, palm down 26 of 54 (object seeds 131470 and 746774, seeds 734589,
+    33643 and 975272, 578218, 947544); on a fresh draw afterwards (object seed 400412) 7
+    against 14 of 39. With the palm nearer its top (:data:`TOP_LARGE_BOX_CLEARANCE_M`), on
+    another fresh draw (object seed 982138, seeds 332114, 354322, 858846): side-on 9 of 48,
+    palm down 31 of 48 (38 with retries). A box with one side under 85 mm (the electronics
+    box, 60 x 100 mm) keeps the side-on wrap."""
+    return min(footprint_size_m(obj.shape)) >= LARGE_OBJECT_DEPTH_M - 1e-9
 
 
 LARGE_OBJECT_DEPTH_M = 0.085
@@ -162,13 +195,17 @@ def lies(obj: ObjectProfile) -> bool:
 
 def top_clearance_m(obj: ObjectProfile) -> float:
     """Palm face above the object's top, palm down. A lying object above the low class is
-    wrapped from ``TOP_LYING_PALM_HEIGHT_M``; any other gets ``TOP_PALM_CLEARANCE_M``, but
-    never a palm lower than ``TOP_MIN_PALM_HEIGHT_M`` over the table (a thin one, standing or
-    lying, would put the thumb's sweep into the table)."""
+    wrapped from ``TOP_LYING_PALM_HEIGHT_M``; a box too big to wrap gets
+    ``TOP_LARGE_BOX_CLEARANCE_M``, any other ``TOP_PALM_CLEARANCE_M``, but never a palm lower
+    than ``TOP_MIN_PALM_HEIGHT_M`` over the table (a thin one, standing or lying, would put the
+    thumb's sweep into the table)."""
     h = obj.shape.height_extent_m()
     if lies(obj) and not _no_taller(obj, LOW_OBJECT_HEIGHT_M):
         return max(TOP_LYING_PALM_HEIGHT_M - h, TOP_MIN_CLEARANCE_M)
-    return max(TOP_PALM_CLEARANCE_M, TOP_MIN_PALM_HEIGHT_M - h)
+    clearance = TOP_PALM_CLEARANCE_M
+    if obj.shape.kind in BOX_KINDS and too_big_to_wrap_any_way(obj):
+        clearance = TOP_LARGE_BOX_CLEARANCE_M
+    return max(clearance, TOP_MIN_PALM_HEIGHT_M - h)
 
 
 def top_yaw(obj: ObjectProfile, presented_yaw_rad: float) -> float:
