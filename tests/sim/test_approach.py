@@ -80,6 +80,24 @@ def test_a_box_too_big_to_wrap_from_any_side_comes_from_the_top() -> None:
     assert ap.default_grip(tin, "side") == "tips"
 
 
+def test_palm_down_a_lying_shape_is_presented_turned_and_a_standing_one_square() -> None:
+    turn = math.radians(ap.LYING_YAW_TURN_DEG)
+    tube = load_object(str(DEV / "dev_tube_lying.yaml"))
+    cube = load_object(str(DEV / "dev_cube55.yaml"))
+    for drawn_deg in (-170.0, -30.0, 0.0, 20.0, 44.0, 100.0):
+        drawn = math.radians(drawn_deg)
+        residual = (drawn + math.pi / 4) % (math.pi / 2) - math.pi / 4
+        square = ap.top_yaw(cube, drawn)
+        assert square == pytest.approx(residual)  # the cube's sides are equal: no quarter turn
+        # the tube shows its long side across the palm, then turned, the residual on top
+        lying = ap.top_yaw(tube, drawn) - turn
+        off = (lying - residual + math.pi / 4) % (math.pi / 2) - math.pi / 4
+        assert off == pytest.approx(0.0, abs=1e-9)  # a whole number of quarter turns
+        assert ap.top_placement(tube, sample_placement(tube, 4)).yaw_rad == pytest.approx(
+            ap.top_yaw(tube, sample_placement(tube, 4).yaw_rad)
+        )
+
+
 def test_an_egg_lies_only_when_clearly_longer_than_high() -> None:
     foot = load_object("football")  # 170 x 100 x 100 mm
     assert ap.lies(foot)

@@ -208,11 +208,25 @@ def top_clearance_m(obj: ObjectProfile) -> float:
     return max(clearance, TOP_MIN_PALM_HEIGHT_M - h)
 
 
+LYING_YAW_TURN_DEG = -25.0
+"""Palm down, a lying shape is presented turned this far from square across the palm (the
+drawn misalignment, within +-45 deg, comes on top). The hand is not symmetric: on the lying
+shapes of the dev set and random draws, grasps with the object turned one way (negative here)
+held and those turned the other way 15-45 deg failed in about half the trials (docs/sensors.md,
+"Lying objects: the presented pose turned"). Chosen on random lying shapes, the dev set's
+four and the football, first try, paired on the same seeds: 0 against -15 and -25 deg 28
+against 31 and 32 of 36 (object seed 87884, seeds 762443, 780761); 0 against -25 and -35 deg
+33 against 37 and 34 of 38 (object seed 154162, seeds 186693, 739454). Then on a fresh draw
+(object seed 101058, seeds 555168, 425599, 761505): 45 of 57 unturned, 55 of 57 turned."""
+
+
 def top_yaw(obj: ObjectProfile, presented_yaw_rad: float) -> float:
     """Palm down, a box or a lying shape shows its longer footprint side across the palm
-    (world x), keeping the drawn misalignment (within +-45 deg) of the side-on presentation."""
+    (world x), keeping the drawn misalignment (within +-45 deg) of the side-on presentation;
+    a lying shape turned by :data:`LYING_YAW_TURN_DEG` besides."""
     fx, fy = footprint_size_m(obj.shape)
-    return quarter_turn_residual(presented_yaw_rad) + (0.0 if fx >= fy else math.pi / 2)
+    yaw = quarter_turn_residual(presented_yaw_rad) + (0.0 if fx >= fy else math.pi / 2)
+    return yaw + math.radians(LYING_YAW_TURN_DEG) if lies(obj) else yaw
 
 
 def top_grasp_x_m(obj: ObjectProfile) -> float:
