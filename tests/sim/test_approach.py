@@ -68,8 +68,10 @@ def test_a_box_too_big_to_wrap_from_any_side_comes_from_the_top() -> None:
     box = load_object("electronics_box")  # 60 x 100 x 120 mm
     assert not ap.too_big_to_wrap_any_way(box)
     assert ap.default_approach(box) == "side"
-    narrow = dataclasses.replace(block.shape, size_m=(0.11, 0.084, 0.08))
+    narrow = dataclasses.replace(block.shape, size_m=(0.11, 0.079, 0.08))
     assert ap.default_approach(dataclasses.replace(block, shape=narrow)) == "side"
+    at_limit = dataclasses.replace(block.shape, size_m=(0.11, ap.LARGE_BOX_SIDE_M, 0.08))
+    assert ap.default_approach(dataclasses.replace(block, shape=at_limit)) == "top"
     # palm down its palm comes nearer its top than a small object's, the fingertips lower
     face = ap.top_placement(block, sample_placement(block, 3)).palm_pos_m[2] - ap.PALM_FACE_M
     assert face - block.shape.height_extent_m() == pytest.approx(ap.TOP_LARGE_BOX_CLEARANCE_M)

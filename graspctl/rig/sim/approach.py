@@ -118,6 +118,13 @@ TOP_MIN_CLEARANCE_M = 0.02
 BOX_KINDS = ("box", "rounded_box")
 """Kinds with flat sides: palm down, the fingertips come down on a far face and the thumb on
 the near one."""
+LARGE_BOX_SIDE_M = 0.080
+"""A box whose footprint's shorter side is at least this is grasped palm down
+(:func:`too_big_to_wrap_any_way`). First set at the side-on `tips` class's 85 mm; boxes with
+their shorter side 80-85 mm then held 9 of 28 side-on and 22 of 28 palm down (object seeds
+683927, 205202, 998484, 339988; seeds 655839, 748900), on a fresh draw 13 and 20 of 28
+(object seeds 26474, 255035, 319177, 409829; seeds 728771, 198914), while at 65-80 mm the two
+were even, 25 and 26 of 32 (nine object seeds from 261203; seeds 538682, 822153)."""
 
 
 def default_approach(obj: ObjectProfile) -> Approach:
@@ -137,8 +144,8 @@ def default_approach(obj: ObjectProfile) -> Approach:
 
 
 def too_big_to_wrap_any_way(obj: ObjectProfile) -> bool:
-    """The footprint's shorter side is :data:`LARGE_OBJECT_DEPTH_M` or more: whichever face the
-    arm shows the palm, the object is too deep for the side-on wrap.
+    """The footprint's shorter side is :data:`LARGE_BOX_SIDE_M` or more: whichever face the
+    arm shows the palm, the box is too deep for the side-on wrap.
 
     Side-on such a box is lost: the fingers' middle phalanges (no sensor) meet its near face
     before any fingertip does and push it off the palm, and the `tips` grip does not change
@@ -149,9 +156,10 @@ def too_big_to_wrap_any_way(obj: ObjectProfile) -> bool:
     33643 and 975272, 578218, 947544); on a fresh draw afterwards (object seed 400412) 7
     against 14 of 39. With the palm nearer its top (:data:`TOP_LARGE_BOX_CLEARANCE_M`), on
     another fresh draw (object seed 982138, seeds 332114, 354322, 858846): side-on 9 of 48,
-    palm down 31 of 48 (38 with retries). A box with one side under 85 mm (the electronics
-    box, 60 x 100 mm) keeps the side-on wrap."""
-    return min(footprint_size_m(obj.shape)) >= LARGE_OBJECT_DEPTH_M - 1e-9
+    palm down 31 of 48 (38 with retries). These figures are at 85 mm; the limit is now
+    :data:`LARGE_BOX_SIDE_M`. A box with one side under it (the electronics box, 60 x 100 mm)
+    keeps the side-on wrap."""
+    return min(footprint_size_m(obj.shape)) >= LARGE_BOX_SIDE_M - 1e-9
 
 
 LARGE_OBJECT_DEPTH_M = 0.085
