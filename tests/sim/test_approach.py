@@ -103,8 +103,10 @@ def test_palm_down_a_lying_shape_is_presented_turned_and_a_standing_one_square()
 def test_an_egg_lies_only_when_clearly_longer_than_high() -> None:
     foot = load_object("football")  # 170 x 100 x 100 mm
     assert ap.lies(foot)
-    squat = dataclasses.replace(foot.shape, size_m=(0.10, 0.10, 0.09))  # a near-ball
+    squat = dataclasses.replace(foot.shape, size_m=(0.10, 0.10, 0.098))  # a near-ball
     assert not ap.lies(dataclasses.replace(foot, shape=squat))
+    wider = dataclasses.replace(foot.shape, size_m=(0.10, 0.08, 0.09))  # 1.11x: lies palm down
+    assert ap.lies(dataclasses.replace(foot, shape=wider))
     standing = dataclasses.replace(foot.shape, size_m=(0.10, 0.10, 0.17))
     assert not ap.lies(dataclasses.replace(foot, shape=standing))
 

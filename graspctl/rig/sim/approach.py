@@ -69,9 +69,13 @@ FLAT_TOP_KINDS = ("box", "rounded_box", "cylinder", "mug")
 LYING_MAX_HEIGHT_M = 0.10
 """Lying objects up to this thick are grasped from the top (tried up to the football's 100 mm;
 lying cylinders up to 74 mm)."""
-LYING_ELONGATION = 1.25
+LYING_ELONGATION = 1.05
 """An egg-shaped object lies when its longest horizontal axis is at least this many times its
-height (the football: 1.7); a near-round one is a ball, which palm down rolls away."""
+height (the football: 1.7); a round one is a ball, which palm down rolls away. It was 1.25.
+With lying shapes presented turned (:data:`LYING_YAW_TURN_DEG`), random ellipsoids 1.05-1.25
+times wider than tall and at most 100 mm tall held 26 of 32 side-on and 30 of 32 palm down
+(23 object seeds from 667264; seeds 379944, 693717), and on a fresh draw 21 and 27 of 32 (33
+object seeds from 753137; seeds 793563, 95166). No named object is in that band."""
 TOP_TILT_DEG = (-90.0, 0.0)
 """Wrist roll -90 deg from the upright side-on pose: the palm faces the table."""
 TOP_GRASP_X_PALM_M = 0.045
