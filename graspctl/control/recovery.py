@@ -218,7 +218,6 @@ class TouchRecovery:
                     arm_target_m=self._arm_target,
                     attempt=self._attempt,
                 )
-            self._release_low = None
             self._attempt += 1
             for fi in self._fingers.values():
                 fi.reset_attempt()

@@ -78,6 +78,7 @@ def test_a_box_too_big_to_wrap_from_any_side_comes_from_the_top() -> None:
     assert ap.TOP_LARGE_BOX_CLEARANCE_M < ap.TOP_PALM_CLEARANCE_M
     # flat sides only: a cylinder as wide stays side-on, on the tips
     tin = load_object(str(DEV / "dev_heavy_tin.yaml"))  # 90 mm across
+    assert not ap.too_big_to_wrap_any_way(tin)
     assert ap.default_approach(tin) == "side"
     assert ap.default_grip(tin, "side") == "tips"
 
@@ -95,9 +96,9 @@ def test_palm_down_a_lying_shape_is_presented_turned_and_a_standing_one_square()
         lying = ap.top_yaw(tube, drawn) - turn
         off = (lying - residual + math.pi / 4) % (math.pi / 2) - math.pi / 4
         assert off == pytest.approx(0.0, abs=1e-9)  # a whole number of quarter turns
-        assert ap.top_placement(tube, sample_placement(tube, 4)).yaw_rad == pytest.approx(
-            ap.top_yaw(tube, sample_placement(tube, 4).yaw_rad)
-        )
+    # the placement the rig builds takes that yaw
+    side = sample_placement(tube, 4)
+    assert ap.top_placement(tube, side).yaw_rad == pytest.approx(ap.top_yaw(tube, side.yaw_rad))
 
 
 def test_an_egg_lies_only_when_clearly_longer_than_high() -> None:

@@ -49,6 +49,7 @@ import numpy as np
 from graspctl.control.params import Approach, Grip
 from graspctl.profiles import ObjectProfile
 from graspctl.rig.sim.scene import (
+    BOX_KINDS,
     PALM_FACE_M,
     Placement,
     palm_to_world,
@@ -64,7 +65,7 @@ SMALL_OBJECT_HEIGHT_M = 0.065
 """Standing objects with a flat top (box, can, cup) up to this height are grasped from the top
 too: side-on, 50-60 mm ones were lifted in 6 of 12 trials (palm down 11 of 12), 68-70 mm ones in
 10 of 10 (palm down 9 of 10)."""
-FLAT_TOP_KINDS = ("box", "rounded_box", "cylinder", "mug")
+FLAT_TOP_KINDS = (*BOX_KINDS, "cylinder", "mug")
 """Kinds whose top is flat when they stand: a sphere or an egg rolls out from under the palm."""
 LYING_MAX_HEIGHT_M = 0.10
 """Lying objects up to this thick are grasped from the top (tried up to the football's 100 mm;
@@ -119,9 +120,6 @@ TOP_MIN_CLEARANCE_M = 0.02
 """The least room between the palm face and a lying object's top."""
 
 
-BOX_KINDS = ("box", "rounded_box")
-"""Kinds with flat sides: palm down, the fingertips come down on a far face and the thumb on
-the near one."""
 LARGE_BOX_SIDE_M = 0.080
 """A box whose footprint's shorter side is at least this is grasped palm down
 (:func:`too_big_to_wrap_any_way`). First set at the side-on `tips` class's 85 mm; boxes with
@@ -142,14 +140,14 @@ def default_approach(obj: ObjectProfile) -> Approach:
         return "top" if _no_taller(obj, LYING_MAX_HEIGHT_M) else "side"
     if shape.kind in FLAT_TOP_KINDS and _no_taller(obj, SMALL_OBJECT_HEIGHT_M):
         return "top"
-    if shape.kind in BOX_KINDS and too_big_to_wrap_any_way(obj):
+    if too_big_to_wrap_any_way(obj):
         return "top"
     return "side"
 
 
 def too_big_to_wrap_any_way(obj: ObjectProfile) -> bool:
-    """The footprint's shorter side is :data:`LARGE_BOX_SIDE_M` or more: whichever face the
-    arm shows the palm, the box is too deep for the side-on wrap.
+    """A box (``scene.BOX_KINDS``) whose footprint's shorter side is :data:`LARGE_BOX_SIDE_M`
+    or more: whichever face the arm shows the palm, it is too deep for the side-on wrap.
 
     Side-on such a box is lost: the fingers' middle phalanges (no sensor) meet its near face
     before any fingertip does and push it off the palm, and the `tips` grip does not change
@@ -163,7 +161,8 @@ def too_big_to_wrap_any_way(obj: ObjectProfile) -> bool:
     palm down 31 of 48 (38 with retries). These figures are at 85 mm; the limit is now
     :data:`LARGE_BOX_SIDE_M`. A box with one side under it (the electronics box, 60 x 100 mm)
     keeps the side-on wrap."""
-    return min(footprint_size_m(obj.shape)) >= LARGE_BOX_SIDE_M - 1e-9
+    shape = obj.shape
+    return shape.kind in BOX_KINDS and min(footprint_size_m(shape)) >= LARGE_BOX_SIDE_M - 1e-9
 
 
 LARGE_OBJECT_DEPTH_M = 0.085
@@ -214,9 +213,8 @@ def top_clearance_m(obj: ObjectProfile) -> float:
     h = obj.shape.height_extent_m()
     if lies(obj) and not _no_taller(obj, LOW_OBJECT_HEIGHT_M):
         return max(TOP_LYING_PALM_HEIGHT_M - h, TOP_MIN_CLEARANCE_M)
-    clearance = TOP_PALM_CLEARANCE_M
-    if obj.shape.kind in BOX_KINDS and too_big_to_wrap_any_way(obj):
-        clearance = TOP_LARGE_BOX_CLEARANCE_M
+    large = too_big_to_wrap_any_way(obj)
+    clearance = TOP_LARGE_BOX_CLEARANCE_M if large else TOP_PALM_CLEARANCE_M
     return max(clearance, TOP_MIN_PALM_HEIGHT_M - h)
 
 

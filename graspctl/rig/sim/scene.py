@@ -152,6 +152,8 @@ WRAP_DEPTH_M = PROXIMAL_M
 """Deepest box side (along the palm normal) the fingers can close round: a proximal phalanx's
 length. A box thicker than this both ways is presented with its narrower side along the
 fingers instead (:func:`presented_yaw`)."""
+BOX_KINDS = ("box", "rounded_box")
+"""Kinds with flat sides, presented and grasped as boxes (a rounded box is a box here)."""
 ELLIPSOID_GRASP_FRACTION = 0.42
 """An ellipsoid (an egg, a mustard bottle: its sides bulge) is grasped this far up its height,
 below its equator, instead of at half. The first finger and the thumb stand above the palm's
@@ -256,11 +258,11 @@ def presented_yaw(obj: ObjectProfile, drawn_yaw_rad: float) -> float:
     residual = quarter_turn_residual(drawn_yaw_rad)
     if s.kind == "mug":
         return residual  # at yaw 0 the handle (the body's +x) points away from the palm
-    if s.kind not in ("box", "rounded_box", "ellipsoid") and s.orientation != "lying":
+    if s.kind not in (*BOX_KINDS, "ellipsoid") and s.orientation != "lying":
         return drawn_yaw_rad
     fx, fy = footprint_size_m(s)
     x_thinner = fx <= fy
-    if s.kind in ("box", "rounded_box"):
+    if s.kind in BOX_KINDS:
         # At yaw 0 the box's x side lies along the palm normal (its depth from the palm).
         want_x_deep = x_thinner == (min(fx, fy) <= WRAP_DEPTH_M)
     else:
