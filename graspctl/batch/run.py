@@ -10,6 +10,7 @@ or not, over every planned trial that has a line.
 
 from __future__ import annotations
 
+import json
 import os
 import threading
 from collections.abc import Callable, Sequence
@@ -18,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from graspctl.batch.execute import INTERRUPTED, TrialJob, calibration_file
-from graspctl.batch.plan import Setting, TrialSpec, override_profile, row_key
+from graspctl.batch.plan import TrialSpec, override_profile, row_key
 from graspctl.batch.results import RESULTS_FILE, ResultsWriter, read_results, write_summary
 from graspctl.errors import GraspctlError, ProfileError
 from graspctl.profiles import RigProfile
@@ -58,13 +59,16 @@ def build_jobs(
     specs: Sequence[TrialSpec], base: RigProfile, options: BatchOptions
 ) -> list[TrialJob]:
     """One job per spec: its setting applied to ``base``; the calibration made once per pad seed."""
-    profiles: dict[Setting, RigProfile] = {}
+    # Keyed by the setting's JSON: a mapping value (--set 'hand.tips_tip_stop={ff: true}') is
+    # a dict, which a dict key cannot hold.
+    profiles: dict[str, RigProfile] = {}
     calibrations: dict[tuple[str, int], bytes] = {}
     jobs: list[TrialJob] = []
     for spec in specs:
-        profile = profiles.get(spec.setting)
+        key = json.dumps(spec.setting, sort_keys=True)
+        profile = profiles.get(key)
         if profile is None:
-            profile = profiles[spec.setting] = override_profile(base, spec.setting)
+            profile = profiles[key] = override_profile(base, spec.setting)
         ident = (profile.name, profile.sim.pad_seed)
         if ident not in calibrations:
             calibrations[ident] = calibration_file(profile, options.calibration_dir).read_bytes()

@@ -113,3 +113,29 @@ def test_ray_missing_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     with pytest.raises(GraspctlError, match=r"--ray needs Ray.*pip install 'graspctl\[ray\]'"):
         ray_runner.connect("auto", 2)
+
+
+def test_a_mapping_valued_sweep_builds_one_profile_per_point(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A --set value that is a mapping is a dict in the setting: the jobs' profiles are still
+    # built (once per point) and carry it, rather than the batch dying on an unhashable key.
+    from graspctl.batch.plan import sweep_settings
+
+    rig = load_rig("sim")
+    seen: list[TrialJob] = []
+
+    def run(jobs: list[TrialJob], stop: threading.Event, on_row: Any) -> None:
+        seen.extend(jobs)
+        for job in jobs:
+            on_row(job, _fake_row(job))
+
+    monkeypatch.setattr(local, "run_in_process", run)
+    settings = sweep_settings(rig, ["hand.tips_tip_stop={ff: true},{mf: true, rf: true}"])
+    specs = plan_trials("sim", ["bottle"], [1, 2], settings, 1.0)
+    run_batch(specs, rig, _opts(tmp_path), threading.Event())
+    assert [j.rig_profile.hand.tips_tip_stop for j in seen] == [
+        {"ff": True}, {"ff": True}, {"mf": True, "rf": True}, {"mf": True, "rf": True},
+    ]  # fmt: skip
+    assert seen[0].rig_profile is seen[1].rig_profile
+    assert seen[2].rig_profile is not seen[0].rig_profile
