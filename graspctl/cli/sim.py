@@ -96,6 +96,7 @@ def render_cmd(
         raise RigError(f"rig {rig_p.name!r} is not simulated: render needs the sim backend")
     obj = load_object(object_name)
     prefix = f"{obj.name}_s{seed}"
+    late: list[float] = []
     if scripted:
         with SimRig(rig_p, obj, seed=seed) as rig:
             _check_cameras(rig, cams)
@@ -103,7 +104,8 @@ def render_cmd(
                 try:
                     run_scripted(rig, ScriptParams(), keep_frames=False, stop_after_s=ts[-1] + 1e-3)
                 finally:
-                    grab.finish()
+                    late = grab.finish()
+                    end_s = rig.clock.now_ns() / 1e9
     else:
         from graspctl.session import TrialSetup, open_trial
 
@@ -116,9 +118,17 @@ def render_cmd(
                 try:
                     trial.run()
                 finally:
-                    grab.finish()
-        for p in grab.written:
-            typer.echo(str(p))
+                    late = grab.finish()
+                    end_s = trial.rig.clock.now_ns() / 1e9
+    for p in grab.written:
+        typer.echo(str(p))
+    if late:
+        shown = ", ".join(f"{t:g}" for t in late)
+        typer.echo(
+            f"note: the trial ended at {end_s:.2f} s; frames asked for at {shown} s show its "
+            "last state",
+            err=True,
+        )
 
 
 def _check_cameras(rig: object, cams: list[str]) -> None:

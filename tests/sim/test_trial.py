@@ -184,6 +184,24 @@ def test_render_of_a_controller_trial(tmp_path: Path) -> None:
     assert len(pngs) == 1 and pngs[0].read_bytes()[:4] == b"\x89PNG"
 
 
+def test_render_past_the_trials_end_draws_its_last_state_and_says_so(tmp_path: Path) -> None:
+    from graspctl.errors import RigError
+    from graspctl.rig.sim.render import choose_gl_backend
+
+    try:
+        choose_gl_backend()
+    except RigError as e:
+        pytest.skip(str(e))  # no offscreen GL on this machine: nothing to render with
+    # The bottle's trial ends at ~16 s: a frame asked for at 100 s used to be dropped in silence.
+    r = runner.invoke(app, ["render", "--object", "bottle", "--times", "0.2,100", "--width",
+                            "64", "--height", "48", "--out", str(tmp_path)])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "bottle_s0_side_t000.20.png", "bottle_s0_side_t100.00.png",
+    ]  # fmt: skip
+    assert "frames asked for at 100 s show its last state" in r.output
+
+
 def test_replaying_the_trial_log_reproduces_its_slip_events(tmp_path: Path) -> None:
     import dataclasses
 

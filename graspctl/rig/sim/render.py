@@ -172,9 +172,9 @@ class FrameGrabber:
         self._grab_due()
         return self
 
-    def _grab_due(self) -> None:
+    def _grab_due(self, every: bool = False) -> None:
         now = self._rig.clock.now_ns()
-        while self._times and self._times[0] <= now:
+        while self._times and (every or self._times[0] <= now):
             t = self._times.pop(0)
             _, d = self._rig.physics
             assert self._r is not None
@@ -188,9 +188,13 @@ class FrameGrabber:
             self._grab_due()
         self._orig(t_ns)
 
-    def finish(self) -> None:
-        """Render what is still due at the current time (the trial ended before it)."""
-        self._grab_due()
+    def finish(self) -> list[float]:
+        """Render every time still asked for (the trial ended before it) in the state it ended
+        in, as the log renderer draws a time past a log's end; those times (s) are returned."""
+        now = self._rig.clock.now_ns()
+        late = [t / 1e9 for t in self._times if t > now]
+        self._grab_due(every=True)
+        return late
 
     def __exit__(self, *exc: object) -> None:
         if self._orig is not None:
