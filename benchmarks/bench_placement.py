@@ -3,7 +3,7 @@
 A random seed draws the operator's placement error (uniform in a disc of the object profile's
 ``randomise.offset_m``) together with the yaw, mass and friction, so a handful of seeds says
 little about which errors fail. This benchmark puts the error on a grid over the disc instead
-(``--step-mm`` apart; graspctl.rig.sim.scene.sample_placement's ``offset_xy_m``), one simulated
+(``--step-mm`` apart; graspctl.rig.sim.placement.sample_placement's ``offset_xy_m``), one simulated
 trial per cell with the controller as it ships. Each cell gets its own random seed for the
 other draws (printed, so ``--seeds`` repeats them). A grid over the disc weighs every part of
 it as the uniform draw does, so its success rate is a stratified sample of the random-seed one.
@@ -45,15 +45,15 @@ def cells(radius_m: float, step_mm: int) -> list[Cell]:
 
 def _trial(job: tuple[str, Cell, int, str, Any]) -> tuple[str, Cell, int, str, bool]:
     """One trial with the placement error forced to ``cell`` (in a worker process)."""
+    from graspctl.rig.sim import placement
     from graspctl.rig.sim import rig as sim_rig
-    from graspctl.rig.sim import scene
     from graspctl.session import TrialSetup, open_trial
 
     obj, cell, seed, rig_name, rig = job
     offset = (cell[0] / 1e3, cell[1] / 1e3)
     # The rig draws its placement through this name; the forced error replaces the drawn one.
     sim_rig.sample_placement = functools.partial(  # type: ignore[assignment]
-        scene.sample_placement, offset_xy_m=offset
+        placement.sample_placement, offset_xy_m=offset
     )
     setup = TrialSetup(rig_name=rig_name, object_name=obj, seed=seed, rig_profile=rig)
     with open_trial(setup) as trial:

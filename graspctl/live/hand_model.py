@@ -336,7 +336,8 @@ def model_for_trial(rig: Any, rig_profile: Any, obj: Any, seed: int) -> HandMode
         return HandModel(m, np.array(d.qpos))
     import mujoco
 
-    from graspctl.rig.sim.scene import build_mjcf, clear_placement, sample_placement
+    from graspctl.rig.sim.placement import clear_placement, sample_placement
+    from graspctl.rig.sim.scene import build_mjcf
 
     placement = clear_placement(rig_profile, obj, sample_placement(obj, seed))
     m = mujoco.MjModel.from_xml_string(build_mjcf(rig_profile, obj, placement))

@@ -74,7 +74,8 @@ def test_every_panel_topic_is_served_live() -> None:
     from graspctl.live.foxglove_sink import FoxgloveLiveSink
     from graspctl.live.hand_model import HandModel
     from graspctl.profiles import load_object
-    from graspctl.rig.sim.scene import build_mjcf, sample_placement
+    from graspctl.rig.sim.placement import sample_placement
+    from graspctl.rig.sim.scene import build_mjcf
 
     rig, obj = load_rig("sim"), load_object("bottle")
     model = mujoco.MjModel.from_xml_string(build_mjcf(rig, obj, sample_placement(obj, 0)))

@@ -57,7 +57,8 @@ def _hand_model() -> Any:
 
     from graspctl.live.hand_model import HandModel
     from graspctl.profiles import load_object, load_rig
-    from graspctl.rig.sim.scene import build_mjcf, sample_placement
+    from graspctl.rig.sim.placement import sample_placement
+    from graspctl.rig.sim.scene import build_mjcf
 
     obj = load_object("bottle")
     xml = build_mjcf(load_rig("sim"), obj, sample_placement(obj, 0))

@@ -15,8 +15,9 @@ from graspctl.errors import ProfileError
 from graspctl.profiles import load_object, load_rig
 from graspctl.rig.factory import resolve_approach
 from graspctl.rig.sim import approach as ap
+from graspctl.rig.sim.placement import clear_placement, sample_placement
 from graspctl.rig.sim.rig import SimRig
-from graspctl.rig.sim.scene import clear_placement, palm_to_world, sample_placement
+from graspctl.rig.sim.scene import palm_to_world
 from graspctl.session import TrialSetup, open_trial
 
 

@@ -1,4 +1,4 @@
-"""Pre-grasp placement (graspctl.rig.sim.scene): where the arm puts the hand, from what an operator
+"""Pre-grasp placement (graspctl.rig.sim.placement): where the arm puts the hand, from what an operator
 sees of the object (its size class), never from its mass or friction."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 
 from graspctl.config import from_data
 from graspctl.profiles import ObjectProfile, ObjectShape, load_object, load_rig
-from graspctl.rig.sim import scene
+from graspctl.rig.sim import placement, scene
 
 ROOT = Path(__file__).resolve().parents[2]
 ALL_OBJECTS = sorted(
@@ -30,13 +30,13 @@ def test_pregrasp_hand_clears_table_and_object(rig_profile, path: str) -> None: 
     """No hand geom starts inside the table or on the object: a tilted hand is raised until its
     lowest geom clears the table, and the pre-shaped thumb is stood off the object."""
     obj = load_object(path)
-    p = scene.clear_placement(rig_profile, obj, scene.sample_placement(obj, 3))
-    table = scene._table_clearance(rig_profile, obj, p)
-    dist, _ = scene._hand_clearance(rig_profile, obj, p)
+    p = placement.clear_placement(rig_profile, obj, placement.sample_placement(obj, 3))
+    table = placement._table_clearance(rig_profile, obj, p)
+    dist, _ = placement._hand_clearance(rig_profile, obj, p)
     assert table > 0.0, (obj.name, table)
     if p.palm_tilt_deg != (0.0, 0.0):
-        assert table >= scene.LOWEST_FINGER_CLEARANCE_M - 1e-4, (obj.name, table)
-    assert dist >= scene.PREGRASP_CLEARANCE_M - 1e-6, (obj.name, dist)
+        assert table >= placement.LOWEST_FINGER_CLEARANCE_M - 1e-4, (obj.name, table)
+    assert dist >= placement.PREGRASP_CLEARANCE_M - 1e-6, (obj.name, dist)
 
 
 def _variant(obj: ObjectProfile, **randomise: object) -> ObjectProfile:
@@ -49,17 +49,17 @@ def test_wrist_pose_depends_on_size_class_only(name: str) -> None:
     a heavier or more slippery object of the same shape gets the same pose."""
     obj = load_object(name)
     other = _variant(obj, mass_kg=(1.0, 1.2), friction=(0.1, 0.2))
-    assert scene.palm_tilt_deg(other) == scene.palm_tilt_deg(obj)
-    assert scene.grasp_height_m(other) == scene.grasp_height_m(obj)
+    assert placement.palm_tilt_deg(other) == placement.palm_tilt_deg(obj)
+    assert placement.grasp_height_m(other) == placement.grasp_height_m(obj)
 
 
 @pytest.mark.parametrize("name", LOW)
 def test_low_objects_are_grasped_with_the_wrist_rolled(name: str) -> None:
     """Objects lower than the little finger's clearance height get the short-object roll; tall
     ones stay upright side-on (their pose is what the landed success figures were measured on)."""
-    assert scene.palm_tilt_deg(load_object(name)) != (0.0, 0.0)
+    assert placement.palm_tilt_deg(load_object(name)) != (0.0, 0.0)
     for tall in ("bottle", str(ROOT / "profiles" / "unseen" / "spray_can.yaml")):
-        assert scene.palm_tilt_deg(load_object(tall)) == (0.0, 0.0)
+        assert placement.palm_tilt_deg(load_object(tall)) == (0.0, 0.0)
 
 
 def _box(x: float, y: float) -> ObjectProfile:
@@ -89,7 +89,7 @@ def test_boxes_are_approached_face_on_from_the_side_an_operator_would_pick(
     for x, y, depth_side in [(0.035, 0.09, 0.035), (0.09, 0.035, 0.035), (0.06, 0.10, 0.10),
                              (0.10, 0.06, 0.10)]:  # fmt: skip
         obj = _box(x, y)
-        yaw = scene.presented_yaw(obj, drawn)
+        yaw = placement.presented_yaw(obj, drawn)
         residual = (yaw - drawn + math.pi / 4) % (math.pi / 2) - math.pi / 4
         assert abs(residual) < 1e-9, (x, y, drawn_deg, yaw)
         square = yaw - round(yaw / (math.pi / 2)) * (math.pi / 2)
@@ -97,7 +97,7 @@ def test_boxes_are_approached_face_on_from_the_side_an_operator_would_pick(
         aligned = yaw - square  # the face-on pose the residual is measured from
         assert _depth(obj, aligned) == pytest.approx(depth_side), (x, y, drawn_deg)
     sphere = load_object("apple")
-    assert scene.presented_yaw(sphere, drawn) == drawn
+    assert placement.presented_yaw(sphere, drawn) == drawn
 
 
 @pytest.mark.parametrize("drawn_deg", [-170.0, -60.0, 0.0, 30.0, 100.0])
@@ -109,7 +109,7 @@ def test_ellipsoids_show_the_palm_one_end_of_their_long_horizontal_axis(drawn_de
     assert foot.shape.size_m is not None
     for size in [foot.shape.size_m, (foot.shape.size_m[1], foot.shape.size_m[0], 0.1)]:
         obj = dataclasses.replace(foot, shape=dataclasses.replace(foot.shape, size_m=size))
-        yaw = scene.presented_yaw(obj, drawn)
+        yaw = placement.presented_yaw(obj, drawn)
         aligned = yaw - ((yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4)
         assert _depth(obj, aligned) == pytest.approx(max(size[0], size[1])), (size, drawn_deg)
 
@@ -137,15 +137,15 @@ def test_lying_shapes_show_the_palm_one_end_like_an_ellipsoid(kind: str, drawn_d
     import math
 
     obj = _shaped(**LYING[kind])
-    yaw = scene.presented_yaw(obj, math.radians(drawn_deg))
+    yaw = placement.presented_yaw(obj, math.radians(drawn_deg))
     residual = (yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
     aligned = yaw - residual
     assert abs(math.cos(aligned)) == pytest.approx(1.0)  # the body's x (its axis) along world x
     r = LYING[kind]["radius_m"]
     length = obj.shape.length_m or obj.shape.height_m
     assert length is not None
-    assert scene._near_half_width(obj, aligned) == pytest.approx(length / 2)
-    assert scene._near_half_width(obj, aligned + math.pi / 2) == pytest.approx(r)
+    assert placement._near_half_width(obj, aligned) == pytest.approx(length / 2)
+    assert placement._near_half_width(obj, aligned + math.pi / 2) == pytest.approx(r)
 
 
 def test_lying_shapes_are_low_by_their_diameter() -> None:
@@ -155,9 +155,9 @@ def test_lying_shapes_are_low_by_their_diameter() -> None:
     standing = _shaped(**{**LYING["cylinder"], "orientation": "standing"})
     assert lying.shape.height_extent_m() == pytest.approx(0.066)
     assert standing.shape.height_extent_m() == pytest.approx(0.12)
-    assert scene.palm_tilt_deg(lying) != (0.0, 0.0)
-    assert scene.palm_tilt_deg(standing) == (0.0, 0.0)
-    assert scene.grasp_height_m(standing) == pytest.approx(0.06)
+    assert placement.palm_tilt_deg(lying) != (0.0, 0.0)
+    assert placement.palm_tilt_deg(standing) == (0.0, 0.0)
+    assert placement.grasp_height_m(standing) == pytest.approx(0.06)
 
 
 @pytest.mark.parametrize("drawn_deg", [-179.0, -120.0, -44.0, 0.0, 44.0, 91.0, 179.0])
@@ -165,13 +165,13 @@ def test_a_mug_shows_the_palm_the_side_opposite_its_handle(drawn_deg: float) -> 
     import math
 
     obj = _shaped(**MUG)
-    yaw = scene.presented_yaw(obj, math.radians(drawn_deg))
+    yaw = placement.presented_yaw(obj, math.radians(drawn_deg))
     # The handle (the body's +x) points away from the palm, within the 45 deg residual.
     assert math.cos(yaw) >= math.cos(math.pi / 4) - 1e-9, (drawn_deg, yaw)
     # The palm meets the body: the handle never reaches towards it.
-    assert scene._near_half_width(obj, yaw) == pytest.approx(MUG["radius_m"])
+    assert placement._near_half_width(obj, yaw) == pytest.approx(MUG["radius_m"])
     # Turned round, the handle would be the near side.
-    far = scene._near_half_width(obj, math.pi)
+    far = placement._near_half_width(obj, math.pi)
     assert far == pytest.approx(MUG["radius_m"] + MUG["handle_width_m"])
 
 
@@ -183,10 +183,10 @@ def test_rounded_boxes_follow_the_box_rule() -> None:
         box = dataclasses.replace(sharp, shape=dataclasses.replace(sharp.shape, size_m=size))
         rounded = _shaped(kind="rounded_box", size_m=list(size), corner_radius_m=0.012)
         for drawn in (-2.0, 0.3, 1.9):
-            assert scene.presented_yaw(rounded, drawn) == scene.presented_yaw(box, drawn)
+            assert placement.presented_yaw(rounded, drawn) == placement.presented_yaw(box, drawn)
         # Face-on, the near half-width is the box's; at 45 deg the rounded corner is nearer.
-        assert scene._near_half_width(rounded, 0.0) == pytest.approx(size[0] / 2)
-        assert scene._near_half_width(rounded, math.pi / 4) < scene._near_half_width(
+        assert placement._near_half_width(rounded, 0.0) == pytest.approx(size[0] / 2)
+        assert placement._near_half_width(rounded, math.pi / 4) < placement._near_half_width(
             box, math.pi / 4
         )
 
@@ -202,7 +202,7 @@ def test_which_end_of_an_off_centre_object_faces_the_palm_is_drawn() -> None:
     ends = set()
     for drawn_deg in range(-180, 180, 15):
         drawn = math.radians(drawn_deg)
-        a, b = scene.presented_yaw(plain, drawn), scene.presented_yaw(heavy, drawn)
+        a, b = placement.presented_yaw(plain, drawn), placement.presented_yaw(heavy, drawn)
         assert math.sin(b - a) == pytest.approx(0.0, abs=1e-9)  # the same pose or half a turn
         assert math.cos(b - drawn) >= -1e-9  # the end nearer the drawn yaw's
         ends.add(math.cos(b) > 0)
@@ -215,7 +215,7 @@ def test_the_rig_profile_sets_mujocos_noslip_pass(rig_profile) -> None:  # type:
     import mujoco
 
     obj = load_object("tuna_can")
-    placement = scene.sample_placement(obj, 1)
+    drawn = placement.sample_placement(obj, 1)
     data = dict(rig_profile.sim.__dict__)
     data.pop("noslip_iterations")
     assert from_data(type(rig_profile.sim), data, "sim").noslip_iterations == 0
@@ -223,7 +223,7 @@ def test_the_rig_profile_sets_mujocos_noslip_pass(rig_profile) -> None:  # type:
         rig = dataclasses.replace(
             rig_profile, sim=dataclasses.replace(rig_profile.sim, noslip_iterations=n)
         )
-        m = mujoco.MjModel.from_xml_string(scene.build_mjcf(rig, obj, placement))
+        m = mujoco.MjModel.from_xml_string(scene.build_mjcf(rig, obj, drawn))
         assert m.opt.noslip_iterations == n
 
 
@@ -260,8 +260,8 @@ def test_forced_offset_keeps_the_seeds_other_draws(name: str) -> None:
     from graspctl.rig.sim.approach import top_placement
 
     obj = load_object(name)
-    drawn = scene.sample_placement(obj, 77)
-    forced = scene.sample_placement(obj, 77, offset_xy_m=(0.015, -0.01))
+    drawn = placement.sample_placement(obj, 77)
+    forced = placement.sample_placement(obj, 77, offset_xy_m=(0.015, -0.01))
     assert forced.offset_xy_m == (0.015, -0.01)
     assert drawn.offset_xy_m != forced.offset_xy_m
     assert (forced.yaw_rad, forced.mass_kg, forced.friction) == (

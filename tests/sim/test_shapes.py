@@ -15,7 +15,7 @@ import pytest
 
 from graspctl.config import from_data
 from graspctl.profiles import ObjectProfile, ObjectShape, load_object, load_rig
-from graspctl.rig.sim import scene, shapes
+from graspctl.rig.sim import placement, scene, shapes
 
 ROOT = Path(__file__).resolve().parents[2]
 NEW_PROFILES = sorted(
@@ -49,7 +49,7 @@ def _with_shape(shape: dict[str, Any]) -> ObjectProfile:
 
 
 def _model(rig: Any, obj: ObjectProfile, seed: int = 4) -> tuple[Any, Any, scene.Placement]:
-    p = scene.sample_placement(obj, seed)
+    p = placement.sample_placement(obj, seed)
     m = mujoco.MjModel.from_xml_string(scene.build_mjcf(rig, obj, p))
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)

@@ -20,7 +20,7 @@ from graspctl.frames import (
 from graspctl.profiles import list_profiles, load_object, load_rig
 from graspctl.rig.base import Arm, FsrPads, Hand, RigClock, TactileSensors, TruthSource
 from graspctl.rig.sim import SimRig
-from graspctl.rig.sim.scene import presented_yaw, sample_placement
+from graspctl.rig.sim.placement import presented_yaw, sample_placement
 from graspctl.rig.sim.scripted import ScriptParams, run_scripted
 
 TICK = 10_000_000

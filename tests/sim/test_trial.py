@@ -246,7 +246,7 @@ def test_pregrasp_gap_follows_the_objects_turn() -> None:
     import math
 
     from graspctl.profiles import load_object
-    from graspctl.rig.sim.scene import _near_half_width
+    from graspctl.rig.sim.placement import _near_half_width
 
     football = load_object("football")
     hx, hy = (v / 2 for v in (football.shape.size_m or ())[:2])

@@ -48,14 +48,8 @@ import numpy as np
 
 from graspctl.control.params import Approach, Grip
 from graspctl.profiles import ObjectProfile
-from graspctl.rig.sim.scene import (
-    BOX_KINDS,
-    PALM_FACE_M,
-    Placement,
-    palm_to_world,
-    presented_yaw,
-    quarter_turn_residual,
-)
+from graspctl.rig.sim.placement import BOX_KINDS, presented_yaw, quarter_turn_residual
+from graspctl.rig.sim.scene import PALM_FACE_M, Placement, palm_to_world
 from graspctl.rig.sim.shapes import footprint_size_m, footprint_support_m
 
 LOW_OBJECT_HEIGHT_M = 0.045
@@ -146,7 +140,7 @@ def default_approach(obj: ObjectProfile) -> Approach:
 
 
 def too_big_to_wrap_any_way(obj: ObjectProfile) -> bool:
-    """A box (``scene.BOX_KINDS``) whose footprint's shorter side is :data:`LARGE_BOX_SIDE_M`
+    """A box (``placement.BOX_KINDS``) whose footprint's shorter side is :data:`LARGE_BOX_SIDE_M`
     or more: whichever face the arm shows the palm, it is too deep for the side-on wrap.
 
     Side-on such a box is lost: the fingers' middle phalanges (no sensor) meet its near face
@@ -248,7 +242,7 @@ def top_grasp_x_m(obj: ObjectProfile) -> float:
 
 def top_placement(obj: ObjectProfile, side: Placement) -> Placement:
     """The top approach's pre-grasp placement, from the same draws (offset, yaw, mass,
-    friction) as the side-on one; :func:`graspctl.rig.sim.scene.clear_placement` then only
+    friction) as the side-on one; :func:`graspctl.rig.sim.placement.clear_placement` then only
     ever raises the hand off the table."""
     r = palm_to_world(TOP_TILT_DEG)
     h = obj.shape.height_extent_m()

@@ -55,16 +55,9 @@ from graspctl.rig.sim.approach import top_placement
 from graspctl.rig.sim.biotac import ELEC_F0_N, BioTacBank, quantise
 from graspctl.rig.sim.fsr_model import ADC_NOISE_LSB as FSR_ADC_NOISE_LSB
 from graspctl.rig.sim.fsr_model import FsrCountsTable, FsrPadModel, quantise_counts
+from graspctl.rig.sim.placement import clear_placement, sample_placement, trial_seed_sequence
 from graspctl.rig.sim.products import ordered_matmul
-from graspctl.rig.sim.scene import (
-    ALL_JOINTS,
-    Placement,
-    build_mjcf,
-    clear_placement,
-    pregrasp_targets_rad,
-    sample_placement,
-    trial_seed_sequence,
-)
+from graspctl.rig.sim.scene import ALL_JOINTS, Placement, build_mjcf, pregrasp_targets_rad
 
 _NF = len(FINGERS)
 _NC = 2  # contacts per fingertip sensor (num="2")

@@ -9,7 +9,7 @@ object of that shape would have; a ``com_offset_m`` adds an explicit ``<inertial
 inertia about the shifted centre of mass).
 
 The placement rules that use these extents (what the arm sees of the object) are in
-:mod:`graspctl.rig.sim.scene`.
+:mod:`graspctl.rig.sim.placement` and :mod:`graspctl.rig.sim.approach`.
 """
 
 from __future__ import annotations
