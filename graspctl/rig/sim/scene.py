@@ -133,7 +133,7 @@ class Placement:
     grasp_height_m: float
     palm_tilt_deg: tuple[float, float] = (0.0, 0.0)
     """Pre-grasp wrist tilt (roll about the fingers' axis, pitch about the palm normal) from the
-    upright side-on pose (:func:`palm_tilt_deg`)."""
+    upright side-on pose (:func:`~graspctl.rig.sim.placement.palm_tilt_deg`)."""
     approach: Approach = "side"
     """``side`` (the paper's) or ``top`` (palm down over the object: graspctl.rig.sim.approach)."""
 
