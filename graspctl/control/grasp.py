@@ -121,6 +121,7 @@ class GraspController(SlipCompensation, TouchRecovery, TickPublisher):
         self._arm_target = 0.0
         self._arm_start: float | None = None
         self._release_low: tuple[float, int] | None = None
+        self._unrecovered: str | None = None  # the last failure no re-grasp followed
         self._lift_start_ns: int | None = None
         self._last_tighten: tuple[int, str] | None = None  # (stamp, finger) of the last tighten
         self._hand_drift: HandDrift | None = None  # the hold's load cue (slip.drift_threshold)
@@ -481,9 +482,10 @@ class GraspController(SlipCompensation, TouchRecovery, TickPublisher):
         if n >= need:
             self._finish(Outcome.SUCCESS, f"{n} finger(s) still in contact after the hold", events)
         else:
-            self._finish(
-                Outcome.DROPPED, f"{n} finger(s) in contact after the hold, {need} needed", events
-            )
+            why = f"{n} finger(s) in contact after the hold, {need} needed"
+            if self._unrecovered is not None:  # e.g. not lifted: the hand held nothing
+                why += f"; earlier, with no re-grasp left: {self._unrecovered}"
+            self._finish(Outcome.DROPPED, why, events)
 
     # --- helpers ---
 

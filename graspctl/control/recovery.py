@@ -56,6 +56,9 @@ class TouchRecovery:
     _stamp: int
     # RELEASE: the lowest arm height so far and when it was reached (the arm blocked, below)
     _release_low: tuple[float, int] | None
+    # The last failure logged with no re-grasp left (its reason): the hold's verdict names
+    # it, so a trial that lifted an empty hand to the end does not read as a plain drop.
+    _unrecovered: str | None
 
     # --- the controller's ---
 
@@ -193,6 +196,8 @@ class TouchRecovery:
         )
         if retry:
             self._enter(Phase.RELEASE, events)
+        else:
+            self._unrecovered = why
         return retry
 
     def _release(self, obs: Observation, events: list[ControlEvent]) -> None:

@@ -648,6 +648,28 @@ def test_object_lost_higher_up_in_the_lift_is_recognised_too() -> None:
     assert "after 5." in str(fails[0].detail["reason"]), fails[0].detail["reason"]
 
 
+def test_a_drop_after_a_failure_with_no_regrasp_left_names_that_failure() -> None:
+    """Every pad and tip loses the object at 3 cm and none is left to re-grasp: the paper's
+    behaviour lifts and holds the empty hand, and the verdict says what happened before the
+    hold, not only that nothing was in the hand after it."""
+    scripts = good_scripts(
+        **{
+            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, lost_at_height_m=0.03)
+            for f in ("ff", "mf", "rf", "th")
+        }  # fmt: skip
+    )
+    c = with_retries(0)
+    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.06))
+    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    fails = events(outs, "grasp_failure")
+    assert [(e.detail["check"], e.detail["action"]) for e in fails] == [("not_lifted", "none")]
+    (verdict,) = events(outs, "outcome")
+    assert verdict.detail["outcome"] == "dropped"
+    reason = str(verdict.detail["reason"])
+    assert reason.startswith("0 finger(s) in contact after the hold, 2 needed; "), reason
+    assert reason.endswith("earlier, with no re-grasp left: " + str(fails[0].detail["reason"]))
+
+
 def test_a_load_dip_after_the_lift_check_is_not_a_failure() -> None:
     """Past lift_check_m only lost contacts count: a grip whose load falls for a moment (the
     fingers settling) while every finger stays on the object is carried on up."""
