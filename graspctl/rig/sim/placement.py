@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import zlib
+from typing import Any
 
 import numpy as np
 
@@ -272,11 +273,8 @@ def sample_placement(
     )
 
 
-def _hand_clearance(
-    rig: RigProfile, obj: ObjectProfile, placement: Placement
-) -> tuple[float, bool]:
-    """Smallest distance from the object to any colliding hand geom in the pre-grasp pose, and
-    whether the nearest hand geom is the thumb's."""
+def _pregrasp_scene(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> tuple[Any, Any]:
+    """The scene's MuJoCo model and data with the hand in its pre-grasp pose, kinematics run."""
     import mujoco
 
     m = mujoco.MjModel.from_xml_string(build_mjcf(rig, obj, placement))
@@ -284,6 +282,17 @@ def _hand_clearance(
     for j, v in pregrasp_targets_rad(rig).items():
         d.qpos[m.joint(j).qposadr[0]] = v
     mujoco.mj_forward(m, d)
+    return m, d
+
+
+def _hand_clearance(
+    rig: RigProfile, obj: ObjectProfile, placement: Placement
+) -> tuple[float, bool]:
+    """Smallest distance from the object to any colliding hand geom in the pre-grasp pose, and
+    whether the nearest hand geom is the thumb's."""
+    import mujoco
+
+    m, d = _pregrasp_scene(rig, obj, placement)
     obj_body = m.body("object").id
     arm = m.body("arm").id
     thumb = m.body("th_base").id
@@ -308,11 +317,7 @@ def _table_clearance(rig: RigProfile, obj: ObjectProfile, placement: Placement) 
     """Height above the table top of the lowest colliding hand geom in the pre-grasp pose."""
     import mujoco
 
-    m = mujoco.MjModel.from_xml_string(build_mjcf(rig, obj, placement))
-    d = mujoco.MjData(m)
-    for j, v in pregrasp_targets_rad(rig).items():
-        d.qpos[m.joint(j).qposadr[0]] = v
-    mujoco.mj_forward(m, d)
+    m, d = _pregrasp_scene(rig, obj, placement)
     arm = m.body("arm").id
     table = m.geom("table").id
     fromto = np.zeros(6)
