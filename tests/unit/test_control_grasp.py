@@ -488,9 +488,9 @@ def with_retries(retries: int, **changes: object) -> ControlParams:
     return dataclasses.replace(c, recovery=dataclasses.replace(c.recovery, retries=retries))
 
 
-def lifting(height_m: float) -> ControlParams:
-    """One re-grasp left, and a lift of ``height_m``."""
-    c = with_retries(1)
+def lifting(height_m: float, retries: int = 1) -> ControlParams:
+    """``retries`` re-grasps (one by default), and a lift of ``height_m``."""
+    c = with_retries(retries)
     return dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=height_m))
 
 
@@ -506,6 +506,14 @@ def fading_grip(at_height_m: float, duration_s: float) -> dict[str, FingerScript
         slip_duration_s=duration_s,
     )
     return good_scripts(ff=fade, mf=fade, rf=fade, th=fade)
+
+
+def lost_grip(at_height_m: float) -> dict[str, FingerScript]:
+    """The good grasp on the first, middle and ring fingers and the thumb, every pad and tip
+    touching nothing from ``at_height_m`` up (fingers that slid up an object left on the
+    table)."""
+    lost = FingerScript(fsr_block_deg=30, tip_block_deg=60, lost_at_height_m=at_height_m)
+    return good_scripts(ff=lost, mf=lost, rf=lost, th=lost)
 
 
 def empty_fist_scripts() -> dict[str, FingerScript]:
@@ -632,16 +640,9 @@ def test_object_lost_higher_up_in_the_lift_is_recognised_too() -> None:
     """Contacts and load hold past lift_check_m; every pad and tip loses the object at 5 cm
     (fingers that slid up a tall object left on the table): recognised during the lift, not
     first at the end of the hold."""
-    scripts = good_scripts(
-        **{
-            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, lost_at_height_m=0.05)
-            for f in ("ff", "mf", "rf", "th")
-        }  # fmt: skip
-    )
-    c = with_retries(1)
-    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.08))
+    c = lifting(0.08)
     assert c.recovery.lift_check_m < 0.05
-    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    outs = run(GraspController(c, HAND), FakePlant(HAND, lost_grip(0.05)))
     fails = events(outs, "grasp_failure")
     assert [(e.detail["check"], e.detail["action"]) for e in fails][:1] == [("not_lifted", "retry")]
     assert "lost on the way up" in str(fails[0].detail["reason"]), fails[0].detail["reason"]
@@ -652,15 +653,7 @@ def test_a_drop_after_a_failure_with_no_regrasp_left_names_that_failure() -> Non
     """Every pad and tip loses the object at 3 cm and none is left to re-grasp: the paper's
     behaviour lifts and holds the empty hand, and the verdict says what happened before the
     hold, not only that nothing was in the hand after it."""
-    scripts = good_scripts(
-        **{
-            f: FingerScript(fsr_block_deg=30, tip_block_deg=60, lost_at_height_m=0.03)
-            for f in ("ff", "mf", "rf", "th")
-        }  # fmt: skip
-    )
-    c = with_retries(0)
-    c = dataclasses.replace(c, lift=dataclasses.replace(c.lift, height_m=0.06))
-    outs = run(GraspController(c, HAND), FakePlant(HAND, scripts))
+    outs = run(GraspController(lifting(0.06, retries=0), HAND), FakePlant(HAND, lost_grip(0.03)))
     fails = events(outs, "grasp_failure")
     assert [(e.detail["check"], e.detail["action"]) for e in fails] == [("not_lifted", "none")]
     (verdict,) = events(outs, "outcome")
