@@ -75,6 +75,12 @@
    release may change is too much to lean on for that. The figures above with "1cb2eb7" and
    "67e6bfc" include it; the three stages with numpy's calls between them are back, hashes the
    same (bottle:0 f30cdc2ce8550fef, tomato:475836 2fe518b8119b6dfe, numba and numpy kernels).
+   Twenty-first session: the step loop as one call of MuJoCo's rollout (``mujoco._rollout``: a
+   tick's steps and their sensor rows in C, every user input in its spec and no control array,
+   the warm start passed; bit-identical to the loop over 400 ticks and in
+   tests/sim/test_sim_speed_equivalence.py) saved 17 us a tick warm, but in the trial, 4 pairs
+   alternated in one process (load ~1.2), its physics took 1.616 s against the loop's 1.526
+   (CPU, medians) and the whole trial 2.038 against 1.928: not kept.
 1. The full simulated bottle trial with the MCAP recorder on against the same trial (same seed)
    with no recorder, alternated so both see the same machine load; prints the ratio of medians
    (target <= 1.05x). Process CPU on/off at b4bc3ff 1.122x. After issue 14's second pass (/tf
