@@ -21,12 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
 from graspctl.config import from_data
 from graspctl.control.params import Approach, Grip
 from graspctl.errors import ProfileError
 from graspctl.profiles import RigProfile, profile_to_data
+from graspctl.yamlfile import parse_yaml
 
 Setting = tuple[tuple[str, Any], ...]
 """One point of a sweep: ``(("control.slip.threshold", 0.8), ...)`` in ``--set`` order."""
@@ -161,7 +160,9 @@ def parse_set(option: str) -> tuple[str, list[Any]]:
     """``'control.slip.threshold=0.8,1.0'`` -> ``('control.slip.threshold', [0.8, 1.0])``.
 
     Each value is read as YAML (``0.8``, ``true``, ``pdc``, ``[a, b]``), as it would be written in
-    a profile.
+    a profile, by the profile files' own reader (:func:`graspctl.yamlfile.parse_yaml`): the same
+    YAML 1.2 numbers (``1e2`` is 100.0, ``.nan`` a float the field then refuses), and the same
+    limits on nesting and number length, each a one-line error.
     """
     path, eq, values = option.partition("=")
     path = path.strip()
@@ -176,10 +177,18 @@ def parse_set(option: str) -> tuple[str, list[Any]]:
         if not text:
             raise ProfileError(SET_SOURCE, path, f"empty value in {values!r}")
         try:
-            out.append(yaml.safe_load(text))
-        except yaml.YAMLError:
-            raise ProfileError(SET_SOURCE, path, f"{text!r} is not a value") from None
+            out.append(parse_yaml(text, SET_SOURCE))
+        except ProfileError as e:
+            # e.problem: "not valid YAML (line 1, column 33): nested deeper than 32 levels"
+            raise ProfileError(
+                SET_SOURCE, path, f"{_clip(text)} is not a value: {e.problem}"
+            ) from None
     return path, out
+
+
+def _clip(text: str, limit: int = 40) -> str:
+    """``text`` quoted, cut to ``limit`` characters: a 6000-character value stays one line."""
+    return repr(text) if len(text) <= limit else f"{text[:limit]!r}... ({len(text)} characters)"
 
 
 def override_profile(profile: RigProfile, setting: Setting) -> RigProfile:
@@ -211,9 +220,11 @@ def override_profile(profile: RigProfile, setting: Setting) -> RigProfile:
 def single_setting(profile: RigProfile, options: Sequence[str]) -> RigProfile:
     """``profile`` with each ``FIELD=VALUE`` option put in, one value each: one trial's
     settings (``graspctl grasp --set``, the benchmarks' ``--override``), not a sweep."""
-    setting = []
+    setting: list[tuple[str, Any]] = []
     for option in options:
         path, values = parse_set(option)
+        if any(p == path for p, _ in setting):  # as sweep_settings: which value was meant?
+            raise ProfileError(SET_SOURCE, path, "given twice; give each field one --set")
         if len(values) != 1:
             raise ProfileError(
                 SET_SOURCE, path, "one value per --set for a trial (graspctl batch sweeps several)"

@@ -85,7 +85,11 @@ class ResultsWriter:
 
     def __enter__(self) -> ResultsWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        torn = _ends_mid_line(self.path)
         self._fh = self.path.open("a", encoding="utf-8")
+        if torn:  # a killed batch's torn last line: end it, or the next line would join it
+            self._fh.write("\n")
+            self._fh.flush()
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -99,26 +103,55 @@ class ResultsWriter:
         self._fh.flush()
 
 
+def _ends_mid_line(path: Path) -> bool:
+    """Whether ``path`` is a non-empty file whose last byte is not a newline."""
+    try:
+        with path.open("rb") as f:
+            f.seek(0, 2)
+            if f.tell() == 0:
+                return False
+            f.seek(-1, 2)
+            return f.read(1) != b"\n"
+    except OSError:  # missing (a new batch), or the open for appending says why
+        return False
+
+
 def read_results(path: Path) -> tuple[list[dict[str, Any]], list[str]]:
-    """The rows of a results file, and warnings (a torn or foreign line is skipped, not fatal)."""
+    """The rows of a results file, and warnings (a torn or foreign line is skipped, not fatal).
+
+    Lines are decoded one by one: a write torn inside a multibyte character leaves a line that
+    is not UTF-8, which is skipped like any torn line. A file of which no line is a result and
+    more than one is not even JSON is not a results file (binary data, another program's): a
+    one-line error, rather than a warning per line and results appended to it."""
     rows: list[dict[str, Any]] = []
     warnings: list[str] = []
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except FileNotFoundError:
         return rows, warnings
     except OSError as e:
         raise GraspctlError(f"{path}: cannot read: {e.strerror or e}") from None
-    for i, line in enumerate(text.splitlines(), 1):
-        if not line.strip():
+    bad = 0
+    for i, raw in enumerate(data.split(b"\n"), 1):
+        if not raw.strip():
             continue
         try:
-            row = json.loads(line)
+            row = json.loads(raw.decode("utf-8"))
+        except UnicodeDecodeError:
+            bad += 1
+            warnings.append(f"{path}:{i}: not UTF-8 text (a torn write?); that trial reruns")
+            continue
         except json.JSONDecodeError:
+            bad += 1
             warnings.append(f"{path}:{i}: not a JSON line (a torn write?); that trial reruns")
             continue
         if isinstance(row, dict):
             rows.append(row)
+    if bad > 1 and not rows:
+        raise GraspctlError(
+            f"{path}: not a batch results file ({bad} lines are not JSON, none is a trial's); "
+            "move it away or choose another --out-dir"
+        )
     return rows, warnings
 
 

@@ -14,11 +14,18 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from graspctl.cli.common import ApproachChoice, GripChoice, guarded, stop_on_signals
+from graspctl.cli.common import (
+    MAX_SEED,
+    ApproachChoice,
+    GripChoice,
+    check_seconds,
+    guarded,
+    stop_on_signals,
+)
 from graspctl.errors import ProfileError
 
 if TYPE_CHECKING:
-    from graspctl.profiles import RigProfile
+    from graspctl.profiles import FoundProfile, RigProfile
 
 
 def register(app: typer.Typer) -> None:
@@ -31,7 +38,7 @@ allocate GBs before any check), not a batch."""
 
 
 def _parse_seeds(spec: str) -> list[int]:
-    """'0-9' or '1,4,7' or '3' -> seeds, each >= 0, at most MAX_SEEDS in all."""
+    """'0-9' or '1,4,7' or '3' -> seeds, each in 0..MAX_SEED, at most MAX_SEEDS in all."""
     seeds: list[int] = []
     bad = f"{spec!r} is not a seed list; use e.g. 0-9 or 1,4,7"
     try:
@@ -56,6 +63,9 @@ def _parse_seeds(spec: str) -> list[int]:
         raise ProfileError("--seeds", None, f"at most {MAX_SEEDS} seeds per object")
     if not seeds or min(seeds) < 0:
         raise ProfileError("--seeds", None, f"{spec!r}: give seeds >= 0, e.g. 0-9 or 1,4,7")
+    # The simulator uses a seed's low 32 bits: 4294967296 would rerun seed 0 under another name.
+    if max(seeds) > MAX_SEED:
+        raise ProfileError("--seeds", None, f"{max(seeds)}: seeds go from 0 to {MAX_SEED}")
     return list(dict.fromkeys(seeds))
 
 
@@ -71,21 +81,54 @@ def _load_rig(rig_name: str) -> RigProfile:
 
 
 def _objects(spec: str) -> list[str]:
-    from graspctl.profiles import list_profiles, load_object
+    from graspctl.config import safe_name_problem
+    from graspctl.profiles import find_profiles, is_path, load_object, profile_dirs
 
-    names = list_profiles("objects") if spec == "all" else [o.strip() for o in spec.split(",")]
+    # Only files: a folder named x.yaml among the objects is not a profile (find_profiles globs).
+    found = [f for f in find_profiles("objects") if f.path.is_file()]
+    names = [f.name for f in found] if spec == "all" else [o.strip() for o in spec.split(",")]
     names = [n for n in dict.fromkeys(names) if n]
     if not names:
         raise ProfileError("--objects", None, f"{spec!r}: name at least one object, or 'all'")
     for n in names:
+        # An unknown name: the profiles' own message, listing only the files that load (a
+        # folder or a broken file in a --profiles folder is no suggestion).
+        if not is_path(n) and not safe_name_problem(n) and n not in {f.name for f in found}:
+            raise ProfileError(
+                n,
+                None,
+                f"no object profile {n!r} in "
+                f"{', '.join(str(d.path / 'objects') for d in profile_dirs())}; "
+                f"known: {', '.join(_loadable(found)) or 'none'}",
+            )
         load_object(n)  # a misspelt object fails now, with the known ones, not in a worker
+    return names
+
+
+def _loadable(found: list[FoundProfile]) -> list[str]:
+    """The names among ``found`` whose file loads: what a misspelt --objects may have meant."""
+    from graspctl.errors import GraspctlError
+    from graspctl.profiles import load_object
+
+    names = []
+    for f in found:
+        try:
+            load_object(str(f.path))
+        except GraspctlError:
+            continue
+        names.append(f.name)
     return names
 
 
 @guarded
 def batch_cmd(
     objects: Annotated[
-        str, typer.Option(help="Comma-separated object profiles, or 'all' for the shipped ten.")
+        str,
+        typer.Option(
+            help="Comma-separated object profiles, or 'all': every object profile found, the "
+            "shipped ten plus those in --profiles folders and $GRASPCTL_PROFILES (each must "
+            "load, or the batch stops before any trial)."
+        ),
     ] = "all",
     seeds: Annotated[str, typer.Option(help="Seeds per object: '0-9' or '1,4,7'.")] = "0-4",
     rig_name: Annotated[
@@ -128,8 +171,8 @@ def batch_cmd(
         float | None,
         typer.Option(
             "--max-duration",
-            min=0.01,
-            help="Cap each trial at this many simulated seconds (it then ends 'aborted').",
+            help="Cap each trial at this many simulated seconds, 0.01 to 86400 (it then ends "
+            "'aborted').",
         ),
     ] = None,
     calibration: Annotated[
@@ -168,6 +211,8 @@ def batch_cmd(
     from graspctl.batch.plan import plan_trials, sweep_settings
     from graspctl.batch.run import BatchOptions, available_cores, run_batch
 
+    if max_duration is not None:  # before any trial: NaN or 1e300 s broke the first one
+        check_seconds("--max-duration", max_duration, 0.01)
     seed_list = _parse_seeds(seeds)
     rig = _load_rig(rig_name)
     settings = sweep_settings(rig, sets or [])

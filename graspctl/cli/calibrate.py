@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from graspctl.cli.common import guarded
+from graspctl.cli.common import MAX_SEED, guarded
 from graspctl.errors import CalibrationError, GraspctlError, SensorAbsentError
 from graspctl.paths import data_dir
 
@@ -89,10 +89,12 @@ def parse_pads(text: str | None, option: str = "--pads") -> tuple[str, ...]:
     """Comma-separated finger names (a usage error, exit 2, names the option and the allowed)."""
     from graspctl.frames import FINGERS
 
-    if not text:
+    if text is None:
         return FINGERS
     pads = tuple(p.strip().lower() for p in text.split(",") if p.strip())
     what = "pad" if option == "--pads" else "finger"
+    if not pads:  # "," or " ": not "all of them" (the default), and no pad would be written
+        raise CalibrationError(f"{option}: no {what} named in {text!r}; use: {', '.join(FINGERS)}")
     for p in pads:
         if p not in FINGERS:
             raise CalibrationError(f"{option}: unknown {what} {p!r}; use: {', '.join(FINGERS)}")
@@ -289,7 +291,9 @@ def calibrate_fsr_cmd(
     seed: Annotated[
         int,
         typer.Option(
-            min=0, help="Simulated press: the simulated pads' seed (the sim profile's pad_seed)."
+            min=0,
+            max=MAX_SEED,
+            help="Simulated press: the simulated pads' seed (the sim profile's pad_seed).",
         ),
     ] = 0,
     rig_name: Annotated[
@@ -324,6 +328,9 @@ def calibrate_fsr_cmd(
         )
     if not 0.2 <= ramp_s <= 120:
         raise CalibrationError(f"--ramp-s {ramp_s:g}: use 0.2 to 120 s")
+    for option, rate in (("--baud", baud), ("--gauge-baud", gauge_baud)):
+        if rate <= 0:  # pyserial's "Not a valid baudrate" came only once the port opened (exit 5)
+            raise CalibrationError(f"{option} {rate}: give a positive baud rate, e.g. 115200")
     if gauge is not None and port is None:
         raise CalibrationError("--gauge needs --port: the simulated press has its own load cell")
     if port is not None:
@@ -477,7 +484,7 @@ def tare_cmd(
     rig_name: Annotated[
         str, typer.Option("--rig", help="Rig profile (a name or a YAML file).")
     ] = "sim",
-    seed: Annotated[int, typer.Option(min=0, help="Simulator seed.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, max=MAX_SEED, help="Simulator seed.")] = 0,
     out: Annotated[Path | None, typer.Option("--out", "--calibration", help=_out_help())] = None,
     samples: Annotated[
         int | None, typer.Option(help="Readings per channel (default: the profile's tare.samples).")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import enum
 import functools
+import math
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -12,9 +13,25 @@ from typing import Any, TypeVar
 
 import typer
 
-from graspctl.errors import GraspctlError
+from graspctl.errors import GraspctlError, ProfileError
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+MAX_SEED = 2**32 - 1
+"""The largest simulator seed: the simulator seeds its generators with the seed's low 32 bits
+(placement, pads, press, load cell), so 2^32 would silently rerun seed 0. Commands refuse more."""
+
+MAX_TRIAL_S = 86_400.0
+"""A day of simulated time: the longest trial length or render time a command takes. Past it is a
+typo (1e300 s overflows the nanosecond clock), not an experiment."""
+
+
+def check_seconds(option: str, value: float, low: float, high: float = MAX_TRIAL_S) -> float:
+    """``value`` if it is a finite number of seconds in [low, high]; else one line naming
+    ``option`` and the range. (typer's ``min=`` lets NaN through: NaN compares false.)"""
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ProfileError(option, None, f"{value:g}: give seconds from {low:g} to {high:g}")
+    return value
 
 
 class ApproachChoice(enum.StrEnum):

@@ -30,13 +30,20 @@ def doctor_cmd(
 ) -> None:
     import json
 
-    from graspctl.errors import RigError
+    from graspctl.errors import ProfileError, RigError
     from graspctl.profiles import load_rig
     from graspctl.rig.factory import RigOptions
 
     profile = load_rig(rig_name)
     if profile.backend != "shadow":
-        raise RigError(f"rig {profile.name!r}: doctor checks real rigs (backend shadow)")
+        # A wrong --rig is the user's choice, not a failed check (exit 5 means "not ready"): the
+        # simulated rig has no wires to check, so a usage error (exit 2).
+        raise ProfileError(
+            rig_name,
+            "backend",
+            f"{profile.backend!r}: doctor checks a real rig's wires (backend shadow); a "
+            "simulated rig has none to check",
+        )
     try:
         from graspctl.rig.shadow.doctor import run_checks
     except ModuleNotFoundError as e:

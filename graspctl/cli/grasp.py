@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
-from contextlib import nullcontext
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -12,15 +14,18 @@ import typer
 
 if TYPE_CHECKING:
     from graspctl.profiles import RigProfile
+    from graspctl.session import TrialSetup
     from graspctl.trial import Display
 
 from graspctl.cli.common import (
+    MAX_SEED,
     ApproachChoice,
     CalibrationProgress,
     GripChoice,
     guarded,
     stop_on_signals,
 )
+from graspctl.errors import ProfileError, RecordingError
 
 # Kept literal so --help needs no control/sim import; tests check it against trial.EXIT_CODES.
 _EXIT_HELP = "0 success, 3 dropped, 4 failed_to_close, 5 fault, 130 aborted"
@@ -54,14 +59,24 @@ def grasp_cmd(
     ] = "sim",
     seed: Annotated[
         int,
-        typer.Option(min=0, help="Simulator seed: placement, yaw, mass, friction, sensor noise."),
+        typer.Option(
+            min=0,
+            max=MAX_SEED,
+            help="Simulator seed: placement, yaw, mass, friction, sensor noise.",
+        ),
     ] = 0,
     out: Annotated[
         Path | None,
         typer.Option(
-            "--out", help="Log file; default ./runs/<YYYYmmdd-HHMMSS>_<object>_s<seed>.mcap."
+            "--out",
+            help="Log file (an existing one only with --force); default "
+            "./runs/<YYYYmmdd-HHMMSS>_<object>_s<seed>.mcap, with -2, -3, ... added should "
+            "that name be taken.",
         ),
     ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Overwrite the --out file if it exists.")
+    ] = False,
     calibration: Annotated[
         Path | None,
         typer.Option(
@@ -106,7 +121,9 @@ def grasp_cmd(
     as_json: Annotated[
         bool, typer.Option("--json", help="Print a machine-readable summary on stdout.")
     ] = False,
-    no_log: Annotated[bool, typer.Option("--no-log", help="Do not write an MCAP log.")] = False,
+    no_log: Annotated[
+        bool, typer.Option("--no-log", help="Do not write an MCAP log (not with --out).")
+    ] = False,
     sets: Annotated[
         list[str] | None,
         typer.Option(
@@ -136,25 +153,48 @@ def grasp_cmd(
     ] = None,
 ) -> None:
     from graspctl.paths import RUNS_DIR
-    from graspctl.session import TrialSetup, open_trial
+    from graspctl.session import TrialSetup
 
+    if no_log and out is not None:
+        raise ProfileError("--out", None, f"{out}: --no-log writes no log; give one or the other")
+    if out is not None:
+        _check_out(out, force)
+    rig_profile = _profile_with(rig_name, sets) if sets else None
+    reserved: Path | None = None
+    made_folder = False
     if out is None and not no_log:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        out = RUNS_DIR / f"{stamp}_{Path(object_name).stem}_s{seed}.mcap"
-    setup = TrialSetup(
-        rig_name=rig_name,
-        rig_profile=_profile_with(rig_name, sets) if sets else None,
-        object_name=object_name,
-        seed=seed,
-        log_path=None if no_log else out,
-        calibration_dir=calibration,
-        realtime=realtime,
-        arm_host=arm_host,
-        fsr_port=fsr_port,
-        approach=approach.value,
-        grip=grip.value,
-    )
+        made_folder = not RUNS_DIR.is_dir()
+        out = reserved = _reserve_log(RUNS_DIR, f"{stamp}_{Path(object_name).stem}_s{seed}")
+    with _removed_if_unused(reserved, made_folder):
+        _run(
+            TrialSetup(
+                rig_name=rig_name,
+                rig_profile=rig_profile,
+                object_name=object_name,
+                seed=seed,
+                log_path=out,
+                calibration_dir=calibration,
+                realtime=realtime,
+                arm_host=arm_host,
+                fsr_port=fsr_port,
+                approach=approach.value,
+                grip=grip.value,
+            ),
+            quiet=quiet,
+            as_json=as_json,
+            foxglove=foxglove or foxglove_address is not None,
+            foxglove_address=foxglove_address,
+        )
+
+
+def _run(
+    setup: TrialSetup, *, quiet: bool, as_json: bool, foxglove: bool, foxglove_address: str | None
+) -> None:
+    """Run the trial of ``setup``: the dashboard, the verdict, the summary, the exit code."""
     from rich.console import Console
+
+    from graspctl.session import open_trial
 
     console = Console(stderr=True)
     show = not quiet and not as_json
@@ -167,7 +207,7 @@ def grasp_cmd(
     ):
         progress.stop()
         live = None
-        if foxglove or foxglove_address is not None:
+        if foxglove:
             from graspctl.live.foxglove_sink import DEFAULT_ADDRESS, start_for_trial
 
             live = start_for_trial(trial, foxglove_address or DEFAULT_ADDRESS)
@@ -189,9 +229,10 @@ def grasp_cmd(
             result = trial.run(stop=stop, display=display)
             if dash is not None:
                 dash.verdict = f"verdict: {result.outcome.value.upper()}  ({result.reason})"
+    out = setup.log_path  # None with --no-log: no file was written, so none is named
     summary = result.summary() | {
         "log": str(out) if out else None,
-        "seed": seed,
+        "seed": setup.seed,
         "approach": trial.approach,
         "grip": trial.grip,
     }
@@ -215,3 +256,61 @@ def _profile_with(rig_name: str, sets: list[str]) -> RigProfile:
     from graspctl.profiles import load_rig
 
     return single_setting(load_rig(rig_name), sets)
+
+
+def _check_out(out: Path, force: bool) -> None:
+    """Refuse an ``--out`` that would overwrite a file (the log writer truncates), unless
+    ``--force``, and one that is a folder: before the trial, not after it."""
+    if out.is_dir():
+        raise ProfileError("--out", None, f"{out}: is a folder; give a file for the log")
+    if (out.exists() or out.is_symlink()) and not force:
+        raise ProfileError(
+            "--out",
+            None,
+            f"{out}: already exists; pass --force to overwrite it, or give another file",
+        )
+
+
+_MAX_SUFFIX = 1000
+"""Default log names tried per second (stem, stem-2, ..., stem-1000); more is a runaway loop."""
+
+
+def _reserve_log(folder: Path, stem: str) -> Path:
+    """Create ``folder/stem.mcap`` empty, or ``stem-2.mcap``, ``stem-3.mcap``, ... if taken.
+
+    The name has one-second resolution, so two trials started in the same second would share
+    it; O_EXCL makes taking a name atomic, so no two processes get the same one."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RecordingError(
+            f"{folder}: cannot create the runs folder: {e.strerror or e}"
+        ) from None
+    for n in range(1, _MAX_SUFFIX + 1):
+        path = folder / (f"{stem}.mcap" if n == 1 else f"{stem}-{n}.mcap")
+        try:
+            os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+        except FileExistsError:
+            continue
+        except OSError as e:
+            raise RecordingError(f"{path}: cannot create the log: {e.strerror or e}") from None
+        return path
+    raise RecordingError(f"{folder}: {stem}.mcap to {stem}-{_MAX_SUFFIX}.mcap are all taken")
+
+
+@contextmanager
+def _removed_if_unused(reserved: Path | None, made_folder: bool) -> Iterator[None]:
+    """Remove the reserved default log on the way out if it is still empty: the trial stopped
+    before its log was opened (a bad profile, Ctrl-C during the calibration); and the runs
+    folder too if this call made it and it is empty, as it was before the name was reserved."""
+    try:
+        yield
+    finally:
+        if reserved is not None:
+            try:
+                if reserved.stat().st_size == 0:
+                    reserved.unlink()
+                    if made_folder:
+                        reserved.parent.rmdir()  # fails (kept) if another trial wrote there
+            except OSError:
+                pass  # gone already, or not ours to remove: nothing to clean

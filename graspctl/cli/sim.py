@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from graspctl.cli.common import guarded
+from graspctl.cli.common import MAX_SEED, MAX_TRIAL_S, check_seconds, guarded
+
+if TYPE_CHECKING:
+    from graspctl.profiles import RigProfile
 
 
 def register(app: typer.Typer) -> None:
@@ -41,16 +44,50 @@ def _parse_times(text: str) -> list[float]:
         times = sorted(float(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise ProfileError("--times", None, f"{text!r}: give seconds separated by commas") from None
-    if not times or times[0] < 0:
+    if not times:
         raise ProfileError("--times", None, "give one or more times >= 0, e.g. 0,2,5")
+    # Each becomes a nanosecond deadline of the trial: NaN cannot, 1e300 s overflows it, and
+    # sorted() puts a NaN anywhere, so every time is checked, not the ends.
+    for t in times:
+        check_seconds("--times", t, 0.0, MAX_TRIAL_S)
     return times
+
+
+def _parse_cameras(text: str) -> list[str]:
+    """``side,top`` -> the cameras, each one the scene has; none named is an error (nothing
+    would be rendered)."""
+    from graspctl.errors import ProfileError
+    from graspctl.rig.sim.render import SCENE_CAMERAS
+
+    cams = list(dict.fromkeys(c.strip() for c in text.split(",") if c.strip()))
+    allowed = ", ".join(SCENE_CAMERAS)
+    if not cams:
+        raise ProfileError("--camera", None, f"{text!r}: name at least one camera: {allowed}")
+    for c in cams:
+        if c not in SCENE_CAMERAS:
+            raise ProfileError("--camera", None, f"unknown camera {c!r}; use: {allowed}")
+    return cams
+
+
+def _sim_rig(rig_name: str, command: str) -> RigProfile:
+    """The rig profile ``rig_name``, which must be simulated: a real one is a usage error."""
+    from graspctl.errors import ProfileError
+    from graspctl.profiles import load_rig
+
+    rig_p = load_rig(rig_name)
+    if rig_p.backend != "sim":
+        raise ProfileError(  # as batch says it
+            rig_name, "backend", f"{rig_p.backend!r}: {command} needs a simulated rig (backend sim)"
+        )
+    return rig_p
 
 
 @guarded
 def render_cmd(
     object_name: Annotated[str, typer.Option("--object", "-o", help="Object profile.")] = "bottle",
     seed: Annotated[
-        int, typer.Option(min=0, help="Simulator seed (placement, yaw, mass, noise).")
+        int,
+        typer.Option(min=0, max=MAX_SEED, help="Simulator seed (placement, yaw, mass, noise)."),
     ] = 0,
     out: Annotated[Path, typer.Option("--out", help="Folder for the PNG files.")] = Path("frames"),
     times: Annotated[
@@ -76,24 +113,20 @@ def render_cmd(
         ),
     ] = None,
 ) -> None:
-    from graspctl.errors import RigError
-
     ts = _parse_times(times)
-    cams = [c.strip() for c in camera.split(",") if c.strip()]
+    cams = _parse_cameras(camera)
     if log is not None:
         from graspctl.rig.sim.log_render import render_log
 
         for p in render_log(log, ts, out, cams, width, height):
             typer.echo(str(p))
         return
-    from graspctl.profiles import load_object, load_rig
+    from graspctl.profiles import load_object
     from graspctl.rig.sim import SimRig
     from graspctl.rig.sim.render import FrameGrabber
     from graspctl.rig.sim.scripted import ScriptParams, run_scripted
 
-    rig_p = load_rig(rig_name)
-    if rig_p.backend != "sim":
-        raise RigError(f"rig {rig_p.name!r} is not simulated: render needs the sim backend")
+    rig_p = _sim_rig(rig_name, "render")
     obj = load_object(object_name)
     prefix = f"{obj.name}_s{seed}"
     late: list[float] = []
@@ -132,13 +165,9 @@ def render_cmd(
 
 
 def _check_cameras(rig: object, cams: list[str]) -> None:
-    from graspctl.errors import RigError
+    from graspctl.rig.sim.render import check_cameras
 
-    m = rig.physics[0]  # type: ignore[attr-defined]
-    names = {m.camera(i).name for i in range(m.ncam)}
-    bad = [c for c in cams if c not in names]
-    if bad:
-        raise RigError(f"unknown camera {bad[0]!r}; use: {', '.join(sorted(names))}")
+    check_cameras(rig.physics[0], cams)  # type: ignore[attr-defined]
 
 
 @guarded
@@ -147,7 +176,7 @@ def serve_cmd(
         bool, typer.Option("--ros", help="Serve over ROS 1 + RTDE (the only mode).")
     ] = False,
     object_name: Annotated[str, typer.Option("--object", "-o", help="Object profile.")] = "bottle",
-    seed: Annotated[int, typer.Option(min=0, help="Simulator seed.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, max=MAX_SEED, help="Simulator seed.")] = 0,
     host: Annotated[
         str, typer.Option(help="Loopback address for the UR ports and the FSR stream.")
     ] = "127.0.0.1",
@@ -177,11 +206,12 @@ def serve_cmd(
 ) -> None:
     import ipaddress
     import json
+    import math
     import shutil
     import signal
 
     from graspctl.errors import ProfileError, RigError
-    from graspctl.profiles import load_object, load_rig
+    from graspctl.profiles import load_object
 
     if not ros:
         raise ProfileError("--ros", None, "the stand-in serves ROS 1 + RTDE only; pass --ros")
@@ -192,9 +222,14 @@ def serve_cmd(
             )
     except ValueError:
         raise ProfileError("--host", None, f"{host}: give a loopback IP, e.g. 127.0.0.1") from None
-    rig_p = load_rig(rig_name)
-    if rig_p.backend != "sim":
-        raise RigError(f"rig {rig_p.name!r} is not simulated: serve needs the sim backend")
+    # typer's min= lets NaN through (it compares false); the stand-in's timers need numbers.
+    if duration is not None:
+        check_seconds("--duration", duration, 0.1)
+    if stop_tactile_after is not None:
+        check_seconds("--stop-tactile-after", stop_tactile_after, 0.0)
+    if protective_stop_at is not None and not math.isfinite(protective_stop_at):
+        raise ProfileError("--protective-stop-at", None, "give a finite lift height in metres")
+    rig_p = _sim_rig(rig_name, "sim serve")
     obj = load_object(object_name)
     try:
         import rospy  # noqa: F401

@@ -89,10 +89,11 @@ _node_started = False
 def resolve_master_uri(uri: str | None) -> str:
     uri = uri or os.environ.get("ROS_MASTER_URI")
     # No master named, or a malformed one: a set-up mistake (exit 2), not a rig fault (exit 5).
+    # No command takes the master as an option: the environment is the one way to name it.
     if not uri:
         raise GraspctlError(
-            "no ROS master given: set ROS_MASTER_URI (e.g. http://127.0.0.1:11311) or "
-            "pass --ros-master-uri"
+            "no ROS master given: set the environment variable ROS_MASTER_URI, e.g. "
+            "export ROS_MASTER_URI=http://127.0.0.1:11311"
         )
     u = urlparse(uri)
     if u.scheme != "http" or not u.hostname or not u.port:

@@ -40,7 +40,12 @@ def render_log(
     from graspctl.control.params import Approach
     from graspctl.profiles import ObjectProfile, RigProfile
     from graspctl.recording import open_log
-    from graspctl.rig.sim.render import SceneRenderer, choose_gl_backend, write_png
+    from graspctl.rig.sim.render import (
+        SceneRenderer,
+        check_cameras,
+        choose_gl_backend,
+        write_png,
+    )
     from graspctl.rig.sim.rig import SimRig
 
     with open_log(log_path) as log:
@@ -71,6 +76,7 @@ def render_log(
     written: list[Path] = []
     with SimRig(rig_p, obj, seed=seed, approach=approach) as rig:
         m, d = rig.physics
+        check_cameras(m, cameras)  # before a renderer: MuJoCo's own error is a traceback
         eng: Any = rig._eng()
         obj_body = m.body("object")
         obj_q = int(m.joint("object").qposadr[0])

@@ -15,13 +15,18 @@ import struct
 import subprocess
 import sys
 import zlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from graspctl.errors import GraspctlError, RigError
+from graspctl.errors import GraspctlError, ProfileError, RigError
+
+SCENE_CAMERAS = ("side", "front", "top")
+"""The cameras every simulated scene has (graspctl/rig/sim/scene.py), so ``render --camera`` is
+checked before a scene is built; :func:`check_cameras` checks a built one."""
 
 _PROBE = (
     "import mujoco\n"
@@ -133,6 +138,17 @@ def render_png(
         return write_png(path, r.rgb(data, camera))
     finally:
         r.close()
+
+
+def check_cameras(model: Any, cameras: Sequence[str]) -> None:
+    """Each of ``cameras`` is one of ``model``'s, else one line naming the option and those it
+    has (a usage error: exit 2, not a rig fault)."""
+    names = {model.camera(i).name for i in range(model.ncam)}
+    bad = [c for c in cameras if c not in names]
+    if bad:
+        raise ProfileError(
+            "--camera", None, f"unknown camera {bad[0]!r}; use: {', '.join(sorted(names))}"
+        )
 
 
 class FrameGrabber:
