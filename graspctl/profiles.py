@@ -338,14 +338,16 @@ def find_profiles(kind: ProfileKind, base: Path | None = None) -> list[FoundProf
     """Every profile of ``kind`` by name, sorted; a name found in several folders is the first's.
 
     Files whose stem is not a valid name (see ``config.NAME_PATTERN``) are left out: they can
-    still be loaded by path."""
+    still be loaded by path. So is a folder named ``x.yaml``: no profile, and no suggestion."""
     found: dict[str, FoundProfile] = {}
     for d in profile_dirs(base):
         folder = d.path / kind
         if not _is_dir(folder):
             continue
         for p in sorted(folder.glob("*.yaml")):
-            if p.stem not in found and NAME_PATTERN.fullmatch(p.stem) and ".." not in p.stem:
+            if p.stem in found or not NAME_PATTERN.fullmatch(p.stem) or ".." in p.stem:
+                continue
+            if not _is_dir(p):
                 found[p.stem] = FoundProfile(kind, p.stem, p, d.origin)
     return [found[n] for n in sorted(found)]
 

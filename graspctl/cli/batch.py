@@ -84,8 +84,7 @@ def _objects(spec: str) -> list[str]:
     from graspctl.config import safe_name_problem
     from graspctl.profiles import find_profiles, is_path, load_object, profile_dirs
 
-    # Only files: a folder named x.yaml among the objects is not a profile (find_profiles globs).
-    found = [f for f in find_profiles("objects") if f.path.is_file()]
+    found = find_profiles("objects")
     names = [f.name for f in found] if spec == "all" else [o.strip() for o in spec.split(",")]
     names = [n for n in dict.fromkeys(names) if n]
     if not names:

@@ -365,3 +365,15 @@ def test_wrong_choices_are_usage_errors(tmp_path: Path, args: list[str], message
         args = [*args, "--out", str(tmp_path)]
     _usage_error(args, message)
     assert not (tmp_path / "frames").exists()
+
+
+def test_a_folder_named_like_a_profile_is_no_known_object(tmp_path: Path) -> None:
+    """``grasp --object`` with a misspelt name lists the known objects: not a folder x.yaml."""
+    from graspctl.errors import ProfileError
+    from graspctl.profiles import load_object
+
+    objects = tmp_path / "objects"
+    (objects / "folder_object.yaml").mkdir(parents=True)
+    with pytest.raises(ProfileError) as e:
+        load_object("no_such_object", base=tmp_path)
+    assert "folder_object" not in str(e.value)
