@@ -85,7 +85,12 @@ def _objects(spec: str) -> list[str]:
     from graspctl.profiles import find_profiles, is_path, load_object, profile_dirs
 
     found = find_profiles("objects")
-    names = [f.name for f in found] if spec == "all" else [o.strip() for o in spec.split(",")]
+    names: list[str] = []
+    for item in (o.strip() for o in spec.split(",")):  # 'all' may stand among names and paths
+        if item == "all":
+            names.extend(f.name for f in found)
+        else:
+            names.append(item)
     names = [n for n in dict.fromkeys(names) if n]
     if not names:
         raise ProfileError("--objects", None, f"{spec!r}: name at least one object, or 'all'")
@@ -124,9 +129,10 @@ def batch_cmd(
     objects: Annotated[
         str,
         typer.Option(
-            help="Comma-separated object profiles, or 'all': every object profile found, the "
-            "shipped ten plus those in --profiles folders and $GRASPCTL_PROFILES (each must "
-            "load, or the batch stops before any trial)."
+            help="Comma-separated object profiles (names or YAML paths); 'all' is every object "
+            "profile found, the shipped ten plus those in --profiles folders and "
+            "$GRASPCTL_PROFILES, and may stand among the others (all,my_cup.yaml). Each must "
+            "load, or the batch stops before any trial."
         ),
     ] = "all",
     seeds: Annotated[str, typer.Option(help="Seeds per object: '0-9' or '1,4,7'.")] = "0-4",

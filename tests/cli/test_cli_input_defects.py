@@ -341,6 +341,17 @@ def test_batch_objects_lists_only_loadable_profile_files(
     assert "GRASPCTL_PROFILES" in r.output and "--profiles" in r.output
 
 
+def test_batch_objects_all_among_other_objects(tmp_path: Path) -> None:
+    """``all,extra.yaml``: the found profiles and the named file, each once, in that order."""
+    from graspctl.cli.batch import _objects
+    from graspctl.profiles import list_profiles
+
+    extra = tmp_path / "extra_cup.yaml"
+    extra.write_text(yaml.safe_dump(profile_to_data(load_object("bottle")) | {"name": "x"}))
+    ten = list_profiles("objects")
+    assert _objects(f"all,{extra},bottle") == [*ten, str(extra)]
+
+
 # ------------------------------------------------- 13, 14: wrong choices are usage errors ---
 
 
