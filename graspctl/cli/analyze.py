@@ -209,21 +209,37 @@ def recover(
     out: Path | None = typer.Option(
         None, "-o", "--out", help="Output (default LOG.recovered.mcap)."
     ),
+    force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
 ) -> None:
     """Rewrite a truncated log (no footer: the trial crashed) into a valid, indexed MCAP file
-    holding every complete chunk."""
+    holding every complete chunk. The output is written whole, then moved into place: a
+    failure leaves any file already there as it was."""
     from graspctl.recording.recover import recover as recover_fn
+    from graspctl.recording.recover import same_file
 
     dst = out if out is not None else log.with_name(log.stem + ".recovered.mcap")
-    if dst.exists() and dst.resolve() == log.resolve():
+    if same_file(dst, log):  # a hard link too: the input is read while the output is written
         raise RecordingError(f"{dst}: output would overwrite the input")
+    if dst.exists() and not force:
+        raise RecordingError(f"{dst}: exists; give --force to overwrite or --out")
+    if dst.exists() and not dst.is_file():
+        raise RecordingError(
+            f"{dst}: not a regular file (a folder, device, pipe or socket); give another --out"
+        )
     info = recover_fn(log, dst)
     warnings: Any = info.get("warnings", [])
     for w in warnings:
         typer.echo(f"warning: {w}", err=True)
-    end = int(info["end_ns"]) / 1e9  # type: ignore[call-overload]
+    n = int(info["messages"])  # type: ignore[call-overload]
+    # Log times of a graspctl log are wall clock: say the end from the trial's start.
+    end = (int(info["end_ns"]) - int(info["origin_ns"])) / 1e9  # type: ignore[call-overload]
+    reach = (
+        f", up to t = {end:.3f} s from the log's start"
+        if n
+        else " (no complete chunk: only the log's metadata was recovered)"
+    )
     typer.echo(
-        f"{dst}: {info['chunks']} chunk(s), {info['messages']} messages, up to t = {end:.3f} s"
+        f"{dst}: {info['chunks']} chunk(s), {n} messages{reach}"
         + ("" if info["was_truncated"] else " (the input was not truncated)")
     )
     sys.stdout.flush()

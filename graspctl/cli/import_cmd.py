@@ -18,6 +18,8 @@ from graspctl.cli.common import guarded
 
 FORMATS = ("auto", "bag", "rosbag2", "csv")
 _PROGRESS_MIN_BYTES = 2_000_000  # smaller files import in well under a second: no bar
+# graspctl.importers.model.rate_range(), spelled out so --help does not import the importers
+_RATES = "0.001 to 10000000 Hz"
 
 
 def register(app: typer.Typer) -> None:
@@ -51,8 +53,8 @@ def import_source(
         None,
         "--rate",
         metavar="HZ",
-        help="CSV frame rate (default: a '# rate_hz: N' line in the file, else its time_s or "
-        "stamp_ns column; without either the import refuses).",
+        help="CSV frame rate, " + _RATES + " (default: a '# rate_hz: N' line in the file, else "
+        "its time_s or stamp_ns column; without either the import refuses).",
     ),
     columns: str | None = typer.Option(
         None,
@@ -72,7 +74,8 @@ def import_source(
         None,
         "--pac-rate",
         metavar="HZ",
-        help="PAC sample rate (default: bags 2000, Shadow's; CSV K pac columns x the frame rate).",
+        help="PAC sample rate, " + _RATES + " (default: bags 2000, Shadow's; CSV K pac columns x "
+        "the frame rate).",
     ),
     tactile_topic: str = typer.Option(
         "/rh/tactile", "--tactile-topic", metavar="TOPIC", help="Bag: BiotacAll topic."
@@ -97,14 +100,20 @@ def import_source(
     """Import a real recording: a ROS 1 or ROS 2 bag (/rh/tactile sr_robot_msgs/BiotacAll,
     /joint_states) or a CSV. Channels the source lacks are marked absent per finger and channel, never filled in;
     `graspctl analyze` then reads the log."""
-    from graspctl.importers.model import ImportSourceError, write_log
+    from graspctl.importers.model import (
+        ImportSourceError,
+        check_source,
+        rate_ok,
+        rate_range,
+        write_log,
+    )
+    from graspctl.recording.recover import same_file
 
     if fmt not in FORMATS:
         raise ImportSourceError(f"--format {fmt!r}: allowed: {', '.join(FORMATS)}")
     from graspctl.importers.rosbag2 import is_graspctl_log, is_rosbag2
 
-    if not source.exists():
-        raise ImportSourceError(f"{source}: no such file")
+    check_source(source)  # before any open: a FIFO would block it, /dev/zero never ends
     if is_graspctl_log(source):
         raise ImportSourceError(
             f"{source}: already a graspctl log; give it to graspctl analyze as it is"
@@ -113,13 +122,17 @@ def import_source(
     if source.is_dir() and kind != "rosbag2":
         raise ImportSourceError(f"{source}: a folder; only a rosbag2 bag folder can be imported")
     dest = out if out is not None else _default_out(source)
-    if dest.resolve() == source.resolve():
+    if same_file(dest, source):  # a hard link too: writing it would replace the source
         raise ImportSourceError(f"{dest}: is the source; give --out")
     if dest.exists() and not force:
         raise ImportSourceError(f"{dest}: exists; give --force to overwrite or --out")
+    if dest.exists() and not dest.is_file():
+        raise ImportSourceError(
+            f"{dest}: not a regular file (a folder, device, pipe or socket); give another --out"
+        )
     for name, v in (("--rate", rate), ("--pac-rate", pac_rate)):
-        if v is not None and not (v > 0 and v < 1e7):
-            raise ImportSourceError(f"{name} {v:g}: allowed: a positive number of Hz")
+        if v is not None and not rate_ok(v):
+            raise ImportSourceError(f"{name} {v:g}: allowed: a positive rate, {rate_range()}")
     extra: dict[str, Any] = {"object": object_label} if object_label else {}
     if rig is not None:  # before a long read: a wrong name fails at once
         from graspctl.profiles import load_rig, profile_to_data

@@ -10,16 +10,21 @@ without one belong to ``finger``):
 - time, one of ``time_s`` / ``t`` / ``time`` (seconds) or ``stamp_ns`` (nanoseconds).
 
 The frame rate is the user's (``rate_hz``), else a ``# rate_hz: N`` comment line in the file,
-else the time column; without any of them the import refuses (no stamps are guessed). Values
+else the time column; without any of them the import refuses (no stamps are guessed). A rate,
+given or in the file, is within :func:`~graspctl.importers.model.rate_range`; times are within
++-:data:`~graspctl.importers.model.MAX_STAMP_S` s and the stamps' span at most that. Values
 must be integer counts (``2048`` or ``2048.0``); an empty or non-numeric cell is an error, never
-a filled-in value. Lines starting with ``#`` are comments.
+a filled-in value. Lines starting with ``#`` are comments. The file is UTF-8, with or without a
+byte-order mark (Excel writes one), and a regular file (not a pipe or device).
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import os
 import re
+import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,10 +35,15 @@ from graspctl.frames import FINGERS, N_ELECTRODES, BioTacFrame
 from graspctl.importers.model import (
     ABSENT_VALUE,
     BIOTAC_CHANNELS,
+    MAX_STAMP_NS,
+    MAX_STAMP_S,
     ImportedLog,
     ImportSourceError,
     Progress,
     check_fingers,
+    check_source,
+    rate_ok,
+    rate_range,
 )
 
 TIME_S_NAMES = ("time_s", "t", "time")
@@ -96,13 +106,13 @@ def read_csv(
 ) -> ImportedLog:
     src = str(path)
     check_fingers([finger], src)
-    if rate_hz is not None and not (rate_hz > 0 and np.isfinite(rate_hz)):
-        raise ImportSourceError(f"{src}: --rate {rate_hz}: must be a positive number of Hz")
-    try:
-        total = max(1, path.stat().st_size)
-        fh = open(path, newline="", encoding="utf-8")  # noqa: SIM115 - closed below
-    except OSError as e:
-        raise ImportSourceError(f"{src}: cannot read: {e.strerror or e}") from None
+    for name, v in (("--rate", rate_hz), ("--pac-rate", pac_rate_hz)):
+        if v is not None and not rate_ok(v):
+            raise ImportSourceError(
+                f"{src}: {name} {v:g}: allowed: a positive rate, {rate_range()}"
+            )
+    fh = _open_text(path)
+    total = max(1, os.fstat(fh.fileno()).st_size)
     with fh:
         file_rate: float | None = None
         lines: list[str] = []
@@ -125,14 +135,14 @@ def read_csv(
                             file_rate = float(m.group(1))
                         except ValueError:
                             file_rate = None
-                        if file_rate is None or not (file_rate > 0 and np.isfinite(file_rate)):
+                        if file_rate is None or not rate_ok(file_rate):
                             raise ImportSourceError(
-                                f"{src}:{lineno}: rate_hz {m.group(1)!r}: must be a positive "
-                                "number of Hz"
+                                f"{src}:{lineno}: rate_hz {m.group(1)!r}: allowed: a positive "
+                                f"rate, {rate_range()}"
                             )
                     continue
                 if header is None:
-                    header = next(csv.reader([s]))
+                    header = _parse_rows([s], [lineno], src)[0]
                     header_line = lineno
                     continue
                 lines.append(line)
@@ -143,7 +153,7 @@ def read_csv(
         raise ImportSourceError(f"{src}: empty file (no header row, no --columns)")
     cols = [parse_column(h, i, finger, src) for i, h in enumerate(header)]
     _check_duplicates(cols, header, src)
-    rows = list(csv.reader(io.StringIO("".join(lines))))
+    rows = _parse_rows(lines, data_lines, src)
     values = _numbers(rows, data_lines, cols, header, src)
     if values.shape[0] == 0:
         raise ImportSourceError(f"{src}: no data rows after the header (line {header_line})")
@@ -168,6 +178,44 @@ def read_csv(
     if progress is not None:
         progress(total, total)
     return imp
+
+
+def _open_text(path: Path) -> io.TextIOWrapper:
+    """The file as text, opened only if it is a regular file (a FIFO would block the open,
+    /dev/zero never ends; O_NONBLOCK for a path swapped after the check, as
+    graspctl.yamlfile does); utf-8-sig drops a leading byte-order mark."""
+    src = str(path)
+    check_source(path)
+    if path.is_dir():
+        raise ImportSourceError(f"{src}: a folder; give a CSV file")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as e:
+        raise ImportSourceError(f"{src}: cannot read: {e.strerror or e}") from None
+    fh = open(fd, newline="", encoding="utf-8-sig")  # noqa: SIM115 - the caller closes it
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        fh.close()
+        raise ImportSourceError(f"{src}: not a regular file (a device, pipe or socket)")
+    return fh
+
+
+def _parse_rows(lines: list[str], linenos: list[int], src: str) -> list[list[str]]:
+    """The CSV cells of ``lines`` (file lines ``linenos``); a cell the csv module refuses (one
+    over its field size limit: a value of 131072 characters is no count) is one error naming
+    the line."""
+    reader = csv.reader(
+        io.StringIO("".join(ln if ln.endswith("\n") else ln + "\n" for ln in lines))
+    )
+    rows: list[list[str]] = []
+    try:
+        for row in reader:
+            rows.append(row)
+    except csv.Error as e:
+        k = min(max(reader.line_num, 1), len(linenos)) - 1
+        raise ImportSourceError(
+            f"{src}:{linenos[k]}: not a readable CSV row ({e}); cells are numbers"
+        ) from None
+    return rows
 
 
 def _check_duplicates(cols: list[Column], header: Sequence[str], src: str) -> None:
@@ -202,13 +250,29 @@ def _numbers(
                 raise ImportSourceError(
                     f"{src}:{lines[r]}: column {header[c.index].strip()!r}: {cell!r} is not {what}"
                 )
-            if c.kind not in ("time_s", "time_ns") and not INT16_MIN <= v <= INT16_MAX:
+            if c.kind in ("time_s", "time_ns"):
+                _check_time(
+                    v, c.kind, cell, f"{src}:{lines[r]}: column {header[c.index].strip()!r}"
+                )
+            elif not INT16_MIN <= v <= INT16_MAX:
                 raise ImportSourceError(
                     f"{src}:{lines[r]}: column {header[c.index].strip()!r}: {cell!r} is outside "
                     f"{INT16_MIN}..{INT16_MAX}, the int16 a BioTac count is logged as"
                 )
             out[r, c.index] = v
     return out
+
+
+def _check_time(v: float, kind: str, cell: str, where: str) -> None:
+    """A time cell a log's stamps can hold (checked before any conversion to ns, which would
+    overflow int64 with a numpy warning and then read as unordered stamps)."""
+    lim = MAX_STAMP_S if kind == "time_s" else MAX_STAMP_NS
+    if not -lim <= v <= lim:
+        unit = "s" if kind == "time_s" else "ns"
+        raise ImportSourceError(
+            f"{where}: {cell!r} is out of range; allowed: -{lim}..{lim} {unit} (a log's "
+            f"stamps hold {MAX_STAMP_S} s, the int32 seconds of a ROS time)"
+        )
 
 
 def _stamps(
@@ -223,6 +287,11 @@ def _stamps(
     rate = rate_hz or file_rate
     if rate is not None:
         step = 1e9 / rate
+        if (n - 1) * step > MAX_STAMP_NS:
+            raise ImportSourceError(
+                f"{src}: {n} rows at {rate:g} Hz span {(n - 1) / rate:.0f} s; a log's stamps "
+                f"hold at most {MAX_STAMP_S} s (give a faster rate or split the file)"
+            )
         return (
             np.round(np.arange(n) * step).astype(np.int64),
             ("option" if rate_hz else "file"),
@@ -241,6 +310,11 @@ def _stamps(
             f"{src}: time column: stamps must increase (row {bad + 1} is not after row {bad})"
         )
     ns = ns - ns[0]
+    if int(ns[-1]) > MAX_STAMP_NS:
+        raise ImportSourceError(
+            f"{src}: time column spans {ns[-1] / 1e9:.0f} s; a log's stamps hold at most "
+            f"{MAX_STAMP_S} s (the int32 seconds of a ROS time)"
+        )
     med = float(np.median(np.diff(ns))) if n > 1 else 0.0
     return ns, "time column", (1e9 / med if med > 0 else 0.0)
 
@@ -270,6 +344,11 @@ def _finger_frames(
     prate = pac_rate_hz or (rate * len(pac) if pac else 0.0)
     if pac and not prate > 0:
         raise ImportSourceError(f"{src}: BioTac {finger}: PAC columns need a rate: give --pac-rate")
+    if pac and (len(pac) - 1) * 1e9 / prate > MAX_STAMP_NS:
+        raise ImportSourceError(
+            f"{src}: BioTac {finger}: {len(pac)} PAC samples at {prate:g} Hz span over "
+            f"{MAX_STAMP_S} s, more than a log's stamps hold; give a faster --pac-rate"
+        )
     present = {
         "pdc": "pdc" in scal,
         "tdc": "tdc" in scal,

@@ -10,11 +10,19 @@ per channel, so the rest of the finger stays usable:
   "absent", never a plausible count; absent electrodes or PAC are empty arrays (0 values).
 
 Stamps are nanoseconds from the first message of the source (the log's monotonic clock, as a
-trial's); the source's own start time is kept in the metadata (``source.start_unix_ns``).
+trial's), at most :data:`MAX_STAMP_NS`; the source's own start time is kept in the metadata
+(``source.start_unix_ns``).
+
+A source must be a regular file (or a rosbag2 bag folder): a FIFO would block the open and a
+device such as ``/dev/zero`` never ends (:func:`check_source`). The log is written to a
+temporary file beside the output and moved over it when complete, so a failed import leaves
+no stub and keeps the file it would have replaced.
 """
 
 from __future__ import annotations
 
+import os
+import stat
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +36,16 @@ ABSENT_VALUE = SHADOW_ABSENT_PDC
 
 BIOTAC_CHANNELS: tuple[str, ...] = ("pdc", "tdc", "tac", "electrodes", "pac")
 """The per-finger channels whose presence an imported log states."""
+
+MIN_RATE_HZ = 1e-3
+"""The slowest frame or PAC rate an import takes (one sample per 1000 s): slower is a unit
+mistake, and the stamps of a long file at it would overrun :data:`MAX_STAMP_NS`."""
+MAX_RATE_HZ = 1e7
+"""The fastest (stamps 100 ns apart; BioTac frames come at ~100 Hz, PAC at 2 kHz)."""
+MAX_STAMP_S = 2**31 - 1
+MAX_STAMP_NS = MAX_STAMP_S * 1_000_000_000
+"""The latest stamp a log holds, from its start: the message headers keep seconds as int32
+(builtin_interfaces/Time), ~68 years."""
 
 Progress = Callable[[int, int], None]
 """``progress(done, total)``: units are the reader's (bytes or messages), total > 0."""
@@ -62,6 +80,30 @@ class ImportedLog:
         return (min(stamps), max(stamps)) if stamps else (0, 0)
 
 
+def rate_range() -> str:
+    """The allowed rates, as the errors and --help say them."""
+    return f"{MIN_RATE_HZ:g} to {MAX_RATE_HZ:.0f} Hz"
+
+
+def rate_ok(v: float) -> bool:
+    """A frame or PAC rate in [MIN_RATE_HZ, MAX_RATE_HZ] (NaN is not)."""
+    return MIN_RATE_HZ <= v <= MAX_RATE_HZ
+
+
+def check_source(path: Path) -> None:
+    """ImportSourceError unless ``path`` is a regular file or a folder (checked before any
+    open: a FIFO blocks the open, ``/dev/zero`` never ends)."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise ImportSourceError(f"{path}: no such file") from None
+    except (OSError, ValueError) as e:  # ValueError: a path holding a NUL byte
+        why = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+        raise ImportSourceError(f"{path}: cannot read: {why}") from None
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+        raise ImportSourceError(f"{path}: not a regular file (a device, pipe or socket)")
+
+
 def metadata(imp: ImportedLog, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The log's metadata: where it came from and which channels exist (module docstring)."""
     src = {"format": imp.source_format, "path": str(imp.source_path), **imp.source_info}
@@ -82,7 +124,25 @@ def write_log(
     extra_metadata: Mapping[str, Any] | None = None,
     progress: Progress | None = None,
 ) -> dict[str, int]:
-    """Write ``imp`` through the trial recorder; return its message counts per topic."""
+    """Write ``imp`` through the trial recorder into a temporary file moved over ``out`` when
+    complete (module docstring); return its message counts per topic."""
+    from graspctl.errors import RecordingError
+    from graspctl.recording.recover import replacing
+
+    out = Path(out)
+    with replacing(out) as tmp:
+        try:
+            return _write(imp, tmp, extra_metadata, progress)
+        except RecordingError as e:  # name the file the user asked for, not the temporary one
+            raise RecordingError(str(e).replace(str(tmp), str(out))) from None
+
+
+def _write(
+    imp: ImportedLog,
+    out: Path,
+    extra_metadata: Mapping[str, Any] | None,
+    progress: Progress | None,
+) -> dict[str, int]:
     from graspctl.recording.writer import TrialRecorder
 
     # Frames in stamp order, fingers of one instant together, as a trial feeds them.

@@ -19,7 +19,7 @@ from graspctl.importers.bags import (
     read_connections,
     shadow_types,
 )
-from graspctl.importers.model import ImportedLog, ImportSourceError, Progress
+from graspctl.importers.model import ImportedLog, ImportSourceError, Progress, check_source
 
 __all__ = [
     "BIOTAC_ALL",
@@ -50,6 +50,7 @@ def read_bag(
     pac_rate_hz: float = SHADOW_PAC_RATE_HZ,
     progress: Progress | None = None,
 ) -> ImportedLog:
+    check_source(path)  # a FIFO would block rosbags' open, a device never ends
     rb1 = _rosbags()
     try:
         reader = rb1.Reader(path)

@@ -24,7 +24,7 @@ from graspctl.importers.bags import (
     TACTILE_TOPIC,
     read_connections,
 )
-from graspctl.importers.model import ImportedLog, ImportSourceError, Progress
+from graspctl.importers.model import ImportedLog, ImportSourceError, Progress, check_source
 
 STORAGE_SUFFIXES = (".mcap", ".db3")
 
@@ -77,6 +77,7 @@ def read_bag2(
         raise ImportSourceError(
             f"{path}: already a graspctl log; give it to graspctl analyze as it is"
         )
+    check_source(path)  # a FIFO would block rosbags' open, a device never ends
     if path.is_dir() and not (path / "metadata.yaml").is_file():
         raise ImportSourceError(f"{path}: a folder without metadata.yaml; not a rosbag2 bag")
     rb2 = _rosbags()

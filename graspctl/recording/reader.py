@@ -140,7 +140,8 @@ class GraspctlLog:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
-        self._c = ContainerReader(self.path)
+        # Warnings then give times from the trial's start, not the wall-clock log times.
+        self._c = ContainerReader(self.path, origin=(S.METADATA_NAME, S.START_KEY))
         self.channels: dict[int, ChannelInfo] = self._c.channels
         self._by_topic = {c.topic: c for c in self.channels.values()}
         self._cache: dict[int, list[tuple[np.ndarray, Block | list[bytes]]]] = {}

@@ -7,11 +7,20 @@ named in the warnings; schemas, channels, metadata and attachments are copied; a
 ``graspctl.recovered`` metadata record says what was kept and lost; then the summary and footer
 are written as the recorder would have at close(). Time and memory are bounded by the input's
 size (the container's reader checks every length before it allocates).
+
+The output is written to a temporary file beside it and moved over it only when complete
+(:func:`replacing`), so a failure leaves whatever was there, and the input is never opened for
+writing, even under another name (:func:`same_file`: a hard or symbolic link).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import stat
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import graspctl
@@ -27,24 +36,82 @@ from graspctl.recording.container import (
 
 def recover(src: Path, dst: Path) -> dict[str, object]:
     """Write the readable part of ``src`` to ``dst``; returns what was kept and lost:
-    ``chunks``, ``messages``, ``end_ns``, ``bad_chunks``, ``was_truncated``, ``warnings``."""
+    ``chunks``, ``messages``, ``end_ns`` (a log time), ``origin_ns`` (the log time of the
+    trial's start), ``bad_chunks``, ``was_truncated``, ``warnings``."""
     src, dst = Path(src), Path(dst)
-    if src.resolve() == dst.resolve():
+    if same_file(src, dst):
         raise RecordingError(f"{dst}: recover needs an output path other than the input")
-    log = ContainerReader(src)
+    log = ContainerReader(src, origin=(S.METADATA_NAME, S.START_KEY))
     try:
         if "graspctl_format" not in log.metadata.get(S.METADATA_NAME, {}):
+            if log.truncated and not log.chunks:
+                raise RecordingError(
+                    f"{src}: truncated MCAP file ({log.size} bytes) that ends before any "
+                    "graspctl metadata or data; nothing to recover"
+                )
             raise RecordingError(
                 f"{src}: an MCAP file but not a graspctl log (no '{S.METADATA_NAME}' metadata)"
             )
-        return _recover(log, src, dst)
+        with replacing(dst) as tmp:
+            info = _recover(log, src, tmp, dst)
+        info["origin_ns"] = log.origin_ns
+        return info
     finally:
         log.close()
 
 
-def _recover(log: ContainerReader, src: Path, dst: Path) -> dict[str, object]:
+def same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` name one file: the same path, or a symbolic or hard link to it
+    (the same device and inode; comparing resolved paths misses a hard link)."""
     try:
-        f = open(dst, "wb")  # noqa: SIM115 - closed below
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):  # one does not exist (yet), or a path holds a NUL byte
+        pass
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except (OSError, ValueError, RuntimeError):  # RuntimeError: a symlink loop
+        return False
+
+
+@contextlib.contextmanager
+def replacing(dst: Path) -> Iterator[Path]:
+    """A new temporary file beside ``dst`` to write instead of it; moved over ``dst`` when the
+    block ends without an error (``os.replace``: ``dst`` is then the old file or the whole new
+    one, never half of either), deleted when it raises. A RecordingError names ``dst``."""
+    dst = Path(dst)
+    try:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".part", dir=dst.parent)
+        os.close(fd)
+    except OSError as e:
+        raise RecordingError(f"{dst}: cannot write: {e.strerror or e}") from None
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.chmod(tmp, _mode(dst))  # mkstemp's 0600 would make a private log
+        os.replace(tmp, dst)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise RecordingError(f"{dst}: cannot write: {e.strerror or e}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _mode(dst: Path) -> int:
+    """The permissions the output gets: those of the file it replaces, else the umask's."""
+    try:
+        return stat.S_IMODE(os.stat(dst).st_mode)
+    except OSError:
+        umask = os.umask(0o022)  # os.umask is the only way to read it; set back at once
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+def _recover(log: ContainerReader, src: Path, tmp: Path, dst: Path) -> dict[str, object]:
+    """Write the log to ``tmp``; errors name ``dst``, the file the user asked for."""
+    try:
+        f = open(tmp, "wb")  # noqa: SIM115 - closed below
     except OSError as e:
         raise RecordingError(f"{dst}: cannot write: {e.strerror or e}") from None
     try:

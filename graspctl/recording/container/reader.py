@@ -8,7 +8,10 @@ in :attr:`ContainerReader.bad_chunks`, never used.
 
 from __future__ import annotations
 
+import io
 import mmap
+import os
+import stat
 import struct
 import zlib
 from collections.abc import Iterable
@@ -51,8 +54,13 @@ class ContainerReader:
     ``bad_chunks`` counts the chunks (or damaged stretches of a scanned file) left out.
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, origin: tuple[str, str] | None = None) -> None:
+        """``origin``: (metadata record, key) whose value is the log time, in ns, that times in
+        the warnings count from (a graspctl log's trial start); without it, or without that
+        record, they count from the first chunk's start (never as raw epoch stamps)."""
         self.path = Path(path)
+        self._origin_key = origin
+        self.origin_ns = 0
         self.warnings: list[str] = []
         self.truncated = False
         self.bad_chunks = 0
@@ -68,7 +76,8 @@ class ContainerReader:
         self._schemas: dict[int, tuple[str, str, bytes]] = {}
         self._chan_recs: list[tuple[int, int, str, str]] = []
         try:
-            with open(self.path, "rb") as f:
+            f = self._open()
+            with f:
                 self.size = f.seek(0, 2)
                 self._mm: mmap.mmap | bytes = (
                     mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) if self.size else b""
@@ -86,10 +95,37 @@ class ContainerReader:
         except CorruptRecord as e:  # pragma: no cover - the loaders catch their own
             self.close()
             raise RecordingError(f"{self.path}: corrupt MCAP file ({e})") from None
+        self._set_origin()
         for cid, sid, topic, enc in self._chan_recs:
             name, senc, sdata = self._schemas.get(sid, ("", "", b""))
             self.channels[cid] = ChannelInfo(cid, topic, enc, name, senc, sdata)
         self.chunks.sort(key=lambda c: (c.start_ns, c.offset))
+
+    def _open(self) -> io.BufferedReader:
+        """The file, opened only if it is a regular one: a FIFO would block the open (and a
+        device such as /dev/zero never ends); O_NONBLOCK so a path swapped for a pipe after the
+        check does not wait either (as graspctl.yamlfile reads profiles)."""
+        st = os.stat(self.path)
+        if stat.S_ISDIR(st.st_mode):
+            raise RecordingError(f"{self.path}: is a folder; give a log file (.mcap)")
+        if not stat.S_ISREG(st.st_mode):
+            raise RecordingError(f"{self.path}: not a regular file (a device, pipe or socket)")
+        fd = os.open(self.path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        f = os.fdopen(fd, "rb")
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            f.close()
+            raise RecordingError(f"{self.path}: not a regular file (a device, pipe or socket)")
+        return f
+
+    def _set_origin(self) -> None:
+        """Where the times in warnings count from (see __init__)."""
+        if self._origin_key is not None and self._origin_key[0] in self.metadata:
+            name, key = self._origin_key
+            # A record without the key: its log times already count from the start.
+            raw = self.metadata[name].get(key, "0")
+            self.origin_ns = int(raw) if raw.isdigit() and len(raw) <= 19 else 0
+        else:
+            self.origin_ns = min((c.start_ns for c in self.chunks), default=0)
 
     def close(self) -> None:
         if isinstance(self._mm, mmap.mmap):
@@ -293,10 +329,12 @@ class ContainerReader:
             c.index_offsets = None
         if ended and not self.chunks and not self.warnings:
             self.truncated = False
-        end_s = max((c.end_ns for c in self.chunks), default=0) * 1e-9
+        self._set_origin()
+        end_ns = max((c.end_ns for c in self.chunks), default=self.origin_ns)
         self.warnings.append(
             f"{self.path}: log is truncated (no usable summary: did the trial crash?); read "
-            f"{len(self.chunks)} chunk(s), up to t = {end_s:.3f} s (stamps), stopped at "
+            f"{len(self.chunks)} chunk(s), up to t = {(end_ns - self.origin_ns) * 1e-9:.3f} s "
+            f"from the log's start, stopped at "
             f"{stop_reason}; {size - pos} of {size} bytes ignored"
         )
 
@@ -345,9 +383,10 @@ class ContainerReader:
             return
         self._bad.add(c.offset)
         self.bad_chunks += 1
+        o = self.origin_ns
         self.warnings.append(
-            f"{self.path}: chunk at byte {c.offset} (t = {c.start_ns * 1e-9:.3f}-"
-            f"{c.end_ns * 1e-9:.3f} s) {why}; skipped"
+            f"{self.path}: chunk at byte {c.offset} (t = {(c.start_ns - o) * 1e-9:.3f}-"
+            f"{(c.end_ns - o) * 1e-9:.3f} s from the log's start) {why}; skipped"
         )
 
     def chunk_record(self, c: ChunkRef) -> bytes:
