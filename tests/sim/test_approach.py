@@ -188,9 +188,11 @@ def test_palm_down_a_narrow_object_sits_with_its_edge_under_the_middle_finger() 
     x = ap.top_grasp_x_m(can)
     assert x == pytest.approx(ap.TOP_INNER_EDGE_X_PALM_M + 0.027, abs=1e-12)
     assert x < ap.TOP_GRASP_X_PALM_M
-    # wide ones (the tuna can, a lying tube shown long side across) stay at the outer place
-    for obj in (load_object("tuna_can"), load_object(str(DEV / "dev_tube_lying.yaml"))):
-        assert ap.top_grasp_x_m(obj) == ap.TOP_GRASP_X_PALM_M
+    # wide ones stay at the outer place: a lying tube shown long side across at the most, a
+    # low standing one (the tuna can, 35 mm tall) nearer the middle
+    assert ap.top_grasp_x_m(load_object(str(DEV / "dev_tube_lying.yaml"))) == ap.TOP_GRASP_X_PALM_M
+    assert ap.top_grasp_x_m(load_object("tuna_can")) == ap.TOP_LOW_GRASP_X_PALM_M
+    assert ap.TOP_INNER_EDGE_X_PALM_M < ap.TOP_LOW_GRASP_X_PALM_M < ap.TOP_GRASP_X_PALM_M
     # the placement error is added to it, in the palm's own frame
     for seed in (1, 2):
         side = sample_placement(can, seed)

@@ -11,8 +11,8 @@ else about the object, picks the approach (:func:`default_approach`).
 
 Top approach (``top``): the wrist rolled -90 deg so the palm faces the table, the palm face
 ``TOP_PALM_CLEARANCE_M`` above the object's top, the object's axis under the palm at
-``TOP_GRASP_X_PALM_M`` across the palm (towards the thumb; a narrow one nearer the middle
-finger) and ``TOP_GRASP_Z_PALM_M`` along the fingers. Geometry (palm frame, mm; scene.py's kinematics): the fingers flexed to J3 = 90 point
+``TOP_GRASP_X_PALM_M`` across the palm (towards the thumb; a narrow or a low one nearer the
+middle finger) and ``TOP_GRASP_Z_PALM_M`` along the fingers. Geometry (palm frame, mm; scene.py's kinematics): the fingers flexed to J3 = 90 point
 straight down from the knuckles (z 95-99), so the first finger's distal phalanx meets the far
 side of an object whose far edge lies near z = 95; the proximal and middle phalanges stay above
 its top. The thumb (rig profile ``hand.top_pregrasp_deg``: THJ4 70, THJ5 -60) starts pointing
@@ -77,6 +77,15 @@ TOP_GRASP_X_PALM_M = 0.045
 """Object axis across the palm, towards the thumb: under the first and middle fingers and
 in the thumb sweep's path. The most it is put across; a narrower object goes nearer the
 middle finger (:data:`TOP_INNER_EDGE_X_PALM_M`)."""
+TOP_LOW_GRASP_X_PALM_M = 0.037
+"""The most a low standing object (no taller than :data:`LOW_OBJECT_HEIGHT_M`) is put across
+the palm. At 45 mm the tuna can failed where the placement error moved it more than 8 mm
+further towards the thumb and not towards the wrist: the first finger met its far side off its
+centre line and pushed it 9-16 mm over the table against the thumb, and lifted, it squeezed out
+sideways. On its 30 seeds of that finding 45, 37 and 30 mm held 25, 30 and 25 (at 30 mm the
+failures were the draws the other way); on 40 fresh seeds 45 mm held 28 and 37 mm 34; the dev
+puck on 20 fresh seeds 14 and 17; random low cylinders and boxes 49 and 49 of 57, then 49 and
+50 of 54 on a fresh draw (docs/sensors.md, twenty-first session, has the seeds)."""
 TOP_INNER_EDGE_X_PALM_M = 0.011
 """A narrow object's edge towards the little finger lies under the middle finger's axis (its
 knuckle is 11 mm across the palm): its axis at this plus half its width, never beyond
@@ -235,9 +244,12 @@ def top_yaw(obj: ObjectProfile, presented_yaw_rad: float) -> float:
 
 def top_grasp_x_m(obj: ObjectProfile) -> float:
     """Palm down, the object's axis across the palm before the placement error: a narrow
-    object's edge under the middle finger, a wider one at ``TOP_GRASP_X_PALM_M``."""
+    object's edge under the middle finger, a wider one at ``TOP_GRASP_X_PALM_M`` (a low standing
+    one at ``TOP_LOW_GRASP_X_PALM_M``)."""
     half_width = 0.5 * max(footprint_size_m(obj.shape))
-    return min(TOP_GRASP_X_PALM_M, TOP_INNER_EDGE_X_PALM_M + half_width)
+    low = _no_taller(obj, LOW_OBJECT_HEIGHT_M) and not lies(obj)
+    most = TOP_LOW_GRASP_X_PALM_M if low else TOP_GRASP_X_PALM_M
+    return min(most, TOP_INNER_EDGE_X_PALM_M + half_width)
 
 
 def top_placement(obj: ObjectProfile, side: Placement) -> Placement:
