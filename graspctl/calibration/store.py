@@ -337,7 +337,10 @@ class WriteResult:
 
 
 def _write_atomic(path: Path, text: str) -> Path | None:
-    """Write ``text`` to ``path``; the file it replaces becomes ``<stem>.previous.yaml``."""
+    """Write ``text`` to ``path``; the file it replaces becomes ``<stem>.previous.yaml``. On a
+    failure the temporary file goes, and the error names the step and the file that failed."""
+    tmp: str | None = None
+    step = f"cannot write {path}"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
@@ -346,10 +349,16 @@ def _write_atomic(path: Path, text: str) -> Path | None:
         previous: Path | None = None
         if path.exists():
             previous = path.with_name(f"{path.stem}.previous{path.suffix}")
+            step = f"cannot keep the file it replaces as {previous}"
             os.replace(path, previous)
+            step = f"cannot write {path}"
         os.replace(tmp, path)
+        tmp = None
     except OSError as e:
-        raise CalibrationError(f"cannot write {path}: {e.strerror or e}") from None
+        raise CalibrationError(f"{step}: {e.strerror or e}") from None
+    finally:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
     return previous
 
 

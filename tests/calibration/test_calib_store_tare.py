@@ -104,6 +104,21 @@ def test_unwritable_folder_is_one_line(tmp_path: Path, run_ff_mf) -> None:  # ty
         write_fsr_calibration(build_fsr_file(run_ff_mf, rig="r", reference="x"), blocker / "sub")
 
 
+def test_a_previous_name_that_is_taken_names_it_and_leaves_no_temporary(  # type: ignore[no-untyped-def]
+    tmp_path: Path, run_ff_mf
+) -> None:
+    """The file being replaced cannot be kept (its .previous name is a folder): the error says
+    so, naming that path, the current file stays, and no temporary file is left behind."""
+    calib = build_fsr_file(run_ff_mf, rig="r", reference="x")
+    write_fsr_calibration(calib, tmp_path)
+    before = (tmp_path / FSR_FILE).read_text()
+    (tmp_path / "fsr.previous.yaml").mkdir()
+    with pytest.raises(CalibrationError, match=r"cannot keep .*fsr\.previous\.yaml"):
+        write_fsr_calibration(calib, tmp_path)
+    assert (tmp_path / FSR_FILE).read_text() == before
+    assert {p.name for p in tmp_path.iterdir()} == {FSR_FILE, "fsr.previous.yaml"}
+
+
 def test_sim_backend_calibration_makes_then_reuses(tmp_path: Path) -> None:
     rig = dataclasses.replace(
         load_rig("sim"), sim=dataclasses.replace(load_rig("sim").sim, pad_seed=5)
