@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import os
 import re
-import stat
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +35,7 @@ from yaml.resolver import Resolver
 from yaml.scanner import Scanner
 
 from graspctl.errors import ProfileError
+from graspctl.regular_file import SPECIAL, NotARegularFile, open_regular
 
 MAX_FILE_BYTES = 256 * 1024
 """Profiles are ~4 KB and calibration files ~10 KB; a quarter megabyte parses in well under a
@@ -169,18 +169,15 @@ def read_bytes(path: Path, max_bytes: int = MAX_FILE_BYTES) -> bytes:
     or unreadable file raises FileNotFoundError / OSError as ``Path.read_bytes`` does, and a path
     holding a NUL byte ValueError, so callers keep their own wording for those."""
     src = str(path)
-    st = os.stat(path)
-    if stat.S_ISDIR(st.st_mode):
-        raise ProfileError(src, None, "is a folder; give a YAML file")
-    if not stat.S_ISREG(st.st_mode):
-        raise ProfileError(src, None, "not a regular file (a device, pipe or socket)")
-    if st.st_size > max_bytes:
-        raise ProfileError(src, None, f"{st.st_size} bytes; at most {max_bytes} are read")
-    # O_NONBLOCK: should the path be swapped for a pipe after the check, open does not wait.
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    with os.fdopen(fd, "rb") as f:
-        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
-            raise ProfileError(src, None, "not a regular file (a device, pipe or socket)")
+    try:
+        f = open_regular(path)
+    except NotARegularFile as e:
+        why = "is a folder; give a YAML file" if e.kind == "folder" else SPECIAL
+        raise ProfileError(src, None, why) from None
+    with f:
+        size = os.fstat(f.fileno()).st_size
+        if size > max_bytes:
+            raise ProfileError(src, None, f"{size} bytes; at most {max_bytes} are read")
         data = f.read(max_bytes + 1)
     if len(data) > max_bytes:
         raise ProfileError(src, None, f"more than {max_bytes} bytes; at most that many are read")

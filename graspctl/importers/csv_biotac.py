@@ -24,7 +24,6 @@ import csv
 import io
 import os
 import re
-import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +44,7 @@ from graspctl.importers.model import (
     rate_ok,
     rate_range,
 )
+from graspctl.regular_file import SPECIAL, NotARegularFile, open_regular
 
 TIME_S_NAMES = ("time_s", "t", "time")
 INT16_MIN, INT16_MAX = -32768, 32767  # the log's BioTac fields are int16 (as sr_robot_msgs)
@@ -186,17 +186,14 @@ def _open_text(path: Path) -> io.TextIOWrapper:
     graspctl.yamlfile does); utf-8-sig drops a leading byte-order mark."""
     src = str(path)
     check_source(path)
-    if path.is_dir():
-        raise ImportSourceError(f"{src}: a folder; give a CSV file")
     try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        raw = open_regular(path)
+    except NotARegularFile as e:
+        why = "a folder; give a CSV file" if e.kind == "folder" else SPECIAL
+        raise ImportSourceError(f"{src}: {why}") from None
     except OSError as e:
         raise ImportSourceError(f"{src}: cannot read: {e.strerror or e}") from None
-    fh = open(fd, newline="", encoding="utf-8-sig")  # noqa: SIM115 - the caller closes it
-    if not stat.S_ISREG(os.fstat(fd).st_mode):
-        fh.close()
-        raise ImportSourceError(f"{src}: not a regular file (a device, pipe or socket)")
-    return fh
+    return io.TextIOWrapper(raw, encoding="utf-8-sig", newline="")
 
 
 def _parse_rows(lines: list[str], linenos: list[int], src: str) -> list[list[str]]:

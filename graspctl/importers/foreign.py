@@ -14,8 +14,6 @@ a graspctl log cut off before its metadata is reported as the truncated log it i
 from __future__ import annotations
 
 import dataclasses
-import os
-import stat
 import struct
 import tempfile
 from collections.abc import Callable
@@ -23,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from graspctl.errors import RecordingError
+from graspctl.regular_file import open_regular
 
 if TYPE_CHECKING:
     from graspctl.analysis.analyze import LogAnalysis
@@ -46,12 +45,9 @@ def _header(path: Path) -> tuple[bytes, bytes] | None:
     """(profile, library) of the MCAP header record, or None (not MCAP, cut off, or not a
     regular file: a FIFO would block the open)."""
     try:
-        if not stat.S_ISREG(os.stat(path).st_mode):
-            return None
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        with os.fdopen(fd, "rb") as f:
+        with open_regular(path) as f:
             head = f.read(512)
-    except (OSError, ValueError):
+    except (OSError, ValueError):  # NotARegularFile is an OSError too
         return None
     if not head.startswith(_MAGIC) or len(head) < 21 or head[8] != 0x01:
         return None

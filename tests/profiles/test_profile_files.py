@@ -133,13 +133,13 @@ def test_a_file_growing_past_the_cap_after_the_size_check_is_refused(
 
     p = tmp_path / "grows.yaml"
     p.write_bytes(b"a: 1\n" * 100)
-    real_stat = os.stat
+    real_fstat = os.fstat
 
-    def small_stat(path: object, *args: object, **kw: object) -> os.stat_result:
-        st = real_stat(path)  # type: ignore[arg-type]
+    def small_fstat(fd: int) -> os.stat_result:  # the size of the file as opened: 10 bytes
+        st = real_fstat(fd)
         return os.stat_result((st.st_mode, *st[1:6], 10, *st[7:]))
 
-    monkeypatch.setattr(os, "stat", small_stat)
+    monkeypatch.setattr(os, "fstat", small_fstat)
     with pytest.raises(ProfileError, match="more than 100 bytes"):
         yf.read_text(p, max_bytes=100)
 

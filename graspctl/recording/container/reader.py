@@ -8,14 +8,12 @@ in :attr:`ContainerReader.bad_chunks`, never used.
 
 from __future__ import annotations
 
-import io
 import mmap
-import os
-import stat
 import struct
 import zlib
 from collections.abc import Iterable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -43,6 +41,7 @@ from graspctl.recording.container.layout import (
     message_headers,
     walk_messages,
 )
+from graspctl.regular_file import SPECIAL, NotARegularFile, open_regular
 
 
 class ContainerReader:
@@ -101,21 +100,15 @@ class ContainerReader:
             self.channels[cid] = ChannelInfo(cid, topic, enc, name, senc, sdata)
         self.chunks.sort(key=lambda c: (c.start_ns, c.offset))
 
-    def _open(self) -> io.BufferedReader:
-        """The file, opened only if it is a regular one: a FIFO would block the open (and a
-        device such as /dev/zero never ends); O_NONBLOCK so a path swapped for a pipe after the
-        check does not wait either (as graspctl.yamlfile reads profiles)."""
-        st = os.stat(self.path)
-        if stat.S_ISDIR(st.st_mode):
-            raise RecordingError(f"{self.path}: is a folder; give a log file (.mcap)")
-        if not stat.S_ISREG(st.st_mode):
-            raise RecordingError(f"{self.path}: not a regular file (a device, pipe or socket)")
-        fd = os.open(self.path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        f = os.fdopen(fd, "rb")
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            f.close()
-            raise RecordingError(f"{self.path}: not a regular file (a device, pipe or socket)")
-        return f
+    def _open(self) -> BinaryIO:
+        """The file, opened only if it is a regular one (graspctl.regular_file: a FIFO would
+        block the open, a device such as /dev/zero never ends)."""
+        try:
+            return open_regular(self.path)
+        except NotARegularFile as e:
+            if e.kind == "folder":
+                raise RecordingError(f"{self.path}: is a folder; give a log file (.mcap)") from None
+            raise RecordingError(f"{self.path}: {SPECIAL}") from None
 
     def _set_origin(self) -> None:
         """Where the times in warnings count from (see __init__)."""
