@@ -39,6 +39,7 @@ DIRECT = (
     "graspctl.trial",
     "graspctl.profiles",
     "graspctl.yamlfile",
+    "graspctl.regular_file",
 )
 """Never imported by a control module itself (clock, files, randomness, I/O layers)."""
 
