@@ -57,7 +57,7 @@ def _parse_cameras(text: str) -> list[str]:
     """``side,top`` -> the cameras, each one the scene has; none named is an error (nothing
     would be rendered)."""
     from graspctl.errors import ProfileError
-    from graspctl.rig.sim.render import SCENE_CAMERAS
+    from graspctl.rig.sim.scene import CAMERAS as SCENE_CAMERAS
 
     cams = list(dict.fromkeys(c.strip() for c in text.split(",") if c.strip()))
     allowed = ", ".join(SCENE_CAMERAS)

@@ -24,10 +24,6 @@ import numpy.typing as npt
 
 from graspctl.errors import GraspctlError, ProfileError, RigError
 
-SCENE_CAMERAS = ("side", "front", "top")
-"""The cameras every simulated scene has (graspctl/rig/sim/scene.py), so ``render --camera`` is
-checked before a scene is built; :func:`check_cameras` checks a built one."""
-
 _PROBE = (
     "import mujoco\n"
     "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>')\n"

@@ -338,6 +338,16 @@ def _sensors_xml() -> str:
     return "\n    ".join(lines)
 
 
+CAMERAS: dict[str, str] = {
+    "side": 'pos="0.12 -0.6 0.27" xyaxes="1 0.2 0 -0.05 0.25 1" fovy="48"',
+    "front": 'pos="0.45 -0.12 0.25" xyaxes="0.2 1 0 -0.35 0.07 1" fovy="45"',
+    "top": 'pos="0.0 -0.05 0.55" xyaxes="1 0 0 0 1 0" fovy="45"',
+}
+"""The scene's cameras, name -> MJCF attributes: what ``graspctl render --camera`` takes (the CLI
+checks a name against these before any scene is built)."""
+_CAMERA_LINES = "\n    ".join(f'<camera name="{n}" {a}/>' for n, a in CAMERAS.items())
+
+
 def build_mjcf(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> str:
     """The whole scene as MJCF text."""
     sim = rig.sim
@@ -382,9 +392,7 @@ def build_mjcf(rig: RigProfile, obj: ObjectProfile, placement: Placement) -> str
           contype="1" conaffinity="3"/>
     <geom name="table" type="box" size="0.35 0.35 0.02" pos="0.05 0 {TABLE_TOP_Z_M - 0.02}"
           material="table" contype="1" conaffinity="3" condim="6" friction="0.3 0.004 0.002"/>
-    <camera name="side" pos="0.12 -0.6 0.27" xyaxes="1 0.2 0 -0.05 0.25 1" fovy="48"/>
-    <camera name="front" pos="0.45 -0.12 0.25" xyaxes="0.2 1 0 -0.35 0.07 1" fovy="45"/>
-    <camera name="top" pos="0.0 -0.05 0.55" xyaxes="1 0 0 0 1 0" fovy="45"/>
+    {_CAMERA_LINES}
     <body name="arm" pos="{_f(placement.palm_pos_m)}" gravcomp="1">
       <joint name="arm_x" type="slide" axis="1 0 0" damping="500" range="-0.2 0.2"/>
       <joint name="arm_y" type="slide" axis="0 1 0" damping="500" range="-0.2 0.2"/>
