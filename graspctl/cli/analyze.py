@@ -215,17 +215,12 @@ def recover(
     holding every complete chunk. The output is written whole, then moved into place: a
     failure leaves any file already there as it was."""
     from graspctl.recording.recover import recover as recover_fn
-    from graspctl.recording.recover import same_file
+    from graspctl.regular_file import output_problem
 
     dst = out if out is not None else log.with_name(log.stem + ".recovered.mcap")
-    if same_file(dst, log):  # a hard link too: the input is read while the output is written
-        raise RecordingError(f"{dst}: output would overwrite the input")
-    if dst.exists() and not force:
-        raise RecordingError(f"{dst}: exists; give --force to overwrite or --out")
-    if dst.exists() and not dst.is_file():
-        raise RecordingError(
-            f"{dst}: not a regular file (a folder, device, pipe or socket); give another --out"
-        )
+    problem = output_problem(dst, force, source=log)  # a hard link of the input counts
+    if problem:
+        raise RecordingError(f"{dst}: {problem}")
     info = recover_fn(log, dst)
     warnings: Any = info.get("warnings", [])
     for w in warnings:

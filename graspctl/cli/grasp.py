@@ -259,16 +259,13 @@ def _profile_with(rig_name: str, sets: list[str]) -> RigProfile:
 
 
 def _check_out(out: Path, force: bool) -> None:
-    """Refuse an ``--out`` that would overwrite a file (the log writer truncates), unless
-    ``--force``, and one that is a folder: before the trial, not after it."""
-    if out.is_dir():
-        raise ProfileError("--out", None, f"{out}: is a folder; give a file for the log")
-    if (out.exists() or out.is_symlink()) and not force:
-        raise ProfileError(
-            "--out",
-            None,
-            f"{out}: already exists; pass --force to overwrite it, or give another file",
-        )
+    """Refuse an ``--out`` the log may not go to (graspctl.regular_file.output_problem: an
+    existing file without ``--force``, a folder, a device): before the trial, not after it."""
+    from graspctl.regular_file import output_problem
+
+    problem = output_problem(out, force)
+    if problem:
+        raise ProfileError("--out", None, f"{out}: {problem}")
 
 
 _MAX_SUFFIX = 1000

@@ -107,7 +107,7 @@ def import_source(
         rate_range,
         write_log,
     )
-    from graspctl.recording.recover import same_file
+    from graspctl.regular_file import output_problem
 
     if fmt not in FORMATS:
         raise ImportSourceError(f"--format {fmt!r}: allowed: {', '.join(FORMATS)}")
@@ -122,14 +122,9 @@ def import_source(
     if source.is_dir() and kind != "rosbag2":
         raise ImportSourceError(f"{source}: a folder; only a rosbag2 bag folder can be imported")
     dest = out if out is not None else _default_out(source)
-    if same_file(dest, source):  # a hard link too: writing it would replace the source
-        raise ImportSourceError(f"{dest}: is the source; give --out")
-    if dest.exists() and not force:
-        raise ImportSourceError(f"{dest}: exists; give --force to overwrite or --out")
-    if dest.exists() and not dest.is_file():
-        raise ImportSourceError(
-            f"{dest}: not a regular file (a folder, device, pipe or socket); give another --out"
-        )
+    problem = output_problem(dest, force, source=source)  # a hard link of the source counts
+    if problem:
+        raise ImportSourceError(f"{dest}: {problem}")
     for name, v in (("--rate", rate), ("--pac-rate", pac_rate)):
         if v is not None and not rate_ok(v):
             raise ImportSourceError(f"{name} {v:g}: allowed: a positive rate, {rate_range()}")

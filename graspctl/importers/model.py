@@ -127,7 +127,7 @@ def write_log(
     """Write ``imp`` through the trial recorder into a temporary file moved over ``out`` when
     complete (module docstring); return its message counts per topic."""
     from graspctl.errors import RecordingError
-    from graspctl.recording.recover import replacing
+    from graspctl.regular_file import replacing
 
     out = Path(out)
     with replacing(out) as tmp:

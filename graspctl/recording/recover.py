@@ -15,12 +15,7 @@ writing, even under another name (:func:`same_file`: a hard or symbolic link).
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import stat
-import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 import graspctl
@@ -32,6 +27,7 @@ from graspctl.recording.container import (
     CorruptRecord,
     walk_messages,
 )
+from graspctl.regular_file import replacing, same_file
 
 
 def recover(src: Path, dst: Path) -> dict[str, object]:
@@ -58,54 +54,6 @@ def recover(src: Path, dst: Path) -> dict[str, object]:
         return info
     finally:
         log.close()
-
-
-def same_file(a: Path, b: Path) -> bool:
-    """Whether ``a`` and ``b`` name one file: the same path, or a symbolic or hard link to it
-    (the same device and inode; comparing resolved paths misses a hard link)."""
-    try:
-        return os.path.samefile(a, b)
-    except (OSError, ValueError):  # one does not exist (yet), or a path holds a NUL byte
-        pass
-    try:
-        return Path(a).resolve() == Path(b).resolve()
-    except (OSError, ValueError, RuntimeError):  # RuntimeError: a symlink loop
-        return False
-
-
-@contextlib.contextmanager
-def replacing(dst: Path) -> Iterator[Path]:
-    """A new temporary file beside ``dst`` to write instead of it; moved over ``dst`` when the
-    block ends without an error (``os.replace``: ``dst`` is then the old file or the whole new
-    one, never half of either), deleted when it raises. A RecordingError names ``dst``."""
-    dst = Path(dst)
-    try:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".part", dir=dst.parent)
-        os.close(fd)
-    except OSError as e:
-        raise RecordingError(f"{dst}: cannot write: {e.strerror or e}") from None
-    tmp = Path(name)
-    try:
-        yield tmp
-        os.chmod(tmp, _mode(dst))  # mkstemp's 0600 would make a private log
-        os.replace(tmp, dst)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise RecordingError(f"{dst}: cannot write: {e.strerror or e}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def _mode(dst: Path) -> int:
-    """The permissions the output gets: those of the file it replaces, else the umask's."""
-    try:
-        return stat.S_IMODE(os.stat(dst).st_mode)
-    except OSError:
-        umask = os.umask(0o022)  # os.umask is the only way to read it; set back at once
-        os.umask(umask)
-        return 0o666 & ~umask
 
 
 def _recover(log: ContainerReader, src: Path, tmp: Path, dst: Path) -> dict[str, object]:

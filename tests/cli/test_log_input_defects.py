@@ -218,7 +218,7 @@ def test_import_refuses_a_hard_link_of_its_source(tmp_path: Path) -> None:
     link = tmp_path / "link.csv"
     os.link(src, link)
     r = _invoke(["import", "--force", str(src), "-o", str(link)])
-    _one_line_error(r, str(link), "is the source")
+    _one_line_error(r, str(link), "is the input")
     assert src.read_text() == OK_CSV
 
 
